@@ -1,0 +1,79 @@
+# vkslam-bench: machine limits, engine overhead, vkslam kernels per backend, and optionally the
+# PCL / Open3D peers, in one run. See bench/README.md.
+include(GNUInstallDirs)
+
+option(VKSLAM_BENCH_PEERS
+       "Build PCL and Open3D normal-estimation baselines into vkslam-bench (Debian: libpcl-dev, libopen3d-dev)"
+       OFF)
+
+find_package(nlohmann_json 3 QUIET)
+if(NOT nlohmann_json_FOUND)
+  message(FATAL_ERROR "vkslam-bench needs nlohmann_json >= 3: install the Debian package "
+                      "nlohmann-json3-dev")
+endif()
+find_package(OpenMP QUIET COMPONENTS CXX)
+if(NOT OpenMP_CXX_FOUND)
+  message(FATAL_ERROR "vkslam-bench needs OpenMP for C++: with GCC it ships with g++ "
+                      "(Debian: libgomp1); with Clang install libomp-dev")
+endif()
+
+add_executable(vkslam_bench
+  bench_main.cpp
+  bench_common.cpp
+  machine_limits.cpp
+)
+set_target_properties(vkslam_bench PROPERTIES OUTPUT_NAME vkslam-bench)
+target_compile_features(vkslam_bench PRIVATE cxx_std_17)
+target_compile_definitions(vkslam_bench PRIVATE
+  VKSLAM_BENCH_DEFAULT_DEPTH="${CMAKE_CURRENT_SOURCE_DIR}/../tests/data/tum_fr1_xyz/depth/1305031102.262886.png")
+target_link_libraries(vkslam_bench PRIVATE
+  vkslam::vkslam
+  nlohmann_json::nlohmann_json
+  OpenMP::OpenMP_CXX
+)
+
+if(VKSLAM_BENCH_PEERS)
+  # Debian's PCL crashes at once when code including its headers is built with -march=native
+  # (Eigen alignment differs from the library's). The peer libraries below never link vkslam, so
+  # no flag of the library's reaches them; a global flag would.
+  if(CMAKE_CXX_FLAGS MATCHES "-march=native" OR CMAKE_CXX_FLAGS_RELEASE MATCHES "-march=native")
+    message(FATAL_ERROR "VKSLAM_BENCH_PEERS=ON: CMAKE_CXX_FLAGS contains -march=native, which "
+                        "makes Debian's PCL crash in the peer benchmarks; set the flag per "
+                        "target instead, or set VKSLAM_BENCH_PEERS=OFF")
+  endif()
+
+  # PCL's config looks for VTK as an optional dependency of its header-only 2d module, and
+  # VTK's config then fails at generate time without MPI for C. Neither libpcl_common nor
+  # libpcl_features links VTK, so the search is switched off while PCL is found.
+  set(CMAKE_DISABLE_FIND_PACKAGE_VTK TRUE)
+  find_package(PCL 1.10 QUIET COMPONENTS common features)
+  unset(CMAKE_DISABLE_FIND_PACKAGE_VTK)
+  if(NOT PCL_FOUND)
+    message(FATAL_ERROR "VKSLAM_BENCH_PEERS=ON needs PCL (components common, features): install "
+                        "the Debian package libpcl-dev, or configure with -DVKSLAM_BENCH_PEERS=OFF")
+  endif()
+  find_package(Open3D QUIET)
+  if(NOT Open3D_FOUND)
+    message(FATAL_ERROR "VKSLAM_BENCH_PEERS=ON needs Open3D: install the Debian package "
+                        "libopen3d-dev, or configure with -DVKSLAM_BENCH_PEERS=OFF")
+  endif()
+  message(STATUS "vkslam-bench peers: PCL ${PCL_VERSION}, Open3D ${Open3D_VERSION}")
+
+  # One library per peer so neither sees the other's headers; neither sees vkslam's.
+  add_library(vkslam_bench_pcl STATIC peers_pcl.cpp)
+  target_compile_features(vkslam_bench_pcl PRIVATE cxx_std_17)
+  target_include_directories(vkslam_bench_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(vkslam_bench_pcl PRIVATE ${PCL_DEFINITIONS})
+  # PCL_LIBRARIES: the found components and what they need (the estimator instantiates
+  # pcl::search / kdtree code); VTK is not among them (see above).
+  target_link_libraries(vkslam_bench_pcl PRIVATE ${PCL_LIBRARIES})
+
+  add_library(vkslam_bench_open3d STATIC peers_open3d.cpp)
+  target_compile_features(vkslam_bench_open3d PRIVATE cxx_std_17)
+  target_link_libraries(vkslam_bench_open3d PRIVATE Open3D::Open3D)
+
+  target_link_libraries(vkslam_bench PRIVATE vkslam_bench_pcl vkslam_bench_open3d)
+  target_compile_definitions(vkslam_bench PRIVATE VKSLAM_BENCH_HAVE_PEERS=1)
+endif()
+
+install(TARGETS vkslam_bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

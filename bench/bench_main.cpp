@@ -1,0 +1,864 @@
+// vkslam-bench: machine limits, engine overhead, vkslam kernels on every backend and, when built
+// with VKSLAM_BENCH_PEERS=ON, PCL and Open3D on the same frames, all in one run. See README.md.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <exception>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "bench_common.h"
+#include "machine_limits.h"
+#include "vkslam/engine/context.h"
+#include "vkslam/engine/diagnostics.h"
+#include "vkslam/engine/error.h"
+#include "vkslam/host/image_io.h"
+#include "vkslam/kernels/camera.h"
+#include "vkslam/kernels/image.h"
+#include "vkslam/kernels/normals.h"
+#include "vkslam/kernels/pyramid.h"
+
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+#include "peers.h"
+#endif
+
+#ifndef VKSLAM_BENCH_DEFAULT_DEPTH
+#define VKSLAM_BENCH_DEFAULT_DEPTH "tests/data/tum_fr1_xyz/depth/1305031102.262886.png"
+#endif
+
+namespace vkslam {
+namespace bench {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kWarmupCalls = 3;
+constexpr int kBandwidthRuns = 20;
+constexpr int kRoundTripRuns = 200;
+// PCL's tutorial values for IntegralImageNormalEstimation.
+constexpr float kPclMaxDepthChangeFactor = 0.02f;
+constexpr float kPclNormalSmoothingSize = 10.0f;
+constexpr int kOpen3dKnn = 30;
+
+struct Options {
+  bool quick = false;
+  int runs = 30;
+  int open3d_runs = 5;
+  int cpu_threads = 0;  // 0: the CPU backend's default
+  std::string json_path;
+  std::string depth_path = VKSLAM_BENCH_DEFAULT_DEPTH;
+  bool run_cpu = true;
+  bool run_vulkan = true;
+  bool peers = true;
+};
+
+void PrintUsage() {
+  std::printf(
+      "usage: vkslam-bench [options]\n"
+      "  --quick            VGA only, 5 timed runs (demo)\n"
+      "  --runs N           timed runs per vkslam / PCL measurement (default 30)\n"
+      "  --open3d-runs N    timed runs for Open3D EstimateNormals (default 5; it is slow)\n"
+      "  --threads N        OpenMP threads of the vkslam-cpu backend (default: its default)\n"
+      "  --backends LIST    comma-separated subset of cpu,vulkan (default cpu,vulkan)\n"
+      "  --depth PATH       16-bit TUM depth PNG (default %s)\n"
+      "  --json FILE        also write every measurement as JSON\n"
+      "  --no-peers         skip PCL / Open3D even when built in\n",
+      VKSLAM_BENCH_DEFAULT_DEPTH);
+}
+
+int ParsePositive(const std::string& flag, const char* text) {
+  char* end = nullptr;
+  const long value = std::strtol(text, &end, 10);
+  if (end == text || *end != '\0' || value < 1 || value > 100000) {
+    throw std::runtime_error(flag + " expects an integer in [1, 100000], got '" + text + "'");
+  }
+  return static_cast<int>(value);
+}
+
+Options ParseArgs(int argc, char** argv) {
+  Options options;
+  bool runs_given = false;
+  bool open3d_runs_given = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw std::runtime_error(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "--quick") {
+      options.quick = true;
+    } else if (arg == "--runs") {
+      options.runs = ParsePositive(arg, value());
+      runs_given = true;
+    } else if (arg == "--open3d-runs") {
+      options.open3d_runs = ParsePositive(arg, value());
+      open3d_runs_given = true;
+    } else if (arg == "--threads") {
+      options.cpu_threads = ParsePositive(arg, value());
+    } else if (arg == "--json") {
+      options.json_path = value();
+    } else if (arg == "--depth") {
+      options.depth_path = value();
+    } else if (arg == "--backends") {
+      options.run_cpu = options.run_vulkan = false;
+      std::stringstream list(value());
+      std::string item;
+      while (std::getline(list, item, ',')) {
+        if (item == "cpu") {
+          options.run_cpu = true;
+        } else if (item == "vulkan") {
+          options.run_vulkan = true;
+        } else {
+          throw std::runtime_error("--backends: unknown backend '" + item +
+                                   "' (expected a comma-separated subset of cpu,vulkan)");
+        }
+      }
+    } else if (arg == "--no-peers") {
+      options.peers = false;
+    } else if (arg == "--help" || arg == "-h") {
+      PrintUsage();
+      std::exit(0);
+    } else {
+      throw std::runtime_error("unknown argument '" + arg + "' (see --help)");
+    }
+  }
+  if (options.quick) {
+    if (!runs_given) options.runs = 5;
+    if (!open3d_runs_given) options.open3d_runs = 3;
+  }
+  return options;
+}
+
+std::string CpuModel() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const size_t colon = line.find(':');
+      if (colon != std::string::npos) return line.substr(line.find_first_not_of(' ', colon + 1));
+    }
+  }
+  return "unknown CPU";
+}
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  char text[32];
+  std::strftime(text, sizeof(text), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return text;
+}
+
+// Worker threads lavapipe uses (LP_NUM_THREADS, else one per hardware thread); 0 for devices
+// that are not CPU implementations.
+int LavapipeThreads(const std::string& device_name) {
+  if (device_name.find("llvmpipe") == std::string::npos) return 0;
+  if (const char* env = std::getenv("LP_NUM_THREADS")) return std::atoi(env);
+  return static_cast<int>(std::thread::hardware_concurrency());
+}
+
+struct KernelSpec {
+  std::string name;
+  bool is_pyramid = false;
+  NormalOptions normal_options;
+  PyramidOptions pyramid_options;
+};
+
+std::vector<KernelSpec> Kernels(float depth_scale) {
+  std::vector<KernelSpec> kernels;
+  KernelSpec cross;
+  cross.name = "normals-cross";
+  cross.normal_options.method = NormalMethod::kCrossProduct;
+  cross.normal_options.depth_scale = depth_scale;
+  kernels.push_back(cross);
+  for (int window : {3, 5, 7}) {
+    KernelSpec pca;
+    pca.name = "normals-pca" + std::to_string(window);
+    pca.normal_options.method = NormalMethod::kCovariance;
+    pca.normal_options.window = window;
+    pca.normal_options.depth_scale = depth_scale;
+    kernels.push_back(pca);
+  }
+  KernelSpec pyramid;
+  pyramid.name = "pyramid-3l";
+  pyramid.is_pyramid = true;
+  pyramid.pyramid_options.levels = 3;
+  kernels.push_back(pyramid);
+  return kernels;
+}
+
+json NormalSettings(const NormalOptions& o) {
+  json j;
+  j["method"] = o.method == NormalMethod::kCrossProduct ? "kCrossProduct" : "kCovariance";
+  if (o.method == NormalMethod::kCovariance) {
+    j["window"] = o.window;
+    j["min_neighbours"] = o.min_neighbours == 0 ? (o.window * o.window + 1) / 2 : o.min_neighbours;
+  }
+  j["max_depth_jump_ratio"] = o.max_depth_jump_ratio;
+  j["depth_scale"] = o.depth_scale;
+  j["input"] = "DepthImageU16";
+  return j;
+}
+
+// Bytes a normals call has to move at minimum: 2 B depth in, 16 B point + 16 B normal + 1 B
+// valid out per pixel.
+double NormalBytes(int width, int height) { return 35.0 * width * height; }
+// Pyramid: 4 B float depth read per input pixel, 4 B written per pixel of every level
+// (level 0 is returned as a cleaned copy).
+double PyramidBytes(int width, int height, int levels) {
+  double bytes = 4.0 * width * height;
+  int w = width, h = height;
+  for (int level = 0; level < levels; ++level) {
+    bytes += 4.0 * w * h;
+    w = (w + 1) / 2;
+    h = (h + 1) / 2;
+  }
+  return bytes;
+}
+
+struct BandwidthLimits {
+  std::map<int, double> memcpy_gb_per_s;
+  std::map<int, double> triad_gb_per_s;
+
+  double Limit(int threads) const {
+    if (memcpy_gb_per_s.empty()) return 0;
+    // Exact thread count if measured, else the largest measured count below it, else the
+    // smallest measured.
+    auto it = memcpy_gb_per_s.upper_bound(threads);
+    const int key = it == memcpy_gb_per_s.begin() ? it->first : std::prev(it)->first;
+    return std::max(memcpy_gb_per_s.at(key), triad_gb_per_s.at(key));
+  }
+};
+
+struct ImplSpec {
+  std::string impl;
+  Backend backend;
+  int cpu_threads;
+};
+
+struct AngleStats {
+  int ours_valid = 0;
+  int peer_valid = 0;
+  int both_valid = 0;
+  double median_deg = NAN;
+  double p90_deg = NAN;
+  double max_deg = NAN;
+};
+
+// Sign-insensitive angle between our normal and a peer's (NaN in peer = no normal).
+AngleStats CompareToPeer(const NormalMap& ours, const std::vector<float>& peer_xyz) {
+  AngleStats stats;
+  std::vector<double> angles;
+  const size_t n = ours.valid.size();
+  for (size_t i = 0; i < n; ++i) {
+    const bool peer_ok = 3 * i + 2 < peer_xyz.size() && std::isfinite(peer_xyz[3 * i]) &&
+                         std::isfinite(peer_xyz[3 * i + 1]) && std::isfinite(peer_xyz[3 * i + 2]);
+    const bool ours_ok = ours.valid[i] == 1;
+    stats.ours_valid += ours_ok;
+    stats.peer_valid += peer_ok;
+    if (!ours_ok || !peer_ok) continue;
+    const Eigen::Vector3d a = ours.normals[i].head<3>().cast<double>();
+    const Eigen::Vector3d b(peer_xyz[3 * i], peer_xyz[3 * i + 1], peer_xyz[3 * i + 2]);
+    const double norms = a.norm() * b.norm();
+    if (norms <= 0) continue;
+    const double c = std::min(1.0, std::abs(a.dot(b)) / norms);
+    angles.push_back(std::acos(c) * 180.0 / M_PI);
+  }
+  stats.both_valid = static_cast<int>(angles.size());
+  if (!angles.empty()) {
+    stats.median_deg = Percentile(angles, 50);
+    stats.p90_deg = Percentile(angles, 90);
+    stats.max_deg = *std::max_element(angles.begin(), angles.end());
+  }
+  return stats;
+}
+
+std::vector<float> ToXyz(const NormalMap& map) {
+  std::vector<float> xyz(3 * map.valid.size(), NAN);
+  for (size_t i = 0; i < map.valid.size(); ++i) {
+    if (map.valid[i] != 1) continue;
+    for (int k = 0; k < 3; ++k) xyz[3 * i + k] = map.normals[i][k];
+  }
+  return xyz;
+}
+
+class Bench {
+ public:
+  explicit Bench(const Options& options) : options_(options) {}
+
+  int Run();
+
+ private:
+  void PrintHeader();
+  void LoadFrames();
+  void MeasureMachineLimits();
+  void MeasureEngine();
+  void MeasureKernels(const ImplSpec& spec);
+  void MeasurePeers();
+  void ReportRatios();
+  void ReportAccuracy();
+  void WriteJson() const;
+  void Skip(const std::string& what, const std::string& reason);
+  const Record* Find(const std::string& kernel, const std::string& impl, int width) const;
+
+  Options options_;
+  json meta_ = json::object();
+  std::string cpu_model_;
+  int default_threads_ = 1;
+  std::vector<DepthFrame> frames_;
+  BandwidthLimits limits_;
+  std::vector<Record> records_;
+  json engine_ = json::object();
+  json skipped_ = json::array();
+  json ratios_ = json::array();
+  json accuracy_ = json::array();
+  // VGA outputs kept for the accuracy comparison, keyed by "impl/kernel".
+  std::map<std::string, NormalMap> vga_ours_;
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+  std::map<std::string, PeerResult> vga_peers_;
+#endif
+};
+
+void Bench::Skip(const std::string& what, const std::string& reason) {
+  std::printf("SKIP %s: %s\n", what.c_str(), reason.c_str());
+  skipped_.push_back({{"what", what}, {"reason", reason}});
+}
+
+const Record* Bench::Find(const std::string& kernel, const std::string& impl, int width) const {
+  for (const Record& r : records_) {
+    if (r.kernel == kernel && r.impl == impl && r.width == width) return &r;
+  }
+  return nullptr;
+}
+
+void Bench::PrintHeader() {
+  cpu_model_ = CpuModel();
+  meta_["tool"] = "vkslam-bench";
+  meta_["date_utc"] = UtcNow();
+  meta_["cpu_model"] = cpu_model_;
+  meta_["hardware_threads"] = std::thread::hardware_concurrency();
+  meta_["runs"] = options_.runs;
+  meta_["open3d_runs"] = options_.open3d_runs;
+  meta_["warmup"] = kWarmupCalls;
+  meta_["quick"] = options_.quick;
+  std::printf("vkslam-bench  %s\n", meta_["date_utc"].get<std::string>().c_str());
+  std::printf("CPU: %s, %u hardware threads\n", cpu_model_.c_str(),
+              std::thread::hardware_concurrency());
+
+  std::string why;
+  const std::vector<DeviceInfo> devices = ListVulkanDevices(&why);
+  json device_list = json::array();
+  if (devices.empty()) std::printf("Vulkan devices: none (%s)\n", why.c_str());
+  for (const DeviceInfo& d : devices) {
+    std::printf("Vulkan device %d: %s [%s, Vulkan %s, %s]%s%s\n", d.index, d.name.c_str(),
+                d.type.c_str(), d.api_version.c_str(), d.driver.c_str(),
+                d.usable ? "" : " unusable: ", d.unusable_reason.c_str());
+    device_list.push_back({{"index", d.index},
+                           {"name", d.name},
+                           {"type", d.type},
+                           {"api_version", d.api_version},
+                           {"driver", d.driver},
+                           {"usable", d.usable},
+                           {"subgroup_size", d.subgroup_size}});
+  }
+  meta_["vulkan_devices"] = device_list;
+  if (const char* lp = std::getenv("LP_NUM_THREADS")) meta_["LP_NUM_THREADS"] = lp;
+}
+
+void Bench::LoadFrames() {
+  DepthFrame source;
+  source.depth = ReadDepthPng(options_.depth_path);
+  source.intrinsics = TumFreiburg1Intrinsics();
+  source.depth_scale = 5000.f;
+  source.source = options_.depth_path;
+  if (source.depth.width != 640 || source.depth.height != 480) {
+    std::printf("note: %s is %dx%d; TUM fr1 intrinsics are for 640x480 and are scaled as if the "
+                "image were a resampled 640x480 frame\n",
+                options_.depth_path.c_str(), source.depth.width, source.depth.height);
+    const double sx = double(source.depth.width) / 640.0;
+    const double sy = double(source.depth.height) / 480.0;
+    const PinholeIntrinsics vga = TumFreiburg1Intrinsics();
+    source.intrinsics.fx = float(vga.fx * sx);
+    source.intrinsics.fy = float(vga.fy * sy);
+    source.intrinsics.cx = float((vga.cx + 0.5) * sx - 0.5);
+    source.intrinsics.cy = float((vga.cy + 0.5) * sy - 0.5);
+  }
+  std::vector<std::pair<int, int>> sizes = {{320, 240}, {640, 480}, {1280, 720}};
+  if (options_.quick) sizes = {{640, 480}};
+  json frames = json::array();
+  for (const auto& size : sizes) {
+    frames_.push_back(ResampleNearest(source, size.first, size.second));
+    const DepthFrame& f = frames_.back();
+    size_t valid = 0;
+    for (uint16_t d : f.depth.data) valid += d != 0;
+    frames.push_back({{"width", f.depth.width},
+                      {"height", f.depth.height},
+                      {"valid_pixels", valid},
+                      {"fx", f.intrinsics.fx},
+                      {"fy", f.intrinsics.fy},
+                      {"cx", f.intrinsics.cx},
+                      {"cy", f.intrinsics.cy},
+                      {"depth_scale", f.depth_scale},
+                      {"source", f.source}});
+    std::printf("frame %dx%d: %zu valid pixels, fx %.2f fy %.2f cx %.2f cy %.2f (%s)\n",
+                f.depth.width, f.depth.height, valid, f.intrinsics.fx, f.intrinsics.fy,
+                f.intrinsics.cx, f.intrinsics.cy, f.source.c_str());
+  }
+  meta_["frames"] = frames;
+}
+
+void Bench::MeasureMachineLimits() {
+  std::set<int> thread_counts = {default_threads_, 1};
+  std::printf("\n== Machine limits (arrays of %zu MiB, median of %d, GB = 1e9 B)\n",
+              kBandwidthArrayBytes >> 20, kBandwidthRuns);
+  json limits = json::array();
+  for (auto it = thread_counts.rbegin(); it != thread_counts.rend(); ++it) {
+    const int threads = *it;
+    Record copy = MeasureMemcpyBandwidth(threads, kBandwidthRuns);
+    Record triad = MeasureTriadBandwidth(threads, kBandwidthRuns);
+    copy.device = triad.device = "host memory (" + cpu_model_ + ")";
+    limits_.memcpy_gb_per_s[threads] = copy.GbPerS();
+    limits_.triad_gb_per_s[threads] = triad.GbPerS();
+    const double limit = limits_.Limit(threads);
+    copy.bandwidth_limit_gb_per_s = triad.bandwidth_limit_gb_per_s = limit;
+    std::printf("threads %d: memcpy %.2f GB/s (min %.3f ms), triad %.2f GB/s (min %.3f ms) -> "
+                "bandwidth limit %.2f GB/s\n",
+                threads, copy.GbPerS(), Summarize(copy.wall_ms).min, triad.GbPerS(),
+                Summarize(triad.wall_ms).min, limit);
+    limits.push_back({{"threads", threads},
+                      {"memcpy_gb_per_s", copy.GbPerS()},
+                      {"triad_gb_per_s", triad.GbPerS()},
+                      {"limit_gb_per_s", limit}});
+    records_.push_back(copy);
+    records_.push_back(triad);
+  }
+  meta_["bandwidth_limits"] = limits;
+}
+
+void Bench::MeasureEngine() {
+  std::printf("\n== Engine\n");
+  if (!options_.run_vulkan) {
+    Skip("empty-dispatch round trip", "--backends excludes vulkan");
+    return;
+  }
+  try {
+    ContextOptions context_options;
+    context_options.quiet = true;
+    Context context(Backend::kVulkan, context_options);
+    const RoundTripStats stats = MeasureEmptyDispatchRoundTrip(context, kRoundTripRuns);
+    std::printf("empty dispatch + submit + fence wait on %s: median %.1f us, min %.1f us, max "
+                "%.1f us (%d runs)\n",
+                context.device_name().c_str(), stats.median_us, stats.min_us, stats.max_us,
+                stats.runs);
+    engine_ = {{"kernel", "empty-dispatch"},
+               {"impl", "vkslam-vulkan"},
+               {"device", context.device_name()},
+               {"threads", LavapipeThreads(context.device_name())},
+               {"width", 0},
+               {"height", 0},
+               {"runs", stats.runs},
+               {"median_ms", stats.median_us * 1e-3},
+               {"min_ms", stats.min_us * 1e-3},
+               {"max_ms", stats.max_us * 1e-3},
+               {"median_us", stats.median_us},
+               {"min_us", stats.min_us},
+               {"max_us", stats.max_us}};
+  } catch (const std::exception& e) {
+    Skip("empty-dispatch round trip", e.what());
+  }
+}
+
+void Bench::MeasureKernels(const ImplSpec& spec) {
+  ContextOptions context_options;
+  context_options.quiet = true;
+  context_options.cpu_threads = spec.cpu_threads;
+  std::unique_ptr<Context> context;
+  try {
+    context = std::make_unique<Context>(spec.backend, context_options);
+  } catch (const std::exception& e) {
+    Skip(spec.impl, std::string("Context(") + BackendName(spec.backend) + ") threw: " + e.what());
+    return;
+  }
+  if (context->backend() != spec.backend) {
+    Skip(spec.impl, std::string("asked for ") + BackendName(spec.backend) + ", got " +
+                        BackendName(context->backend()));
+    return;
+  }
+  const bool is_vulkan = spec.backend == Backend::kVulkan;
+  const int threads = is_vulkan ? LavapipeThreads(context->device_name()) : context->cpu_threads();
+  std::printf("%s: %s (%s)\n", spec.impl.c_str(), context->device_name().c_str(),
+              context->selection_reason().c_str());
+  // The host-memory limit only bounds a device that works in host memory (CPU or lavapipe).
+  const double limit = (!is_vulkan || threads > 0) ? limits_.Limit(threads) : 0.0;
+
+  for (const DepthFrame& frame : frames_) {
+    const DepthImageF32 depth_m = ToMetres(frame.depth, frame.depth_scale);
+    for (const KernelSpec& kernel : Kernels(frame.depth_scale)) {
+      Record record;
+      record.kernel = kernel.name;
+      record.impl = spec.impl;
+      record.device = context->device_name();
+      record.threads = threads;
+      record.width = frame.depth.width;
+      record.height = frame.depth.height;
+      record.warmup = kWarmupCalls;
+      record.bandwidth_limit_gb_per_s = limit;
+      NormalMap last;
+      size_t checksum = 0;
+      try {
+        for (int i = 0; i < kWarmupCalls + options_.runs; ++i) {
+          const auto start = std::chrono::steady_clock::now();
+          if (kernel.is_pyramid) {
+            const std::vector<DepthImageF32> levels =
+                BuildDepthPyramid(*context, depth_m, kernel.pyramid_options);
+            checksum += levels.size();
+          } else {
+            last = ComputeNormals(*context, frame.depth, frame.intrinsics, kernel.normal_options);
+            checksum += last.valid.size();
+          }
+          const auto stop = std::chrono::steady_clock::now();
+          const double device_ms = context->last_device_time_ms();
+          if (i < kWarmupCalls) continue;
+          record.wall_ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
+          if (device_ms >= 0) record.device_ms.push_back(device_ms);
+        }
+      } catch (const std::exception& e) {
+        Skip(spec.impl + " " + kernel.name + Format(" %dx%d", record.width, record.height),
+             e.what());
+        continue;
+      }
+      if (checksum == 0) record.note = "empty output";
+      if (kernel.is_pyramid) {
+        record.bytes_moved =
+            PyramidBytes(record.width, record.height, kernel.pyramid_options.levels);
+        record.bytes_formula = "4 B/px float depth in + 4 B/px written for each of the levels";
+        record.settings = {{"levels", kernel.pyramid_options.levels},
+                           {"max_depth_jump_ratio", kernel.pyramid_options.max_depth_jump_ratio},
+                           {"input", "DepthImageF32 (converted outside timing)"}};
+      } else {
+        record.bytes_moved = NormalBytes(record.width, record.height);
+        record.bytes_formula = "35 B/px = 2 depth in + 16 point + 16 normal + 1 valid out";
+        record.settings = NormalSettings(kernel.normal_options);
+        size_t valid = 0;
+        for (uint8_t v : last.valid) valid += v == 1;
+        record.settings["valid_normals"] = valid;
+        if (frame.depth.width == 640 && frame.depth.height == 480) {
+          vga_ours_[spec.impl + "/" + kernel.name] = std::move(last);
+        }
+      }
+      if (record.device_ms.size() != record.wall_ms.size() && is_vulkan) {
+        record.note = "device timestamps missing for some runs";
+        record.device_ms.clear();
+      }
+      records_.push_back(std::move(record));
+    }
+  }
+}
+
+void Bench::MeasurePeers() {
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+  if (!options_.peers) {
+    Skip("peers", "--no-peers");
+    return;
+  }
+  std::printf("\n== Peers (PCL IntegralImageNormalEstimation: setMaxDepthChangeFactor(%.2f), "
+              "setNormalSmoothingSize(%.1f); Open3D EstimateNormals KNN %d, %d runs)\n",
+              kPclMaxDepthChangeFactor, kPclNormalSmoothingSize, kOpen3dKnn,
+              options_.open3d_runs);
+  for (const DepthFrame& frame : frames_) {
+    PeerFrame peer_frame;
+    peer_frame.width = frame.depth.width;
+    peer_frame.height = frame.depth.height;
+    peer_frame.depth = frame.depth.data.data();
+    peer_frame.depth_scale = frame.depth_scale;
+    peer_frame.fx = frame.intrinsics.fx;
+    peer_frame.fy = frame.intrinsics.fy;
+    peer_frame.cx = frame.intrinsics.cx;
+    peer_frame.cy = frame.intrinsics.cy;
+
+    struct Job {
+      std::string impl;
+      std::string kernel;  // the vkslam kernel it is compared with
+    };
+    const std::vector<Job> jobs = {{"pcl-ii-avg3dgrad", "normals"},
+                                   {"pcl-ii-covariance", "normals"},
+                                   {"open3d-knn30", "normals"}};
+    for (const Job& job : jobs) {
+      PeerResult result;
+      try {
+        if (job.impl == "pcl-ii-avg3dgrad") {
+          result = RunPclIntegralImageNormals(peer_frame, PclMethod::kAverage3dGradient,
+                                              kPclMaxDepthChangeFactor, kPclNormalSmoothingSize,
+                                              kWarmupCalls, options_.runs);
+        } else if (job.impl == "pcl-ii-covariance") {
+          result = RunPclIntegralImageNormals(peer_frame, PclMethod::kCovarianceMatrix,
+                                              kPclMaxDepthChangeFactor, kPclNormalSmoothingSize,
+                                              kWarmupCalls, options_.runs);
+        } else {
+          result = RunOpen3dKnnNormals(peer_frame, kOpen3dKnn, 1, options_.open3d_runs);
+        }
+      } catch (const std::exception& e) {
+        Skip(job.impl + Format(" %dx%d", peer_frame.width, peer_frame.height), e.what());
+        continue;
+      }
+      Record record;
+      record.kernel = job.kernel;
+      record.impl = job.impl;
+      record.device = "cpu (" + cpu_model_ + ")";
+      record.threads = result.threads;
+      record.width = peer_frame.width;
+      record.height = peer_frame.height;
+      record.warmup = result.warmup;
+      record.wall_ms = result.wall_ms;
+      record.bytes_moved = result.bytes_moved;
+      record.bytes_formula = result.bytes_formula;
+      record.bandwidth_limit_gb_per_s = limits_.Limit(result.threads);
+      record.settings["version"] = result.version;
+      for (const auto& kv : result.settings) record.settings[kv.first] = kv.second;
+      record.settings["input_points"] = result.input_points;
+      record.settings["valid_normals"] = result.valid_normals;
+      record.settings["layout_ok"] = result.layout_ok;
+      record.settings["layout_check"] = result.layout_check;
+      if (job.impl == "open3d-knn30") {
+        record.note = Format("fewer runs (%d) because one call takes hundreds of ms",
+                             options_.open3d_runs);
+      }
+      if (!result.layout_ok) {
+        std::printf("WARNING %s %dx%d layout check failed: %s\n", job.impl.c_str(),
+                    peer_frame.width, peer_frame.height, result.layout_check.c_str());
+      }
+      records_.push_back(std::move(record));
+      if (peer_frame.width == 640 && peer_frame.height == 480) {
+        vga_peers_[job.impl] = std::move(result);
+      }
+    }
+    if (peer_frame.width == 640 && peer_frame.height == 480) {
+      // Accuracy-only: PCL covariance with a 5x5 rectangle, the same support as normals-pca5.
+      try {
+        vga_peers_["pcl-ii-covariance-s5"] = RunPclIntegralImageNormals(
+            peer_frame, PclMethod::kCovarianceMatrix, kPclMaxDepthChangeFactor, 5.0f, 0, 1);
+      } catch (const std::exception& e) {
+        Skip("pcl-ii-covariance-s5 (accuracy only)", e.what());
+      }
+    }
+  }
+#else
+  Skip("peers", "built with VKSLAM_BENCH_PEERS=OFF");
+#endif
+}
+
+void Bench::ReportRatios() {
+  struct Pair {
+    std::string ours_kernel;
+    std::string peer_impl;
+  };
+  const std::vector<Pair> pairs = {{"normals-cross", "pcl-ii-avg3dgrad"},
+                                   {"normals-pca5", "pcl-ii-covariance"},
+                                   {"normals-pca5", "open3d-knn30"}};
+  const std::vector<std::string> ours_impls = {"vkslam-cpu", "vkslam-cpu-1t", "vkslam-vulkan"};
+  bool header = false;
+  for (const DepthFrame& frame : frames_) {
+    const int width = frame.depth.width;
+    for (const Pair& pair : pairs) {
+      const Record* peer = Find("normals", pair.peer_impl, width);
+      if (peer == nullptr) continue;
+      for (const std::string& impl : ours_impls) {
+        const Record* ours = Find(pair.ours_kernel, impl, width);
+        if (ours == nullptr) continue;
+        if (!header) {
+          std::printf("\n== Ratios from this run: ours median / peer median (< 1: vkslam "
+                      "faster)\n");
+          std::printf("%-9s %-28s %-24s %10s %10s %8s\n", "size", "ours (threads)",
+                      "peer (threads)", "ours_ms", "peer_ms", "ratio");
+          header = true;
+        }
+        const double ours_ms = Summarize(ours->wall_ms).median;
+        const double peer_ms = Summarize(peer->wall_ms).median;
+        const std::string ours_label =
+            Format("%s %s (%d)", impl.c_str(), pair.ours_kernel.c_str(), ours->threads);
+        const std::string peer_label = Format("%s (%d)", pair.peer_impl.c_str(), peer->threads);
+        std::printf("%-9s %-28s %-24s %10.3f %10.3f %8.3f\n",
+                    Format("%dx%d", width, frame.depth.height).c_str(), ours_label.c_str(),
+                    peer_label.c_str(), ours_ms, peer_ms, ours_ms / peer_ms);
+        ratios_.push_back({{"width", width},
+                           {"height", frame.depth.height},
+                           {"ours_impl", impl},
+                           {"ours_kernel", pair.ours_kernel},
+                           {"ours_threads", ours->threads},
+                           {"ours_median_ms", ours_ms},
+                           {"peer_impl", pair.peer_impl},
+                           {"peer_threads", peer->threads},
+                           {"peer_median_ms", peer_ms},
+                           {"ratio_ours_over_peer", ours_ms / peer_ms}});
+      }
+    }
+  }
+}
+
+void Bench::ReportAccuracy() {
+  bool header = false;
+  auto print = [&](const std::string& ours, const std::string& other, const AngleStats& s,
+                   const std::string& note) {
+    if (!header) {
+      std::printf("\n== Accuracy at 640x480: angle between normals, degrees, sign-insensitive, "
+                  "on pixels both call valid\n");
+      std::printf("%-24s %-28s %8s %8s %8s %8s %8s %8s\n", "ours", "vs", "ours_ok", "other_ok",
+                  "both", "median", "p90", "max");
+      header = true;
+    }
+    std::printf("%-24s %-28s %8d %8d %8d %8.3f %8.3f %8.3f  %s\n", ours.c_str(), other.c_str(),
+                s.ours_valid, s.peer_valid, s.both_valid, s.median_deg, s.p90_deg, s.max_deg,
+                note.c_str());
+    accuracy_.push_back({{"width", 640},
+                         {"height", 480},
+                         {"ours", ours},
+                         {"other", other},
+                         {"ours_valid", s.ours_valid},
+                         {"other_valid", s.peer_valid},
+                         {"both_valid", s.both_valid},
+                         {"median_deg", s.median_deg},
+                         {"p90_deg", s.p90_deg},
+                         {"max_deg", s.max_deg},
+                         {"note", note}});
+  };
+
+  // Backend parity on real data (a sanity check beside the timings; the tests own parity).
+  for (const std::string kernel : {"normals-cross", "normals-pca5"}) {
+    auto cpu = vga_ours_.find("vkslam-cpu/" + kernel);
+    auto vk = vga_ours_.find("vkslam-vulkan/" + kernel);
+    if (cpu == vga_ours_.end() || vk == vga_ours_.end()) continue;
+    int mask_mismatch = 0;
+    for (size_t i = 0; i < cpu->second.valid.size(); ++i) {
+      mask_mismatch += cpu->second.valid[i] != vk->second.valid[i];
+    }
+    print("vkslam-cpu " + kernel, "vkslam-vulkan " + kernel, CompareToPeer(cpu->second,
+          ToXyz(vk->second)),
+          Format("backend parity; valid-mask mismatches: %d (header tolerance %.3g deg)",
+                 mask_mismatch, kNormalParityMaxAngleRad * 180.0 / M_PI));
+  }
+
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+  struct Pair {
+    std::string ours;
+    std::string peer;
+    std::string note;
+  };
+  const std::vector<Pair> pairs = {
+      {"normals-cross", "pcl-ii-avg3dgrad", "PCL smoothing 10: averages gradients over ~10x10"},
+      {"normals-pca5", "pcl-ii-covariance", "PCL smoothing 10: rectangle up to 10x10 vs our 5x5"},
+      {"normals-pca5", "pcl-ii-covariance-s5", "PCL smoothing 5: same 5x5 support (untimed)"},
+      {"normals-pca5", "open3d-knn30", "Open3D 30 nearest neighbours, unorganized"},
+  };
+  for (const Pair& pair : pairs) {
+    auto ours = vga_ours_.find("vkslam-cpu/" + pair.ours);
+    auto peer = vga_peers_.find(pair.peer);
+    if (ours == vga_ours_.end() || peer == vga_peers_.end()) continue;
+    std::string note = pair.note;
+    if (!peer->second.layout_ok) note += "; LAYOUT CHECK FAILED: " + peer->second.layout_check;
+    print("vkslam-cpu " + pair.ours, pair.peer, CompareToPeer(ours->second,
+          peer->second.normals_xyz), note);
+  }
+  for (const auto& kv : vga_peers_) {
+    if (kv.first.rfind("pcl-", 0) == 0) {
+      std::printf("layout %s: %s -> %s\n", kv.first.c_str(), kv.second.layout_check.c_str(),
+                  kv.second.layout_ok ? "organized, index v*w+u" : "MISMATCH");
+    }
+  }
+#endif
+}
+
+void Bench::WriteJson() const {
+  if (options_.json_path.empty()) return;
+  json out = meta_;
+  json records = json::array();
+  for (const Record& r : records_) records.push_back(r.ToJson());
+  if (!engine_.empty()) records.push_back(engine_);
+  out["records"] = records;
+  out["ratios"] = ratios_;
+  out["accuracy"] = accuracy_;
+  out["skipped"] = skipped_;
+  std::ofstream file(options_.json_path);
+  file << out.dump(2) << "\n";
+  if (!file) throw std::runtime_error("cannot write JSON to '" + options_.json_path + "'");
+  std::printf("\nwrote %s\n", options_.json_path.c_str());
+}
+
+int Bench::Run() {
+  // The bench picks backends itself; the library's environment override would mislabel rows.
+  if (std::getenv("VKSLAM_BACKEND") != nullptr) {
+    std::printf("note: ignoring VKSLAM_BACKEND=%s (use --backends)\n", std::getenv("VKSLAM_BACKEND"));
+    unsetenv("VKSLAM_BACKEND");
+  }
+  PrintHeader();
+  LoadFrames();
+
+  {
+    ContextOptions probe_options;
+    probe_options.quiet = true;
+    probe_options.cpu_threads = options_.cpu_threads;
+    Context probe(Backend::kCpu, probe_options);
+    default_threads_ = probe.cpu_threads();
+  }
+  meta_["vkslam_cpu_threads"] = default_threads_;
+  MeasureMachineLimits();
+  MeasureEngine();
+
+  std::printf("\n== Kernels (%d warm-up calls, then %d timed calls each, wall = full call)\n",
+              kWarmupCalls, options_.runs);
+  std::vector<ImplSpec> impls;
+  if (options_.run_cpu) {
+    impls.push_back({"vkslam-cpu", Backend::kCpu, options_.cpu_threads});
+    impls.push_back({"vkslam-cpu-1t", Backend::kCpu, 1});
+  }
+  if (options_.run_vulkan) impls.push_back({"vkslam-vulkan", Backend::kVulkan, 0});
+  for (const ImplSpec& spec : impls) MeasureKernels(spec);
+
+  MeasurePeers();
+
+  std::printf("\n== Results (times in ms; GB/s = bytes_moved / median; %%BW = GB/s / bandwidth "
+              "limit for the thread count)\n");
+  // Group the table by size, then kernel, keeping the run order of implementations.
+  std::vector<Record> table = records_;
+  auto rank = [](const Record& r) {
+    static const std::vector<std::string> order = {"memcpy",       "triad",        "normals-cross",
+                                                   "normals-pca3", "normals-pca5", "normals-pca7",
+                                                   "pyramid-3l",   "normals"};
+    const auto it = std::find(order.begin(), order.end(), r.kernel);
+    return std::make_pair(r.impl == "machine" ? -1 : r.width * 100000 + r.height,
+                          static_cast<int>(it - order.begin()));
+  };
+  std::stable_sort(table.begin(), table.end(),
+                   [&](const Record& a, const Record& b) { return rank(a) < rank(b); });
+  PrintTable(table);
+  ReportRatios();
+  ReportAccuracy();
+  WriteJson();
+  return 0;
+}
+
+}  // namespace
+}  // namespace bench
+}  // namespace vkslam
+
+int main(int argc, char** argv) {
+  try {
+    const vkslam::bench::Options options = vkslam::bench::ParseArgs(argc, argv);
+    vkslam::bench::Bench bench(options);
+    return bench.Run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vkslam-bench: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,27 @@
+// Memory-bandwidth ceilings of the machine, measured in the same process as the kernels.
+//
+// Both use three (memcpy: two) arrays of `array_bytes` each, first touched by the same OpenMP
+// threads (static schedule) that later stream them, so pages sit where the threads run.
+// Bytes are counted the STREAM way: what the loop reads plus what it writes, with no extra
+// charge for the write-allocate read of the destination.
+//   memcpy: each of `threads` threads memcpy()s its contiguous 1/threads share of b into a;
+//           bytes = 2 * array_bytes.
+//   triad:  a[i] = b[i] + s * c[i] over doubles, `#pragma omp parallel for`;
+//           bytes = 3 * array_bytes.
+// One untimed pass precedes the `runs` timed passes.
+#pragma once
+
+#include <cstddef>
+
+#include "bench_common.h"
+
+namespace vkslam {
+namespace bench {
+
+constexpr size_t kBandwidthArrayBytes = size_t(64) << 20;  // 64 MiB per array
+
+Record MeasureMemcpyBandwidth(int threads, int runs, size_t array_bytes = kBandwidthArrayBytes);
+Record MeasureTriadBandwidth(int threads, int runs, size_t array_bytes = kBandwidthArrayBytes);
+
+}  // namespace bench
+}  // namespace vkslam

@@ -1,0 +1,103 @@
+// vkslam::Context — owns the compute backend every kernel call runs on.
+//
+// Backend::kVulkan runs kernels as compute shaders on a Vulkan 1.1+ device (discrete GPU,
+// integrated GPU, or a CPU implementation such as Mesa's lavapipe). Backend::kCpu runs the
+// OpenMP twin of every shader; it gives the same answers within the tolerances each kernel
+// header states. Backend::kAuto prefers a real GPU, then a CPU Vulkan device, then the CPU
+// backend, and logs once (to stderr, unless ContextOptions::quiet) which it took and why.
+//
+// The environment variable VKSLAM_BACKEND=cpu|vulkan|auto overrides Backend::kAuto (the
+// default), so users and CI can steer any program that leaves the choice to vkslam; an explicit
+// kCpu or kVulkan request is honoured as asked. Asking for kVulkan when no device is usable throws Error (kDevice) whose
+// message says why: no loader library, no ICD / physical device, no compute queue, too old.
+//
+// A Context is not thread-safe: use one per thread. It is movable, not copyable.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace vkslam {
+
+enum class Backend { kCpu, kVulkan, kAuto };
+
+const char* BackendName(Backend backend);
+// Parses "cpu", "vulkan" or "auto" (case-insensitive); throws Error (kInvalidArgument) otherwise.
+Backend ParseBackend(const std::string& text);
+// The backend VKSLAM_BACKEND asks for, kAuto when unset; *origin (optional) is set to
+// "VKSLAM_BACKEND" when it is set. Throws like ParseBackend on a bad value.
+Backend BackendFromEnvironment(std::string* origin = nullptr);
+
+struct ContextOptions {
+  // Enable VK_LAYER_KHRONOS_validation and count every message it emits (see
+  // Context::validation_messages()). Also switched on by VKSLAM_VALIDATION=1. Throws if the
+  // layer is not installed (Debian: vulkan-validationlayers).
+  bool enable_validation = false;
+  // Index into ListVulkanDevices() to force a device; -1 picks by type (discrete > integrated >
+  // virtual > CPU). Also set by VKSLAM_DEVICE=<index>.
+  int device_index = -1;
+  // Do not print the one-line backend choice to stderr.
+  bool quiet = false;
+  // OpenMP threads for the CPU backend; 0 keeps the OpenMP default.
+  int cpu_threads = 0;
+};
+
+// One Vulkan physical device as seen by the loader.
+struct DeviceInfo {
+  int index = 0;
+  std::string name;
+  std::string type;  // "discrete", "integrated", "virtual", "cpu", "other"
+  std::string api_version;
+  std::string driver;
+  bool has_compute_queue = false;
+  bool usable = false;          // Vulkan >= 1.1 and a compute queue
+  std::string unusable_reason;  // empty when usable
+  uint32_t subgroup_size = 0;
+  uint64_t max_storage_buffer_range = 0;
+};
+
+// Lists the Vulkan devices; empty (with *why set) when no loader or no device exists.
+std::vector<DeviceInfo> ListVulkanDevices(std::string* why = nullptr);
+
+namespace engine {
+class VulkanDevice;  // internal: only engine/ and kernels/ see its definition
+}
+
+class Context {
+ public:
+  explicit Context(Backend requested = Backend::kAuto, const ContextOptions& options = {});
+  ~Context();
+  Context(Context&&) noexcept;
+  Context& operator=(Context&&) noexcept;
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  // The backend actually in use: kCpu or kVulkan, never kAuto.
+  Backend backend() const { return backend_; }
+  // "cpu (OpenMP, N threads)" or the Vulkan device name.
+  const std::string& device_name() const { return device_name_; }
+  // Why this backend was chosen (the line kAuto logs).
+  const std::string& selection_reason() const { return selection_reason_; }
+  int cpu_threads() const { return cpu_threads_; }
+
+  // Device time in milliseconds of the last submit, from Vulkan timestamp queries; negative on
+  // the CPU backend or where the device has no timestamps.
+  double last_device_time_ms() const;
+
+  // Messages the validation layer emitted since the context was created (enable_validation).
+  std::vector<std::string> validation_messages() const;
+
+  // Internal: the Vulkan device, or nullptr on the CPU backend.
+  engine::VulkanDevice* vulkan() const { return vulkan_.get(); }
+
+ private:
+  Backend backend_ = Backend::kCpu;
+  std::string device_name_;
+  std::string selection_reason_;
+  int cpu_threads_ = 1;
+  std::unique_ptr<engine::VulkanDevice> vulkan_;
+};
+
+}  // namespace vkslam

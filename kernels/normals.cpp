@@ -1,0 +1,131 @@
+// Validates ComputeNormals' inputs once and dispatches to the chosen backend.
+#include <cmath>
+#include <sstream>
+
+#include "vkslam/engine/error.h"
+#include "vkslam/kernels/normals.h"
+#include "vkslam/kernels/normals_backends.h"
+
+namespace vkslam {
+namespace {
+
+[[noreturn]] void Invalid(const std::string& message) {
+  throw Error(Error::Category::kInvalidArgument, message);
+}
+
+template <typename T>
+void CheckImage(const Image<T>& depth, const char* what) {
+  if (depth.width <= 0 || depth.height <= 0) {
+    Invalid(std::string(what) + " is empty (" + std::to_string(depth.width) + "x" +
+            std::to_string(depth.height) + ")");
+  }
+  if (depth.data.size() != size_t(depth.width) * size_t(depth.height)) {
+    Invalid(std::string(what) + " has " + std::to_string(depth.data.size()) +
+            " pixels but width x height = " + std::to_string(depth.width) + "x" +
+            std::to_string(depth.height));
+  }
+}
+
+void CheckFloatDepth(const DepthImageF32& depth, NonFiniteDepth non_finite) {
+  for (size_t i = 0; i < depth.data.size(); ++i) {
+    const float z = depth.data[i];
+    const bool finite = std::isfinite(z);
+    if ((finite && z < 0.f) || (!finite && non_finite == NonFiniteDepth::kError)) {
+      std::ostringstream s;
+      s << "depth at pixel (u=" << i % size_t(depth.width) << ", v=" << i / size_t(depth.width)
+        << ") is " << z << (finite ? ": negative depth" : ": not finite (non_finite_depth = kError)");
+      Invalid(s.str());
+    }
+  }
+}
+
+void CheckOptions(const NormalOptions& o) {
+  std::ostringstream s;
+  if (o.method == NormalMethod::kCovariance) {
+    if (o.window != 3 && o.window != 5 && o.window != 7) {
+      s << "NormalOptions::window = " << o.window << " must be 3, 5 or 7";
+    } else if (o.min_neighbours != 0 &&
+               (o.min_neighbours <= o.window || o.min_neighbours > o.window * o.window)) {
+      s << "NormalOptions::min_neighbours = " << o.min_neighbours << " must be in ["
+        << o.window + 1 << ", " << o.window * o.window << "] for a " << o.window << "x"
+        << o.window << " window (or 0 for the default)";
+    }
+  }
+  if (!(std::isfinite(o.max_depth_jump_ratio) && o.max_depth_jump_ratio > 0.f)) {
+    s << "NormalOptions::max_depth_jump_ratio = " << o.max_depth_jump_ratio
+      << " must be finite and > 0";
+  } else if (!(std::isfinite(o.depth_scale) && o.depth_scale > 0.f)) {
+    s << "NormalOptions::depth_scale = " << o.depth_scale << " must be finite and > 0";
+  } else if (!(o.min_depth_m >= 0.f && o.min_depth_m < o.max_depth_m &&
+               std::isfinite(o.max_depth_m))) {
+    s << "NormalOptions depth range [" << o.min_depth_m << ", " << o.max_depth_m
+      << "] must satisfy 0 <= min_depth_m < max_depth_m < inf";
+  }
+  if (!s.str().empty()) Invalid(s.str());
+}
+
+void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
+         const NormalOptions& o, NormalMap* out) {
+  if (out == nullptr) Invalid("ComputeNormals: output NormalMap pointer is null");
+  k.Validate();
+  CheckOptions(o);
+  shader::DepthConvertPush convert{};
+  convert.size = shader::ivec2(raw.width, raw.height);
+  convert.depth_range = shader::vec2(o.min_depth_m, o.max_depth_m);
+  convert.inv_depth_scale = 1.0f / o.depth_scale;
+  convert.input_is_float = raw.is_float ? 1 : 0;
+  shader::NormalsPush push{};
+  push.intrinsics = shader::vec4(k.fx, k.fy, k.cx, k.cy);
+  push.inv_focal_range = shader::vec4(1.0f / k.fx, 1.0f / k.fy, o.min_depth_m, o.max_depth_m);
+  const int radius = o.window / 2;
+  const int min_neighbours =
+      o.min_neighbours != 0 ? o.min_neighbours : (o.window * o.window + 1) / 2;
+  push.size_window = shader::ivec4(raw.width, raw.height, radius, min_neighbours);
+  push.jump = shader::vec4(o.max_depth_jump_ratio, 0.f, 0.f, 0.f);
+
+  const size_t n = size_t(raw.width) * size_t(raw.height);
+  out->width = raw.width;
+  out->height = raw.height;
+  out->points.resize(n);
+  out->normals.resize(n);
+  out->valid.resize(n);
+  if (context.backend() == Backend::kVulkan) {
+    ComputeNormalsVulkan(*context.vulkan(), raw, convert, push, o.method, out);
+  } else {
+    ComputeNormalsCpu(raw, convert, push, o.method, context.cpu_threads(), out);
+  }
+}
+
+}  // namespace
+
+void ComputeNormals(Context& context, const DepthImageU16& depth,
+                    const PinholeIntrinsics& intrinsics, const NormalOptions& options,
+                    NormalMap* out) {
+  CheckImage(depth, "depth image");
+  Run(context, {depth.data.data(), false, depth.width, depth.height}, intrinsics, options, out);
+}
+
+void ComputeNormals(Context& context, const DepthImageF32& depth_m,
+                    const PinholeIntrinsics& intrinsics, const NormalOptions& options,
+                    NormalMap* out) {
+  CheckImage(depth_m, "depth image (metres)");
+  CheckFloatDepth(depth_m, options.non_finite_depth);
+  Run(context, {depth_m.data.data(), true, depth_m.width, depth_m.height}, intrinsics, options,
+      out);
+}
+
+NormalMap ComputeNormals(Context& context, const DepthImageU16& depth,
+                         const PinholeIntrinsics& intrinsics, const NormalOptions& options) {
+  NormalMap out;
+  ComputeNormals(context, depth, intrinsics, options, &out);
+  return out;
+}
+
+NormalMap ComputeNormals(Context& context, const DepthImageF32& depth_m,
+                         const PinholeIntrinsics& intrinsics, const NormalOptions& options) {
+  NormalMap out;
+  ComputeNormals(context, depth_m, intrinsics, options, &out);
+  return out;
+}
+
+}  // namespace vkslam

@@ -1,0 +1,42 @@
+// Internal: the two implementations behind ComputeNormals, called by kernels/normals.cpp after
+// it validated the inputs. Both fill a NormalMap already sized to width x height.
+#pragma once
+
+#include <cstddef>
+
+#include "vkslam/engine/vulkan_device.h"
+#include "vkslam/kernels/normals.h"
+#include "vkslam/shaders/common/glsl_cpp.h"
+
+namespace vkslam {
+namespace shader {
+#include "vkslam/shaders/common/depth_layout.h"
+#include "vkslam/shaders/common/normals_layout.h"
+}  // namespace shader
+
+// The caller's depth, not yet converted: uint16 sensor units or float metres.
+struct RawDepth {
+  const void* data = nullptr;
+  bool is_float = false;
+  int width = 0;
+  int height = 0;
+};
+
+void ComputeNormalsCpu(const RawDepth& depth, const shader::DepthConvertPush& convert,
+                       const shader::NormalsPush& push, NormalMethod method, int threads,
+                       NormalMap* out);
+void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
+                          const shader::DepthConvertPush& convert,
+                          const shader::NormalsPush& push, NormalMethod method, NormalMap* out);
+
+}  // namespace vkslam
+
+namespace vkslam::shader {
+// The C++ view of the push constants must match the std430 layout the shaders see.
+static_assert(sizeof(NormalsPush) == 64 && offsetof(NormalsPush, size_window) == 32 &&
+              offsetof(NormalsPush, jump) == 48);
+static_assert(sizeof(DepthConvertPush) == 32 && offsetof(DepthConvertPush, depth_range) == 8 &&
+              offsetof(DepthConvertPush, inv_depth_scale) == 16);
+static_assert(sizeof(DownsamplePush) == 32 && offsetof(DownsamplePush, out_size) == 8 &&
+              offsetof(DownsamplePush, max_depth_jump_ratio) == 16);
+}  // namespace vkslam::shader

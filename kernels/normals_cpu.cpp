@@ -1,0 +1,153 @@
+// CPU twin of normals_cross.comp / normals_covariance.comp: the same per-pixel functions from
+// shaders/common/normals.glsl, looped over rows with OpenMP. Each thread owns a band of rows and
+// keeps the 2 r + 1 sanitized depth rows its window needs in a small ring (padded by r zeros on
+// both sides, so the inner loop has no bounds tests and vectorizes).
+#include <omp.h>
+
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include "vkslam/kernels/normals_backends.h"
+
+namespace vkslam {
+namespace shader {
+namespace {  // each twin gets its own copy, as each shader does
+#include "vkslam/shaders/common/normals.glsl"
+}  // namespace
+}  // namespace shader
+namespace {
+
+using shader::NormalResult;
+using shader::NormalsPush;
+using shader::vec2;
+using shader::vec3;
+
+inline uint32_t RawWord(const uint16_t* d, size_t i) { return d[i]; }
+inline uint32_t RawWord(const float* d, size_t i) {
+  uint32_t bits;
+  std::memcpy(&bits, d + i, sizeof(bits));
+  return bits;
+}
+
+// Sanitized depth rows v - r .. v + r of one thread's band, each padded by r zeros.
+template <typename T>
+class DepthRowRing {
+ public:
+  DepthRowRing(const T* raw, const shader::DepthConvertPush& convert, int radius)
+      : raw_(raw), convert_(convert), radius_(radius), stride_(convert.size.x + 2 * radius),
+        slots_(2 * radius + 1), storage_(size_t(stride_) * (slots_ + 1), 0.0f),
+        loaded_(slots_, -1) {}
+
+  // Pointer to column 0 of row v (columns -r .. w - 1 + r are readable); a zero row outside.
+  const float* Row(int v) {
+    if (v < 0 || v >= convert_.size.y) return storage_.data() + size_t(stride_) * slots_ + radius_;
+    const int slot = v % slots_;
+    float* row = storage_.data() + size_t(stride_) * slot + radius_;
+    if (loaded_[slot] != v) {
+      const size_t base = size_t(v) * size_t(convert_.size.x);
+      for (int u = 0; u < convert_.size.x; ++u) {
+        row[u] = shader::SanitizedDepth(RawWord(raw_, base + u), convert_.input_is_float,
+                                        convert_.inv_depth_scale, convert_.depth_range);
+      }
+      loaded_[slot] = v;
+    }
+    return row;
+  }
+
+ private:
+  const T* raw_;
+  shader::DepthConvertPush convert_;
+  int radius_, stride_, slots_;
+  std::vector<float> storage_;  // slots_ rows + one zero row
+  std::vector<int> loaded_;
+};
+
+inline void Store(const NormalResult& r, size_t i, float* points, float* normals, uint8_t* valid) {
+  points[4 * i + 0] = r.point.x;
+  points[4 * i + 1] = r.point.y;
+  points[4 * i + 2] = r.point.z;
+  points[4 * i + 3] = r.point.w;
+  normals[4 * i + 0] = r.normal.x;
+  normals[4 * i + 1] = r.normal.y;
+  normals[4 * i + 2] = r.normal.z;
+  normals[4 * i + 3] = r.normal.w;
+  // A valid normal is a unit vector, an invalid one is exactly 0: the mask is exact.
+  valid[i] = (r.normal.x != 0.0f) | (r.normal.y != 0.0f) | (r.normal.z != 0.0f);
+}
+
+template <NormalMethod kMethod, int kRadius, typename T>
+void NormalsBand(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
+                 int v_begin, int v_end, float* points, float* normals, uint8_t* valid) {
+  const int w = p.size_window.x;
+  DepthRowRing<T> ring(raw, convert, kRadius);
+  for (int v = v_begin; v < v_end; ++v) {
+    const float* rows[2 * kRadius + 1];
+    for (int dv = -kRadius; dv <= kRadius; ++dv) rows[dv + kRadius] = ring.Row(v + dv);
+    const size_t base = size_t(v) * size_t(w);
+    for (int u = 0; u < w; ++u) {
+      NormalResult r;
+      if constexpr (kMethod == NormalMethod::kCrossProduct) {
+        const float* mid = rows[1];
+        r = shader::CrossProductNormal(vec2(float(u), float(v)), mid[u], mid[u - 1], mid[u + 1],
+                                       rows[0][u], rows[2][u], p);
+      } else {
+        const float zc = rows[kRadius][u];
+        const vec3 centre = shader::Unproject(vec2(float(u), float(v)), zc, p.intrinsics,
+                                              vec2(p.inv_focal_range.x, p.inv_focal_range.y));
+        shader::WindowMoments m = shader::EmptyMoments();
+        for (int dv = -kRadius; dv <= kRadius; ++dv) {
+          for (int du = -kRadius; du <= kRadius; ++du) {
+            m = shader::AddWindowPixel(m, centre, zc, vec2(float(u + du), float(v + dv)),
+                                       rows[dv + kRadius][u + du], p);
+          }
+        }
+        r = shader::CovarianceNormal(m, centre, zc, p);
+      }
+      Store(r, base + u, points, normals, valid);
+    }
+  }
+}
+
+template <NormalMethod kMethod, int kRadius, typename T>
+void RunBands(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
+              int threads, NormalMap* out) {
+  const int h = p.size_window.y;
+  float* points = out->points.data()->data();
+  float* normals = out->normals.data()->data();
+  uint8_t* valid = out->valid.data();
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), n = omp_get_num_threads();
+    const int v_begin = int(int64_t(h) * t / n), v_end = int(int64_t(h) * (t + 1) / n);
+    NormalsBand<kMethod, kRadius>(raw, convert, p, v_begin, v_end, points, normals, valid);
+  }
+}
+
+template <typename T>
+void Dispatch(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
+              NormalMethod method, int threads, NormalMap* out) {
+  if (method == NormalMethod::kCrossProduct) {
+    RunBands<NormalMethod::kCrossProduct, 1>(raw, convert, p, threads, out);
+    return;
+  }
+  switch (p.size_window.z) {
+    case 1: RunBands<NormalMethod::kCovariance, 1>(raw, convert, p, threads, out); break;
+    case 2: RunBands<NormalMethod::kCovariance, 2>(raw, convert, p, threads, out); break;
+    default: RunBands<NormalMethod::kCovariance, 3>(raw, convert, p, threads, out); break;
+  }
+}
+
+}  // namespace
+
+void ComputeNormalsCpu(const RawDepth& depth, const shader::DepthConvertPush& convert,
+                       const shader::NormalsPush& push, NormalMethod method, int threads,
+                       NormalMap* out) {
+  if (depth.is_float) {
+    Dispatch(static_cast<const float*>(depth.data), convert, push, method, threads, out);
+  } else {
+    Dispatch(static_cast<const uint16_t*>(depth.data), convert, push, method, threads, out);
+  }
+}
+
+}  // namespace vkslam

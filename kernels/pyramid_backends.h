@@ -1,0 +1,19 @@
+// Internal: the two implementations behind BuildDepthPyramid (inputs already validated).
+#pragma once
+
+#include <vector>
+
+#include "vkslam/engine/vulkan_device.h"
+#include "vkslam/kernels/pyramid.h"
+
+namespace vkslam {
+
+// Size of level l + 1 from level l: ceil(w / 2) x ceil(h / 2).
+inline int CoarserSize(int size) { return (size + 1) / 2; }
+
+void BuildDepthPyramidCpu(const DepthImageF32& depth_m, const PyramidOptions& options,
+                          int threads, std::vector<DepthImageF32>* levels);
+void BuildDepthPyramidVulkan(engine::VulkanDevice& device, const DepthImageF32& depth_m,
+                             const PyramidOptions& options, std::vector<DepthImageF32>* levels);
+
+}  // namespace vkslam

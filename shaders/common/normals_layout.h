@@ -1,0 +1,13 @@
+// Push-constant layout of normals_cross.comp and normals_covariance.comp, shared by GLSL and
+// C++ (std430: vec4 members first, each at a 16-byte offset).
+#ifndef VKSLAM_NORMALS_LAYOUT_H
+#define VKSLAM_NORMALS_LAYOUT_H
+
+struct NormalsPush {
+  vec4 intrinsics;       // fx, fy, cx, cy (pixels)
+  vec4 inv_focal_range;  // 1 / fx, 1 / fy, min depth m, max depth m
+  ivec4 size_window;     // width, height, window radius r (k = 2 r + 1), min_neighbours
+  vec4 jump;             // max_depth_jump_ratio, unused x3
+};
+
+#endif

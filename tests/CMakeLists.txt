@@ -1,0 +1,33 @@
+vkslam_require(GTest libgtest-dev)
+include(GoogleTest)
+
+add_executable(vkslam_tests
+  test_support.cpp
+  engine_test.cpp
+  normals_test.cpp
+  pyramid_test.cpp)
+target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers GTest::gmock GTest::gtest_main)
+target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+gtest_discover_tests(vkslam_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# Every embedded shader passes spirv-val.
+find_program(SPIRV_VAL spirv-val)
+if(NOT SPIRV_VAL)
+  message(FATAL_ERROR "vkslam tests need spirv-val: apt-get install spirv-tools")
+endif()
+foreach(spv ${VKSLAM_SHADER_SPV})
+  get_filename_component(name ${spv} NAME_WE)
+  add_test(NAME spirv_val.${name} COMMAND ${SPIRV_VAL} --target-env vulkan1.1 ${spv})
+endforeach()
+
+# Install the package into a scratch prefix, build tests/install_app against it with
+# find_package(vkslam), run it on a bundled frame.
+add_test(NAME install.find_package_app
+  COMMAND ${CMAKE_COMMAND}
+    -DBUILD_DIR=${CMAKE_BINARY_DIR}
+    -DAPP_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install_app
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_app_work
+    -DFRAME=${CMAKE_CURRENT_SOURCE_DIR}/data/tum_fr1_xyz/depth/1305031102.262886.png
+    -DCONFIG=$<CONFIG>
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/install_app/run.cmake)
+set_tests_properties(install.find_package_app PROPERTIES TIMEOUT 600)

@@ -1,0 +1,155 @@
+// Engine: backend choice, device listing, shader registry and reflection, command streams,
+// buffer limits, validation silence.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "test_support.h"
+#include "vkslam/engine/command_stream.h"
+#include "vkslam/engine/shader_registry.h"
+#include "vkslam/engine/spirv_reflect.h"
+
+namespace vkslam::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(BackendChoice, ParseAndNames) {
+  EXPECT_EQ(ParseBackend("CPU"), Backend::kCpu);
+  EXPECT_EQ(ParseBackend("vulkan"), Backend::kVulkan);
+  EXPECT_EQ(ParseBackend("auto"), Backend::kAuto);
+  EXPECT_THROW(ParseBackend("cuda"), Error);
+  EXPECT_STREQ(BackendName(Backend::kCpu), "cpu");
+}
+
+TEST(BackendChoice, CpuContextNeverTouchesVulkan) {
+  ContextOptions o;
+  o.quiet = true;
+  o.cpu_threads = 1;
+  Context c(Backend::kCpu, o);
+  EXPECT_EQ(c.backend(), Backend::kCpu);
+  EXPECT_EQ(c.cpu_threads(), 1);
+  EXPECT_EQ(c.vulkan(), nullptr);
+  EXPECT_LT(c.last_device_time_ms(), 0);
+  EXPECT_THROW(MeasureEmptyDispatchRoundTrip(c), Error);
+}
+
+TEST(BackendChoice, AutoFollowsTheEnvironment) {
+  ContextOptions o;
+  o.quiet = true;
+  const char* old = std::getenv("VKSLAM_BACKEND");
+  const std::string saved = old ? old : "";
+  setenv("VKSLAM_BACKEND", "cpu", 1);
+  Context c(Backend::kAuto, o);
+  EXPECT_EQ(c.backend(), Backend::kCpu);
+  EXPECT_THAT(c.selection_reason(), HasSubstr("VKSLAM_BACKEND"));
+  setenv("VKSLAM_BACKEND", "gpu-please", 1);
+  EXPECT_THROW(Context(Backend::kAuto, o), Error);
+  if (old) setenv("VKSLAM_BACKEND", saved.c_str(), 1); else unsetenv("VKSLAM_BACKEND");
+}
+
+TEST(BackendChoice, AutoPrefersAGpuThenTheCpuDevice) {
+  VKSLAM_SKIP_UNLESS(Backend::kVulkan);
+  const std::vector<DeviceInfo> devices = ListVulkanDevices();
+  ASSERT_FALSE(devices.empty());
+  ContextOptions o;
+  o.quiet = true;
+  Context c(Backend::kVulkan, o);
+  int best_rank = -1;
+  auto rank = [](const std::string& t) { return t == "discrete" ? 4 : t == "integrated" ? 3 : t == "virtual" ? 2 : t == "cpu" ? 1 : 0; };
+  for (const DeviceInfo& d : devices) if (d.usable) best_rank = std::max(best_rank, rank(d.type));
+  bool chosen_is_best = false;
+  for (const DeviceInfo& d : devices) chosen_is_best |= d.name == c.device_name() && rank(d.type) == best_rank;
+  EXPECT_TRUE(chosen_is_best) << c.selection_reason();
+  o.device_index = int(devices.size());
+  EXPECT_THROW(Context(Backend::kVulkan, o), Error);
+}
+
+TEST(ShaderRegistry, EveryShaderIsEmbeddedAndReflects) {
+  const std::vector<std::string> names = engine::ShaderNames();
+  for (const char* expected : {"empty", "depth_to_metres", "depth_downsample", "normals_cross", "normals_covariance"}) {
+    EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
+  }
+  const engine::EmbeddedShader& s = engine::FindShader("normals_cross");
+  const engine::ShaderInterface i = engine::ReflectShader(s.words, s.word_count);
+  EXPECT_EQ(i.storage_buffer_bindings, (std::vector<uint32_t>{0, 1, 2}));
+  EXPECT_EQ(i.push_constant_bytes, 64u);
+  EXPECT_THROW(engine::FindShader("no_such_shader"), Error);
+  const uint32_t garbage[6] = {1, 2, 3, 4, 5, 6};
+  EXPECT_THROW(engine::ReflectShader(garbage, 6), Error);
+}
+
+class EngineTest : public ParityTest {};  // needs Vulkan; checks validation on teardown
+
+TEST_F(EngineTest, KernelInterfaceMismatchFailsLoudly) {
+  engine::VulkanDevice& d = *gpu().vulkan();
+  try {
+    d.Kernel("normals_cross", 2, 64, d.ImageWorkgroup());
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("host declares 2 buffers and 64 push-constant bytes, SPIR-V has 3 buffers"));
+  }
+  EXPECT_THROW(d.Kernel("normals_cross", 3, 60, d.ImageWorkgroup()), Error);
+}
+
+TEST_F(EngineTest, OversizedBufferIsRefusedClearly) {
+  engine::VulkanDevice& d = *gpu().vulkan();
+  const uint64_t limit = d.limits().maxStorageBufferRange;
+  try {
+    engine::DeviceBuffer too_big(d, limit + 16, "test.huge");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), Error::Category::kUnsupported);
+    EXPECT_THAT(e.what(), HasSubstr("maxStorageBufferRange"));
+    EXPECT_THAT(e.what(), HasSubstr("test.huge"));
+  }
+  // Through the public API: a depth image whose vec4 outputs exceed the limit.
+  const int side = int(std::sqrt(double(limit) / 16)) + 64;
+  const DepthImageU16 huge(side, side, 0);
+  EXPECT_THROW(ComputeNormals(gpu(), huge, TumFreiburg1Intrinsics()), Error);
+}
+
+TEST_F(EngineTest, ManyDispatchesOneSubmitWithAutomaticBarriers) {
+  // A chain of pyramid levels depends on each previous dispatch: wrong barriers would show up
+  // as mismatches against the CPU (and as validation messages).
+  DepthImageF32 depth(256, 256, 0.f);
+  for (int v = 0; v < 256; ++v)
+    for (int u = 0; u < 256; ++u) depth.at(u, v) = 1.f + 0.001f * ((u * 7 + v * 13) % 97);
+  const auto a = BuildDepthPyramid(cpu(), depth, {9, 0.05f});
+  const auto b = BuildDepthPyramid(gpu(), depth, {9, 0.05f});
+  for (size_t l = 0; l < a.size(); ++l) {
+    for (size_t i = 0; i < a[l].data.size(); ++i) ASSERT_NEAR(a[l].data[i], b[l].data[i], 1e-6f) << l;
+  }
+  EXPECT_GE(gpu().last_device_time_ms(), 0.0);
+}
+
+TEST_F(EngineTest, EmptyDispatchRoundTrip) {
+  const RoundTripStats s = MeasureEmptyDispatchRoundTrip(gpu(), 20);
+  EXPECT_EQ(s.runs, 20);
+  EXPECT_GT(s.min_us, 0);
+  EXPECT_LE(s.min_us, s.median_us);
+  EXPECT_LE(s.median_us, s.max_us);
+}
+
+TEST_F(EngineTest, ValidationLayerIsActive) {
+  // The layer must be loaded for "no messages" to mean anything: misuse on purpose (a buffer
+  // with size 0 is invalid) on a separate context and expect it to be reported.
+  ContextOptions o;
+  o.quiet = true;
+  o.enable_validation = true;
+  Context c(Backend::kVulkan, o);
+  const engine::VulkanApi& vk = c.vulkan()->api();
+  VkBufferCreateInfo info{};
+  info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+  info.size = 0;
+  info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+  VkBuffer buffer = VK_NULL_HANDLE;
+  if (vk.vkCreateBuffer(c.vulkan()->device(), &info, nullptr, &buffer) == VK_SUCCESS && buffer) {
+    vk.vkDestroyBuffer(c.vulkan()->device(), buffer, nullptr);
+  }
+  EXPECT_FALSE(c.validation_messages().empty());
+}
+
+}  // namespace
+}  // namespace vkslam::testing

@@ -1,0 +1,76 @@
+// Shared test helpers: one context per backend per test binary (with Vulkan validation on),
+// backend parameterization, synthetic depth scenes and fixtures from tests/data.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <memory>
+#include <string>
+
+#include "vkslam/vkslam.h"
+
+namespace vkslam::testing {
+
+// The shared context for `backend` (kCpu or kVulkan). Vulkan contexts enable the validation
+// layer; ExpectNoValidationMessages() checks it stayed silent. Calls GTEST_SKIP-worthy
+// conditions through SkipReason().
+Context& SharedContext(Backend backend);
+
+// Non-empty when tests for `backend` cannot run here: no Vulkan device, or VKSLAM_BACKEND=cpu
+// (which stands for "this machine has no Vulkan" in tools/test.sh).
+std::string SkipReason(Backend backend);
+
+// Fails the current test when the validation layer logged anything since the last call.
+void ExpectNoValidationMessages();
+
+#define VKSLAM_SKIP_UNLESS(backend)                        \
+  do {                                                     \
+    const std::string reason = SkipReason(backend);        \
+    if (!reason.empty()) GTEST_SKIP() << reason;           \
+  } while (0)
+
+// Test fixture parameterized by backend; TearDown checks validation messages.
+class BackendTest : public ::testing::TestWithParam<Backend> {
+ protected:
+  void SetUp() override { VKSLAM_SKIP_UNLESS(GetParam()); }
+  void TearDown() override { ExpectNoValidationMessages(); }
+  Context& context() { return SharedContext(GetParam()); }
+};
+
+// Fixture for tests that compare the two backends.
+class ParityTest : public ::testing::Test {
+ protected:
+  void SetUp() override { VKSLAM_SKIP_UNLESS(Backend::kVulkan); }
+  void TearDown() override { ExpectNoValidationMessages(); }
+  Context& cpu() { return SharedContext(Backend::kCpu); }
+  Context& gpu() { return SharedContext(Backend::kVulkan); }
+};
+
+std::string BackendParamName(const ::testing::TestParamInfo<Backend>& info);
+
+#define VKSLAM_INSTANTIATE_BACKENDS(suite)                                              \
+  INSTANTIATE_TEST_SUITE_P(Backends, suite,                                              \
+                           ::testing::Values(::vkslam::Backend::kCpu,                    \
+                                             ::vkslam::Backend::kVulkan),                \
+                           ::vkslam::testing::BackendParamName)
+
+// Path of a file under tests/data.
+std::string DataPath(const std::string& relative);
+
+// The four TUM depth frames bundled in tests/data.
+std::vector<std::string> BundledTumDepthFrames();
+
+// Float depth (metres) of a plane n . X = offset (n unit, offset > 0 in front of the camera)
+// seen by `k`; 0 where the ray misses it or hits behind the camera.
+DepthImageF32 RenderPlane(int width, int height, const PinholeIntrinsics& k,
+                          const Eigen::Vector3f& normal, float offset);
+// Float depth of a sphere of `radius` centred at `centre`; 0 where the ray misses it.
+DepthImageF32 RenderSphere(int width, int height, const PinholeIntrinsics& k,
+                           const Eigen::Vector3f& centre, float radius);
+
+// Angle in radians between two 3-vectors (the first three components of a and b).
+double AngleRad(const Eigen::Vector4f& a, const Eigen::Vector4f& b);
+
+}  // namespace vkslam::testing

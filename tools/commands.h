@@ -1,0 +1,38 @@
+// Subcommands of the `vkslam` command-line tool.
+//
+// Each Add*Command registers a subcommand and its options on `app` and returns it; main calls
+// the matching Run*Command after a successful parse when that subcommand was given. Run*Command
+// returns the process exit status and throws vkslam::Error for anything the user can fix; main
+// prints it as "vkslam: error: <what>" and exits 1. Diagnostics go to stderr; `devices` writes
+// its listing to stdout.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace vkslam {
+namespace tools {
+
+// `vkslam devices`: the Vulkan devices the loader sees and what Backend::kAuto would pick.
+CLI::App* AddDevicesCommand(CLI::App* app);
+int RunDevicesCommand();
+
+// `vkslam normals`: depth PNG -> ComputeNormals -> colour normal-map PNG (and optional PLY).
+struct NormalsArgs {
+  std::string depth_path;
+  std::string intrinsics;  // "fx,fy,cx,cy"; empty selects TumFreiburg1Intrinsics()
+  float depth_scale = 5000.f;
+  std::string method = "cross";
+  int window = 5;
+  float max_jump = 0.05f;
+  std::string out_path = "normals.png";
+  std::string ply_path;  // empty: no PLY
+  std::string backend = "auto";
+  int repeat = 1;
+};
+CLI::App* AddNormalsCommand(CLI::App* app, NormalsArgs* args);
+int RunNormalsCommand(const NormalsArgs& args);
+
+}  // namespace tools
+}  // namespace vkslam
