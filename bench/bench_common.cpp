@@ -65,6 +65,18 @@ nlohmann::json Record::ToJson() const {
     j["device_max_ms"] = device.max;
     j["device_ms"] = device_ms;
   }
+  if (!reuse_wall_ms.empty()) {
+    const Summary reuse = Summarize(reuse_wall_ms);
+    nlohmann::json r;
+    r["call"] = "ComputeNormals(..., NormalMap* out) into one NormalMap kept across calls";
+    r["runs"] = reuse.count;
+    r["median_ms"] = reuse.median;
+    r["min_ms"] = reuse.min;
+    r["max_ms"] = reuse.max;
+    r["wall_ms"] = reuse_wall_ms;
+    if (!reuse_device_ms.empty()) r["device_median_ms"] = Summarize(reuse_device_ms).median;
+    j["reused_output"] = r;
+  }
   if (bytes_moved > 0) {
     j["bytes_moved"] = bytes_moved;
     j["bytes_formula"] = bytes_formula;
@@ -137,16 +149,20 @@ std::string OrDash(double value, const char* format) {
 }  // namespace
 
 void PrintTable(const std::vector<Record>& records) {
-  std::printf("%-18s %-18s %3s %-9s %9s %9s %9s %4s %9s %7s %6s\n", "kernel", "impl", "thr",
-              "size", "median_ms", "min_ms", "max_ms", "runs", "dev_ms", "GB/s", "%BW");
-  std::printf("%s\n", std::string(111, '-').c_str());
+  std::printf("%-18s %-18s %3s %-9s %9s %9s %9s %4s %9s %9s %7s %6s\n", "kernel", "impl",
+              "thr", "size", "median_ms", "min_ms", "max_ms", "runs", "dev_ms", "reuse_ms",
+              "GB/s", "%BW");
+  std::printf("%s\n", std::string(121, '-').c_str());
   for (const Record& r : records) {
     const Summary wall = Summarize(r.wall_ms);
     const Summary device = Summarize(r.device_ms);
     const std::string size = r.width > 0 ? Format("%dx%d", r.width, r.height) : "-";
-    std::printf("%-18s %-18s %3d %-9s %9.3f %9.3f %9.3f %4d %9s %7s %6s\n", r.kernel.c_str(),
-                r.impl.c_str(), r.threads, size.c_str(), wall.median, wall.min, wall.max,
-                wall.count, device.count > 0 ? Format("%.3f", device.median).c_str() : "-",
+    const Summary reuse = Summarize(r.reuse_wall_ms);
+    std::printf("%-18s %-18s %3d %-9s %9.3f %9.3f %9.3f %4d %9s %9s %7s %6s\n",
+                r.kernel.c_str(), r.impl.c_str(), r.threads, size.c_str(), wall.median, wall.min,
+                wall.max, wall.count,
+                device.count > 0 ? Format("%.3f", device.median).c_str() : "-",
+                reuse.count > 0 ? Format("%.3f", reuse.median).c_str() : "-",
                 OrDash(r.GbPerS(), "%.2f").c_str(),
                 OrDash(100.0 * r.RatioToBandwidth(), "%.1f").c_str());
   }

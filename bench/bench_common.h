@@ -39,6 +39,10 @@ struct Record {
   int warmup = 0;                  // untimed calls made before the timed ones
   std::vector<double> wall_ms;     // one entry per timed call
   std::vector<double> device_ms;   // Vulkan timestamps per timed call; empty when unavailable
+  // Normals only: the same call through the overload that refills a caller-owned NormalMap
+  // (no allocation after the first call). Empty where not measured.
+  std::vector<double> reuse_wall_ms;
+  std::vector<double> reuse_device_ms;
   double bytes_moved = 0;          // per call; 0 when not counted
   std::string bytes_formula;       // how bytes_moved was counted
   double bandwidth_limit_gb_per_s = 0;  // machine limit for `threads`; 0 when not applicable

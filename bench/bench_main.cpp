@@ -47,6 +47,7 @@ using nlohmann::json;
 
 constexpr int kWarmupCalls = 3;
 constexpr int kBandwidthRuns = 20;
+constexpr int kFirstTouchRuns = 10;
 constexpr int kRoundTripRuns = 200;
 // PCL's tutorial values for IntegralImageNormalEstimation.
 constexpr float kPclMaxDepthChangeFactor = 0.02f;
@@ -255,10 +256,12 @@ struct AngleStats {
   double median_deg = NAN;
   double p90_deg = NAN;
   double max_deg = NAN;
+  int over_threshold = 0;  // pixels whose angle exceeds the threshold passed in
 };
 
 // Sign-insensitive angle between our normal and a peer's (NaN in peer = no normal).
-AngleStats CompareToPeer(const NormalMap& ours, const std::vector<float>& peer_xyz) {
+AngleStats CompareToPeer(const NormalMap& ours, const std::vector<float>& peer_xyz,
+                         double threshold_deg = 90.0) {
   AngleStats stats;
   std::vector<double> angles;
   const size_t n = ours.valid.size();
@@ -275,6 +278,7 @@ AngleStats CompareToPeer(const NormalMap& ours, const std::vector<float>& peer_x
     if (norms <= 0) continue;
     const double c = std::min(1.0, std::abs(a.dot(b)) / norms);
     angles.push_back(std::acos(c) * 180.0 / M_PI);
+    stats.over_threshold += angles.back() > threshold_deg;
   }
   stats.both_valid = static_cast<int>(angles.size());
   if (!angles.empty()) {
@@ -443,6 +447,14 @@ void Bench::MeasureMachineLimits() {
                       {"limit_gb_per_s", limit}});
     records_.push_back(copy);
     records_.push_back(triad);
+    Record touch = MeasureFirstTouchBandwidth(threads, kFirstTouchRuns);
+    touch.device = copy.device;
+    touch.bandwidth_limit_gb_per_s = limit;
+    std::printf("threads %d: first touch of fresh pages %.2f GB/s (not part of the limit; what "
+                "writing newly allocated output costs)\n",
+                threads, touch.GbPerS());
+    limits.back()["first_touch_gb_per_s"] = touch.GbPerS();
+    records_.push_back(touch);
   }
   meta_["bandwidth_limits"] = limits;
 }
@@ -517,22 +529,40 @@ void Bench::MeasureKernels(const ImplSpec& spec) {
       record.bandwidth_limit_gb_per_s = limit;
       NormalMap last;
       size_t checksum = 0;
+      const int calls = kWarmupCalls + options_.runs;
       try {
-        for (int i = 0; i < kWarmupCalls + options_.runs; ++i) {
+        // The returned result is destroyed before the next call, as in a per-frame loop.
+        for (int i = 0; i < calls; ++i) {
           const auto start = std::chrono::steady_clock::now();
           if (kernel.is_pyramid) {
             const std::vector<DepthImageF32> levels =
                 BuildDepthPyramid(*context, depth_m, kernel.pyramid_options);
             checksum += levels.size();
           } else {
-            last = ComputeNormals(*context, frame.depth, frame.intrinsics, kernel.normal_options);
-            checksum += last.valid.size();
+            NormalMap map =
+                ComputeNormals(*context, frame.depth, frame.intrinsics, kernel.normal_options);
+            checksum += map.valid.size();
+            if (i + 1 == calls) last = std::move(map);
           }
           const auto stop = std::chrono::steady_clock::now();
           const double device_ms = context->last_device_time_ms();
           if (i < kWarmupCalls) continue;
           record.wall_ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
           if (device_ms >= 0) record.device_ms.push_back(device_ms);
+        }
+        if (!kernel.is_pyramid) {
+          NormalMap reused;
+          for (int i = 0; i < calls; ++i) {
+            const auto start = std::chrono::steady_clock::now();
+            ComputeNormals(*context, frame.depth, frame.intrinsics, kernel.normal_options,
+                           &reused);
+            const auto stop = std::chrono::steady_clock::now();
+            const double device_ms = context->last_device_time_ms();
+            if (i < kWarmupCalls) continue;
+            record.reuse_wall_ms.push_back(
+                std::chrono::duration<double, std::milli>(stop - start).count());
+            if (device_ms >= 0) record.reuse_device_ms.push_back(device_ms);
+          }
         }
       } catch (const std::exception& e) {
         Skip(spec.impl + " " + kernel.name + Format(" %dx%d", record.width, record.height),
@@ -562,6 +592,11 @@ void Bench::MeasureKernels(const ImplSpec& spec) {
         record.note = "device timestamps missing for some runs";
         record.device_ms.clear();
       }
+      std::printf("  %-14s %4dx%-4d median %8.3f ms%s\n", record.kernel.c_str(), record.width,
+                  record.height, Summarize(record.wall_ms).median,
+                  record.device_ms.empty()
+                      ? ""
+                      : Format(" (device %.3f ms)", Summarize(record.device_ms).median).c_str());
       records_.push_back(std::move(record));
     }
   }
@@ -639,13 +674,22 @@ void Bench::MeasurePeers() {
         std::printf("WARNING %s %dx%d layout check failed: %s\n", job.impl.c_str(),
                     peer_frame.width, peer_frame.height, result.layout_check.c_str());
       }
+      std::printf("  %-18s %4dx%-4d median %8.3f ms (%d runs)\n", job.impl.c_str(),
+                  record.width, record.height, Summarize(record.wall_ms).median,
+                  Summarize(record.wall_ms).count);
       records_.push_back(std::move(record));
       if (peer_frame.width == 640 && peer_frame.height == 480) {
         vga_peers_[job.impl] = std::move(result);
       }
     }
     if (peer_frame.width == 640 && peer_frame.height == 480) {
-      // Accuracy-only: PCL covariance with a 5x5 rectangle, the same support as normals-pca5.
+      // Accuracy-only: PCL with the smallest supports, closest to ours (one untimed call each).
+      try {
+        vga_peers_["pcl-ii-avg3dgrad-s3"] = RunPclIntegralImageNormals(
+            peer_frame, PclMethod::kAverage3dGradient, kPclMaxDepthChangeFactor, 3.0f, 0, 1);
+      } catch (const std::exception& e) {
+        Skip("pcl-ii-avg3dgrad-s3 (accuracy only)", e.what());
+      }
       try {
         vga_peers_["pcl-ii-covariance-s5"] = RunPclIntegralImageNormals(
             peer_frame, PclMethod::kCovarianceMatrix, kPclMaxDepthChangeFactor, 5.0f, 0, 1);
@@ -743,10 +787,12 @@ void Bench::ReportAccuracy() {
     for (size_t i = 0; i < cpu->second.valid.size(); ++i) {
       mask_mismatch += cpu->second.valid[i] != vk->second.valid[i];
     }
-    print("vkslam-cpu " + kernel, "vkslam-vulkan " + kernel, CompareToPeer(cpu->second,
-          ToXyz(vk->second)),
-          Format("backend parity; valid-mask mismatches: %d (header tolerance %.3g deg)",
-                 mask_mismatch, kNormalParityMaxAngleRad * 180.0 / M_PI));
+    const double tolerance_deg = kNormalParityMaxAngleRad * 180.0 / M_PI;
+    const AngleStats stats = CompareToPeer(cpu->second, ToXyz(vk->second), tolerance_deg);
+    print("vkslam-cpu " + kernel, "vkslam-vulkan " + kernel, stats,
+          Format("backend parity: %d valid-mask mismatches, %d pixels above the header's "
+                 "%.3g deg (kNormalParityMaxAngleRad)",
+                 mask_mismatch, stats.over_threshold, tolerance_deg));
   }
 
 #ifdef VKSLAM_BENCH_HAVE_PEERS
@@ -757,6 +803,7 @@ void Bench::ReportAccuracy() {
   };
   const std::vector<Pair> pairs = {
       {"normals-cross", "pcl-ii-avg3dgrad", "PCL smoothing 10: averages gradients over ~10x10"},
+      {"normals-cross", "pcl-ii-avg3dgrad-s3", "PCL smoothing 3: 3x3 gradient box (untimed)"},
       {"normals-pca5", "pcl-ii-covariance", "PCL smoothing 10: rectangle up to 10x10 vs our 5x5"},
       {"normals-pca5", "pcl-ii-covariance-s5", "PCL smoothing 5: same 5x5 support (untimed)"},
       {"normals-pca5", "open3d-knn30", "Open3D 30 nearest neighbours, unorganized"},
@@ -832,9 +879,9 @@ int Bench::Run() {
   // Group the table by size, then kernel, keeping the run order of implementations.
   std::vector<Record> table = records_;
   auto rank = [](const Record& r) {
-    static const std::vector<std::string> order = {"memcpy",       "triad",        "normals-cross",
-                                                   "normals-pca3", "normals-pca5", "normals-pca7",
-                                                   "pyramid-3l",   "normals"};
+    static const std::vector<std::string> order = {
+        "memcpy",       "triad",        "first-touch", "normals-cross", "normals-pca3",
+        "normals-pca5", "normals-pca7", "pyramid-3l",  "normals"};
     const auto it = std::find(order.begin(), order.end(), r.kernel);
     return std::make_pair(r.impl == "machine" ? -1 : r.width * 100000 + r.height,
                           static_cast<int>(it - order.begin()));
@@ -853,6 +900,7 @@ int Bench::Run() {
 }  // namespace vkslam
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress stays in order with stderr when piped
   try {
     const vkslam::bench::Options options = vkslam::bench::ParseArgs(argc, argv);
     vkslam::bench::Bench bench(options);

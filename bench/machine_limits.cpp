@@ -1,12 +1,14 @@
 #include "machine_limits.h"
 
 #include <omp.h>
+#include <sys/mman.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <new>
+#include <stdexcept>
 
 namespace vkslam {
 namespace bench {
@@ -107,6 +109,37 @@ Record MeasureTriadBandwidth(int threads, int runs, size_t array_bytes) {
   if (pa[count / 2] != 7.0) record.note = "triad check failed";
   record.bytes_moved = 3.0 * double(count * sizeof(double));
   record.bytes_formula = "3 * array_bytes (read b, c + write a; no write-allocate)";
+  return record;
+}
+
+Record MeasureFirstTouchBandwidth(int threads, int runs, size_t array_bytes) {
+  auto pass = [&]() {
+    void* region = mmap(nullptr, array_bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS,
+                        -1, 0);
+    if (region == MAP_FAILED) throw std::runtime_error("first-touch: mmap failed");
+    char* bytes = static_cast<char*>(region);
+#pragma omp parallel num_threads(threads)
+    {
+      const size_t n = size_t(omp_get_num_threads());
+      const size_t t = size_t(omp_get_thread_num());
+      const size_t begin = array_bytes * t / n;
+      const size_t end = array_bytes * (t + 1) / n;
+      std::memset(bytes + begin, 1, end - begin);
+    }
+    return bytes;
+  };
+
+  Record record = MakeRecord("first-touch", threads, array_bytes);
+  munmap(pass(), array_bytes);
+  for (int run = 0; run < runs; ++run) {
+    const double start = NowMs();
+    char* region = pass();
+    record.wall_ms.push_back(NowMs() - start);
+    munmap(region, array_bytes);
+  }
+  record.bytes_moved = double(array_bytes);
+  record.bytes_formula = "array_bytes written into freshly mmap()ed pages (mmap + faults + "
+                         "zeroing + memset; munmap untimed)";
   return record;
 }
 

@@ -8,6 +8,10 @@
 //           bytes = 2 * array_bytes.
 //   triad:  a[i] = b[i] + s * c[i] over doubles, `#pragma omp parallel for`;
 //           bytes = 3 * array_bytes.
+//   first-touch: mmap() a fresh anonymous region of array_bytes and memset() it (each thread
+//           its share), munmap() untimed; bytes = array_bytes. This is what a call pays the
+//           first time it writes freshly allocated output (page faults + kernel zeroing); it is
+//           reported beside the limits, not counted in them.
 // One untimed pass precedes the `runs` timed passes.
 #pragma once
 
@@ -22,6 +26,8 @@ constexpr size_t kBandwidthArrayBytes = size_t(64) << 20;  // 64 MiB per array
 
 Record MeasureMemcpyBandwidth(int threads, int runs, size_t array_bytes = kBandwidthArrayBytes);
 Record MeasureTriadBandwidth(int threads, int runs, size_t array_bytes = kBandwidthArrayBytes);
+Record MeasureFirstTouchBandwidth(int threads, int runs,
+                                  size_t array_bytes = kBandwidthArrayBytes);
 
 }  // namespace bench
 }  // namespace vkslam

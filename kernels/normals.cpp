@@ -51,9 +51,9 @@ void CheckOptions(const NormalOptions& o) {
         << o.window << " window (or 0 for the default)";
     }
   }
-  if (!(std::isfinite(o.max_depth_jump_ratio) && o.max_depth_jump_ratio > 0.f)) {
+  if (!(o.max_depth_jump_ratio > 0.f && o.max_depth_jump_ratio < 1.f)) {
     s << "NormalOptions::max_depth_jump_ratio = " << o.max_depth_jump_ratio
-      << " must be finite and > 0";
+      << " must be in (0, 1)";
   } else if (!(std::isfinite(o.depth_scale) && o.depth_scale > 0.f)) {
     s << "NormalOptions::depth_scale = " << o.depth_scale << " must be finite and > 0";
   } else if (!(o.min_depth_m >= 0.f && o.min_depth_m < o.max_depth_m &&

@@ -53,7 +53,7 @@ struct NormalOptions {
   // kCovariance: minimum number of window pixels (centre included) that must pass the
   // discontinuity test; 0 means the default (k * k + 1) / 2. Must be in [k + 1, k * k].
   int min_neighbours = 0;
-  // A neighbour is rejected when |z_n - z_c| > max_depth_jump_ratio * z_c.
+  // A neighbour is rejected when |z_n - z_c| > max_depth_jump_ratio * z_c; in (0, 1).
   float max_depth_jump_ratio = 0.05f;
   // uint16 input only: sensor units per metre (TUM / Kinect: 5000; many others: 1000).
   float depth_scale = 5000.f;

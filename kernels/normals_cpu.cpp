@@ -63,7 +63,8 @@ class DepthRowRing {
   std::vector<int> loaded_;
 };
 
-inline void Store(const NormalResult& r, size_t i, float* points, float* normals, uint8_t* valid) {
+inline void Store(const NormalResult& r, size_t i, float* __restrict points,
+                  float* __restrict normals, uint8_t* __restrict valid) {
   points[4 * i + 0] = r.point.x;
   points[4 * i + 1] = r.point.y;
   points[4 * i + 2] = r.point.z;
@@ -77,12 +78,17 @@ inline void Store(const NormalResult& r, size_t i, float* points, float* normals
 }
 
 template <NormalMethod kMethod, int kRadius, typename T>
-void NormalsBand(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
-                 int v_begin, int v_end, float* points, float* normals, uint8_t* valid) {
+inline void NormalsBand(const T* raw, const shader::DepthConvertPush& convert,
+                        const NormalsPush& push, int v_begin, int v_end,
+                        float* __restrict points, float* __restrict normals,
+                        uint8_t* __restrict valid) {
+  // A local copy the compiler can keep in registers: the shared functions take the push
+  // constants by value, and copying them from memory in every iteration blocks vectorization.
+  const NormalsPush p = push;
   const int w = p.size_window.x;
   DepthRowRing<T> ring(raw, convert, kRadius);
   for (int v = v_begin; v < v_end; ++v) {
-    const float* rows[2 * kRadius + 1];
+    const float* __restrict rows[2 * kRadius + 1];
     for (int dv = -kRadius; dv <= kRadius; ++dv) rows[dv + kRadius] = ring.Row(v + dv);
     const size_t base = size_t(v) * size_t(w);
     for (int u = 0; u < w; ++u) {
@@ -96,11 +102,14 @@ void NormalsBand(const T* raw, const shader::DepthConvertPush& convert, const No
         const vec3 centre = shader::Unproject(vec2(float(u), float(v)), zc, p.intrinsics,
                                               vec2(p.inv_focal_range.x, p.inv_focal_range.y));
         shader::WindowMoments m = shader::EmptyMoments();
-        for (int dv = -kRadius; dv <= kRadius; ++dv) {
-          for (int du = -kRadius; du <= kRadius; ++du) {
-            m = shader::AddWindowPixel(m, centre, zc, vec2(float(u + du), float(v + dv)),
-                                       rows[dv + kRadius][u + du], p);
-          }
+        // One flat loop over the window (row-major, the shader's order) that GCC unrolls fully,
+        // so the loop over u vectorizes.
+        constexpr int kSide = 2 * kRadius + 1;
+#pragma GCC unroll 49
+        for (int k = 0; k < kSide * kSide; ++k) {
+          const int dv = k / kSide - kRadius, du = k % kSide - kRadius;
+          m = shader::AddWindowPixel(m, centre, zc, vec2(float(u + du), float(v + dv)),
+                                     rows[dv + kRadius][u + du], p);
         }
         r = shader::CovarianceNormal(m, centre, zc, p);
       }
@@ -109,9 +118,39 @@ void NormalsBand(const T* raw, const shader::DepthConvertPush& convert, const No
   }
 }
 
-template <NormalMethod kMethod, int kRadius, typename T>
-void RunBands(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
-              int threads, NormalMap* out) {
+// One band, compiled for several instruction sets (AVX-512, AVX2, baseline x86-64) and picked
+// at load time by the CPU: the library stays portable and still uses the machine's vector width.
+// flatten inlines the shared per-pixel functions into the loop so it vectorizes.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define VKSLAM_VECTOR_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+#else
+#define VKSLAM_VECTOR_CLONES __attribute__((flatten))
+#endif
+
+#define VKSLAM_BAND(name, method, radius, type)                                               \
+  VKSLAM_VECTOR_CLONES void name(const type* raw, const shader::DepthConvertPush& convert,   \
+                                 const NormalsPush& p, int v_begin, int v_end, float* points, \
+                                 float* normals, uint8_t* valid) {                            \
+    NormalsBand<method, radius>(raw, convert, p, v_begin, v_end, points, normals, valid);     \
+  }
+VKSLAM_BAND(CrossBandU16, NormalMethod::kCrossProduct, 1, uint16_t)
+VKSLAM_BAND(CrossBandF32, NormalMethod::kCrossProduct, 1, float)
+VKSLAM_BAND(Covariance3BandU16, NormalMethod::kCovariance, 1, uint16_t)
+VKSLAM_BAND(Covariance3BandF32, NormalMethod::kCovariance, 1, float)
+VKSLAM_BAND(Covariance5BandU16, NormalMethod::kCovariance, 2, uint16_t)
+VKSLAM_BAND(Covariance5BandF32, NormalMethod::kCovariance, 2, float)
+VKSLAM_BAND(Covariance7BandU16, NormalMethod::kCovariance, 3, uint16_t)
+VKSLAM_BAND(Covariance7BandF32, NormalMethod::kCovariance, 3, float)
+#undef VKSLAM_BAND
+
+template <typename T>
+using BandFunction = void (*)(const T*, const shader::DepthConvertPush&, const NormalsPush&, int,
+                              int, float*, float*, uint8_t*);
+
+template <typename T>
+void RunBands(BandFunction<T> band, const T* raw, const shader::DepthConvertPush& convert,
+              const NormalsPush& p, int threads, NormalMap* out) {
   const int h = p.size_window.y;
   float* points = out->points.data()->data();
   float* normals = out->normals.data()->data();
@@ -120,22 +159,23 @@ void RunBands(const T* raw, const shader::DepthConvertPush& convert, const Norma
   {
     const int t = omp_get_thread_num(), n = omp_get_num_threads();
     const int v_begin = int(int64_t(h) * t / n), v_end = int(int64_t(h) * (t + 1) / n);
-    NormalsBand<kMethod, kRadius>(raw, convert, p, v_begin, v_end, points, normals, valid);
+    band(raw, convert, p, v_begin, v_end, points, normals, valid);
   }
+}
+
+BandFunction<uint16_t> PickBand(NormalMethod method, int radius, const uint16_t*) {
+  if (method == NormalMethod::kCrossProduct) return CrossBandU16;
+  return radius == 1 ? Covariance3BandU16 : radius == 2 ? Covariance5BandU16 : Covariance7BandU16;
+}
+BandFunction<float> PickBand(NormalMethod method, int radius, const float*) {
+  if (method == NormalMethod::kCrossProduct) return CrossBandF32;
+  return radius == 1 ? Covariance3BandF32 : radius == 2 ? Covariance5BandF32 : Covariance7BandF32;
 }
 
 template <typename T>
 void Dispatch(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
               NormalMethod method, int threads, NormalMap* out) {
-  if (method == NormalMethod::kCrossProduct) {
-    RunBands<NormalMethod::kCrossProduct, 1>(raw, convert, p, threads, out);
-    return;
-  }
-  switch (p.size_window.z) {
-    case 1: RunBands<NormalMethod::kCovariance, 1>(raw, convert, p, threads, out); break;
-    case 2: RunBands<NormalMethod::kCovariance, 2>(raw, convert, p, threads, out); break;
-    default: RunBands<NormalMethod::kCovariance, 3>(raw, convert, p, threads, out); break;
-  }
+  RunBands(PickBand(method, p.size_window.z, raw), raw, convert, p, threads, out);
 }
 
 }  // namespace

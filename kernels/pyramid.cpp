@@ -20,8 +20,9 @@ std::vector<DepthImageF32> BuildDepthPyramid(Context& context, const DepthImageF
   if (options.levels < 1 || options.levels > 16) {
     invalid("PyramidOptions::levels = " + std::to_string(options.levels) + " must be in [1, 16]");
   }
-  if (!(std::isfinite(options.max_depth_jump_ratio) && options.max_depth_jump_ratio > 0.f)) {
-    invalid("PyramidOptions::max_depth_jump_ratio must be finite and > 0");
+  if (!(options.max_depth_jump_ratio > 0.f && options.max_depth_jump_ratio < 1.f)) {
+    invalid("PyramidOptions::max_depth_jump_ratio = " +
+            std::to_string(options.max_depth_jump_ratio) + " must be in (0, 1)");
   }
   int w = depth_m.width, h = depth_m.height;
   for (int l = 1; l < options.levels; ++l) {

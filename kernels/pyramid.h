@@ -19,7 +19,7 @@ namespace vkslam {
 
 struct PyramidOptions {
   int levels = 3;                     // number of levels including the input, >= 1
-  float max_depth_jump_ratio = 0.05f;  // > 0
+  float max_depth_jump_ratio = 0.05f;  // in (0, 1)
 };
 
 constexpr double kPyramidParityRelative = 1e-6;

@@ -2,10 +2,14 @@
 #ifndef VKSLAM_DEPTH_GLSL
 #define VKSLAM_DEPTH_GLSL
 
+// 1 where b holds, else 0. Flags are combined with min (and) and max (or) instead of && and ||,
+// which GCC cannot vectorize when they mix comparisons; GLSL compiles both forms alike.
+float Flag(bool b) { return b ? 1.0f : 0.0f; }
+
 // True for a measured depth inside [min_m, max_m]. Written with ordered comparisons only, so a
 // NaN or an infinity (float input) is unusable on both backends without isnan().
 bool DepthUsable(float z, float min_m, float max_m) {
-  return z > 0.0f && z >= min_m && z <= max_m;
+  return min(Flag(z > 0.0f), min(Flag(z >= min_m), Flag(z <= max_m))) > 0.0f;
 }
 
 // Raw input word to metres: uint16 sensor units (raw * inv_scale) or float bits. Unusable
@@ -22,9 +26,11 @@ vec3 Unproject(vec2 uv, float z, vec4 intrinsics, vec2 inv_focal) {
 }
 
 // A neighbour depth belongs to the centre's surface: measured and within a depth-relative
-// distance of the centre (sanitized depths: 0 = unusable).
+// distance of the centre (sanitized depths: 0 = unusable). With max_jump_ratio < 1 (checked by
+// every caller) an unusable neighbour (0) always fails the distance test, so no separate
+// "measured" test is needed; one comparison keeps the CPU loop vectorizable.
 bool SameSurface(float z_centre, float z_neighbour, float max_jump_ratio) {
-  return z_neighbour > 0.0f && abs(z_neighbour - z_centre) <= max_jump_ratio * z_centre;
+  return abs(z_neighbour - z_centre) <= max_jump_ratio * z_centre;
 }
 
 // Depth-aware 2x2 reduction (pyramid.h): the mean of the block's depths that lie within

@@ -5,8 +5,13 @@
 
 #include <glm/glm.hpp>
 
+#include <cmath>
+
 namespace vkslam::shader {
 using namespace glm;
+// glm's scalar abs is a compare-and-select, which GCC's vectorizer sometimes rejects; fabs is a
+// sign-bit clear with the same result.
+inline float abs(float x) { return std::fabs(x); }
 // GLSL's reinterpret casts.
 inline float uintBitsToFloat(uint bits) {
   float f;

@@ -19,30 +19,30 @@ NormalResult CrossProductNormal(vec2 uv, float zc, float zl, float zr, float zu,
                                 NormalsPush p) {
   vec2 inv_focal = vec2(p.inv_focal_range.x, p.inv_focal_range.y);
   float jump = p.jump.x;
-  bool l_ok = SameSurface(zc, zl, jump);
-  bool r_ok = SameSurface(zc, zr, jump);
-  bool u_ok = SameSurface(zc, zu, jump);
-  bool d_ok = SameSurface(zc, zd, jump);
+  float l_ok = Flag(SameSurface(zc, zl, jump));
+  float r_ok = Flag(SameSurface(zc, zr, jump));
+  float u_ok = Flag(SameSurface(zc, zu, jump));
+  float d_ok = Flag(SameSurface(zc, zd, jump));
   vec3 c = Unproject(uv, zc, p.intrinsics, inv_focal);
   vec3 left = Unproject(uv - vec2(1.0f, 0.0f), zl, p.intrinsics, inv_focal);
   vec3 right = Unproject(uv + vec2(1.0f, 0.0f), zr, p.intrinsics, inv_focal);
   vec3 up = Unproject(uv - vec2(0.0f, 1.0f), zu, p.intrinsics, inv_focal);
   vec3 down = Unproject(uv + vec2(0.0f, 1.0f), zd, p.intrinsics, inv_focal);
-  vec3 du = l_ok ? (r_ok ? right - left : c - left) : right - c;
-  vec3 dv = u_ok ? (d_ok ? down - up : c - up) : down - c;
+  vec3 du = l_ok > 0.0f ? (r_ok > 0.0f ? right - left : c - left) : right - c;
+  vec3 dv = u_ok > 0.0f ? (d_ok > 0.0f ? down - up : c - up) : down - c;
   // Image u runs along +x and v along +y, so dv x du points toward the camera (-z).
   vec3 n = cross(dv, du);
   float len2 = dot(n, n);
-  bool ok = zc > 0.0f && (l_ok || r_ok) && (u_ok || d_ok) && len2 > 0.0f;
-  n = n * inversesqrt(len2);
-  n = dot(n, c) > 0.0f ? -n : n;
-  bool all4 = l_ok && r_ok && u_ok && d_ok;
-  float bend = abs(dot(n, (left + right) + (up + down) - 4.0f * c));
+  float ok = min(min(Flag(zc > 0.0f), Flag(len2 > 0.0f)), min(max(l_ok, r_ok), max(u_ok, d_ok)));
+  vec3 unit = n * inversesqrt(len2);
+  vec3 facing = dot(unit, c) > 0.0f ? -unit : unit;
+  float all4 = min(min(l_ok, r_ok), min(u_ok, d_ok));
+  float bend = abs(dot(facing, (left + right) + (up + down) - 4.0f * c));
   float span = length(right - left) + length(down - up);
-  float curvature = all4 ? bend / span : 0.0f;
+  float curvature = all4 > 0.0f ? bend / span : 0.0f;
   NormalResult r;
   r.point = zc > 0.0f ? vec4(c, 1.0f) : vec4(0.0f);
-  r.normal = ok ? vec4(n, curvature) : vec4(0.0f);
+  r.normal = ok > 0.0f ? vec4(facing, curvature) : vec4(0.0f);
   return r;
 }
 
@@ -66,9 +66,10 @@ WindowMoments EmptyMoments() {
 
 WindowMoments AddWindowPixel(WindowMoments m, vec3 centre, float zc, vec2 uv, float z,
                              NormalsPush p) {
-  bool ok = SameSurface(zc, z, p.jump.x);
-  vec3 d = ok ? Unproject(uv, z, p.intrinsics, vec2(p.inv_focal_range.x, p.inv_focal_range.y)) - centre : vec3(0.0f);
-  m.count += ok ? 1.0f : 0.0f;
+  float ok = Flag(SameSurface(zc, z, p.jump.x));
+  vec3 d = ok > 0.0f ? Unproject(uv, z, p.intrinsics, vec2(p.inv_focal_range.x, p.inv_focal_range.y)) - centre
+                     : vec3(0.0f);
+  m.count += ok;
   m.sum += d;
   m.sum_sq += d * d;
   m.sum_cross += vec3(d.x * d.y, d.x * d.z, d.y * d.z);
@@ -81,9 +82,27 @@ struct SmallestEigen {
   float trace;    // sum of the eigenvalues
 };
 
-// Closed-form eigen decomposition of a symmetric 3x3 matrix (a00 a01 a02; a11 a12; a22):
-// trigonometric roots of the characteristic polynomial (Smith, CACM 1961) on the matrix scaled
-// to unit max-norm, then the eigenvector as the largest cross product of two rows of A - l I.
+// cross() spelled out on copies: glm's takes references, which keeps these rows in memory in
+// the CPU twin and stops the pixel loop vectorizing.
+vec3 CrossByValue(vec3 a, vec3 b) {
+  return vec3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+
+// One Newton step toward the smallest root of p(l) = -l^3 + c2 l^2 - c1 l + c0.
+float CharacteristicNewtonStep(float lambda, float c2, float c1, float c0) {
+  float f = ((c2 - lambda) * lambda - c1) * lambda + c0;  // p(lambda)
+  float df = (2.0f * c2 - 3.0f * lambda) * lambda - c1;   // p'(lambda) < 0 below l0
+  return df < 0.0f ? lambda - f / df : lambda;
+}
+
+// Smallest eigenpair of a symmetric positive semi-definite 3x3 matrix (a00 a01 a02; a11 a12;
+// a22), closed form without transcendental functions, so both backends round alike (GPU sin,
+// cos and acos are only accurate to ~1e-3): the characteristic polynomial
+// p(l) = det(A - l I) = -l^3 + c2 l^2 - c1 l + c0 has only roots >= 0, and Newton's method
+// started at l = 0 climbs monotonically to the smallest one; after the first step its relative
+// error is about l0 / l1, then it converges quadratically, so a fixed 6 steps reach float
+// precision wherever l0 < l1 / 3 (every surface-like window). The eigenvector is the largest
+// cross product of two rows of A - l0 I. The matrix is scaled to unit max-norm first.
 SmallestEigen SmallestEigenSymmetric3(float a00, float a01, float a02, float a11, float a12,
                                       float a22) {
   float scale = max(max(max(abs(a00), abs(a11)), max(abs(a22), abs(a01))),
@@ -91,34 +110,37 @@ SmallestEigen SmallestEigenSymmetric3(float a00, float a01, float a02, float a11
   scale = scale > 0.0f ? scale : 1.0f;
   float inv = 1.0f / scale;
   a00 *= inv; a01 *= inv; a02 *= inv; a11 *= inv; a12 *= inv; a22 *= inv;
-  float q = (a00 + a11 + a22) * (1.0f / 3.0f);
-  float b00 = a00 - q;
-  float b11 = a11 - q;
-  float b22 = a22 - q;
-  float p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0f * (a01 * a01 + a02 * a02 + a12 * a12)) *
-             (1.0f / 6.0f);
-  float pp = sqrt(p2);
-  float det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) +
-              a02 * (a01 * a12 - b11 * a02);
-  float half_det = pp > 0.0f ? det / (2.0f * p2 * pp) : 0.0f;
-  float phi = acos(clamp(half_det, -1.0f, 1.0f)) * (1.0f / 3.0f);
-  // The three roots are q + 2 p cos(phi + 2 pi k / 3); k = 1 gives the smallest.
-  float lambda_min = q + 2.0f * pp * cos(phi + 2.09439510f);
-  vec3 r0 = vec3(a00 - lambda_min, a01, a02);
-  vec3 r1 = vec3(a01, a11 - lambda_min, a12);
-  vec3 r2 = vec3(a02, a12, a22 - lambda_min);
-  vec3 c01 = cross(r0, r1);
-  vec3 c02 = cross(r0, r2);
-  vec3 c12 = cross(r1, r2);
+  float c2 = a00 + a11 + a22;
+  float c1 = (a00 * a11 - a01 * a01) + (a00 * a22 - a02 * a02) + (a11 * a22 - a12 * a12);
+  float c0 = a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a12 * a02) +
+             a02 * (a01 * a12 - a11 * a02);
+  // Six steps written out: a loop here would stay rolled in the CPU twin and stop it vectorizing.
+  float lambda = CharacteristicNewtonStep(0.0f, c2, c1, c0);
+  lambda = CharacteristicNewtonStep(lambda, c2, c1, c0);
+  lambda = CharacteristicNewtonStep(lambda, c2, c1, c0);
+  lambda = CharacteristicNewtonStep(lambda, c2, c1, c0);
+  lambda = CharacteristicNewtonStep(lambda, c2, c1, c0);
+  lambda = CharacteristicNewtonStep(lambda, c2, c1, c0);
+  vec3 r0 = vec3(a00 - lambda, a01, a02);
+  vec3 r1 = vec3(a01, a11 - lambda, a12);
+  vec3 r2 = vec3(a02, a12, a22 - lambda);
+  vec3 c01 = CrossByValue(r0, r1);
+  vec3 c02 = CrossByValue(r0, r2);
+  vec3 c12 = CrossByValue(r1, r2);
   float d01 = dot(c01, c01);
   float d02 = dot(c02, c02);
   float d12 = dot(c12, c12);
-  vec3 best = d01 >= d02 ? (d01 >= d12 ? c01 : c12) : (d02 >= d12 ? c02 : c12);
+  // Pick the longest by weights that are exactly 1 for one candidate and 0 for the others
+  // (a select among vectors makes GCC pick through memory, which does not vectorize).
+  float w01 = min(Flag(d01 >= d02), Flag(d01 >= d12));
+  float w02 = (1.0f - w01) * Flag(d02 >= d12);
+  float w12 = 1.0f - w01 - w02;
+  vec3 best = c01 * w01 + c02 * w02 + c12 * w12;
   float best_len2 = max(max(d01, d02), d12);
   SmallestEigen e;
   e.vector = best_len2 > 0.0f ? best * inversesqrt(best_len2) : vec3(0.0f, 0.0f, 1.0f);
-  e.value = max(lambda_min, 0.0f) * scale;
-  e.trace = (a00 + a11 + a22) * scale;
+  e.value = max(lambda, 0.0f) * scale;
+  e.trace = c2 * scale;
   return e;
 }
 
@@ -130,10 +152,10 @@ NormalResult CovarianceNormal(WindowMoments m, vec3 centre, float zc, NormalsPus
   SmallestEigen e = SmallestEigenSymmetric3(sq.x, cr.x, cr.y, sq.y, cr.z, sq.z);
   vec3 n = dot(e.vector, centre) > 0.0f ? -e.vector : e.vector;
   float curvature = e.trace > 0.0f ? min(e.value / e.trace, 1.0f / 3.0f) : 0.0f;
-  bool ok = zc > 0.0f && m.count >= float(p.size_window.w);
+  float ok = min(Flag(zc > 0.0f), Flag(m.count >= float(p.size_window.w)));
   NormalResult r;
   r.point = zc > 0.0f ? vec4(centre, 1.0f) : vec4(0.0f);
-  r.normal = ok ? vec4(n, curvature) : vec4(0.0f);
+  r.normal = ok > 0.0f ? vec4(n, curvature) : vec4(0.0f);
   return r;
 }
 
