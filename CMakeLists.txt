@@ -70,7 +70,8 @@ target_include_directories(vkslam PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(vkslam
   PUBLIC Eigen3::Eigen
-  PRIVATE Vulkan::Headers glm::glm OpenMP::OpenMP_CXX PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
+  PRIVATE $<BUILD_INTERFACE:Vulkan::Headers> $<BUILD_INTERFACE:glm::glm>  # header-only
+          OpenMP::OpenMP_CXX PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_options(vkslam PRIVATE -Wall -Wextra)
 # The CPU twins must round like the shaders: no fused multiply-add contraction.
 set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp

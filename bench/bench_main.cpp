@@ -724,18 +724,23 @@ void Bench::ReportRatios() {
         if (!header) {
           std::printf("\n== Ratios from this run: ours median / peer median (< 1: vkslam "
                       "faster)\n");
-          std::printf("%-9s %-28s %-24s %10s %10s %8s\n", "size", "ours (threads)",
-                      "peer (threads)", "ours_ms", "peer_ms", "ratio");
+          std::printf("(reuse: ours through ComputeNormals(..., NormalMap* out) with one map kept "
+                      "across calls; the PCL loop also keeps its output cloud)\n");
+          std::printf("%-9s %-32s %-24s %10s %10s %8s %10s %8s\n", "size", "ours (threads)",
+                      "peer (threads)", "ours_ms", "peer_ms", "ratio", "reuse_ms", "ratio");
           header = true;
         }
         const double ours_ms = Summarize(ours->wall_ms).median;
         const double peer_ms = Summarize(peer->wall_ms).median;
+        const Summary reuse = Summarize(ours->reuse_wall_ms);
         const std::string ours_label =
             Format("%s %s (%d)", impl.c_str(), pair.ours_kernel.c_str(), ours->threads);
         const std::string peer_label = Format("%s (%d)", pair.peer_impl.c_str(), peer->threads);
-        std::printf("%-9s %-28s %-24s %10.3f %10.3f %8.3f\n",
+        std::printf("%-9s %-32s %-24s %10.3f %10.3f %8.3f %10s %8s\n",
                     Format("%dx%d", width, frame.depth.height).c_str(), ours_label.c_str(),
-                    peer_label.c_str(), ours_ms, peer_ms, ours_ms / peer_ms);
+                    peer_label.c_str(), ours_ms, peer_ms, ours_ms / peer_ms,
+                    reuse.count > 0 ? Format("%.3f", reuse.median).c_str() : "-",
+                    reuse.count > 0 ? Format("%.3f", reuse.median / peer_ms).c_str() : "-");
         ratios_.push_back({{"width", width},
                            {"height", frame.depth.height},
                            {"ours_impl", impl},
@@ -745,7 +750,9 @@ void Bench::ReportRatios() {
                            {"peer_impl", pair.peer_impl},
                            {"peer_threads", peer->threads},
                            {"peer_median_ms", peer_ms},
-                           {"ratio_ours_over_peer", ours_ms / peer_ms}});
+                           {"ratio_ours_over_peer", ours_ms / peer_ms},
+                           {"ours_reused_output_median_ms", reuse.median},
+                           {"ratio_reused_output_over_peer", reuse.median / peer_ms}});
       }
     }
   }

@@ -42,6 +42,10 @@ struct ContextOptions {
   bool quiet = false;
   // OpenMP threads for the CPU backend; 0 keeps the OpenMP default.
   int cpu_threads = 0;
+  // Keep every storage buffer out of host-visible memory and move data through staging
+  // buffers, as on a discrete GPU, even where memory is unified (tests use it to exercise
+  // that path on lavapipe).
+  bool force_staging_buffers = false;
 };
 
 // One Vulkan physical device as seen by the loader.

@@ -29,7 +29,9 @@ DeviceBuffer::DeviceBuffer(VulkanDevice& device, size_t bytes, const std::string
       VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
   int type = -1;
   if (kind == MemoryKind::kDevice) {
-    type = device.FindMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | kHost);
+    if (!device.force_staging_buffers()) {
+      type = device.FindMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | kHost);
+    }
     if (type < 0) type = device.FindMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
   } else {
     type = device.FindMemoryType(req.memoryTypeBits, kHost | VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
@@ -48,7 +50,8 @@ DeviceBuffer::DeviceBuffer(VulkanDevice& device, size_t bytes, const std::string
                                               "' failed: " + VkResultName(result));
   }
   vk.vkBindBufferMemory(device.device(), buffer_, memory_, 0);
-  if (device.FindMemoryType(1u << type, kHost) == type) {
+  const bool map = kind == MemoryKind::kStaging || !device.force_staging_buffers();
+  if (map && device.FindMemoryType(1u << type, kHost) == type) {
     CheckVk(vk.vkMapMemory(device.device(), memory_, 0, VK_WHOLE_SIZE, 0, &mapped_),
             "vkMapMemory");
   }

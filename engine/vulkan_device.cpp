@@ -183,6 +183,7 @@ std::vector<DeviceInfo> VulkanDevice::Enumerate(std::string* why) {
 
 VulkanDevice::VulkanDevice(const ContextOptions& options) {
   std::string why;
+  force_staging_ = options.force_staging_buffers;
   if (!api_.LoadGlobal(&why)) throw Error(Error::Category::kDevice, why);
   const bool validation = options.enable_validation || EnvFlag("VKSLAM_VALIDATION");
   instance_ = CreateInstance(api_, validation, &why);

@@ -46,6 +46,7 @@ class VulkanDevice {
   VkPipelineCache pipeline_cache() const { return pipeline_cache_; }
   const DeviceInfo& info() const { return info_; }
   const VkPhysicalDeviceLimits& limits() const { return limits_; }
+  bool force_staging_buffers() const { return force_staging_; }
   bool has_timestamps() const { return timestamp_period_ns_ > 0; }
   double timestamp_period_ns() const { return timestamp_period_ns_; }
 
@@ -89,6 +90,7 @@ class VulkanDevice {
   VkPhysicalDeviceMemoryProperties memory_properties_{};
   VkPhysicalDeviceLimits limits_{};
   double timestamp_period_ns_ = 0;
+  bool force_staging_ = false;
   DeviceInfo info_;
   std::map<std::pair<std::string, Workgroup>, std::unique_ptr<ComputeKernel>> kernels_;
   std::map<std::string, std::unique_ptr<DeviceBuffer>> workspaces_;

@@ -69,11 +69,6 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   if (out == nullptr) Invalid("ComputeNormals: output NormalMap pointer is null");
   k.Validate();
   CheckOptions(o);
-  shader::DepthConvertPush convert{};
-  convert.size = shader::ivec2(raw.width, raw.height);
-  convert.depth_range = shader::vec2(o.min_depth_m, o.max_depth_m);
-  convert.inv_depth_scale = 1.0f / o.depth_scale;
-  convert.input_is_float = raw.is_float ? 1 : 0;
   shader::NormalsPush push{};
   push.intrinsics = shader::vec4(k.fx, k.fy, k.cx, k.cy);
   push.inv_focal_range = shader::vec4(1.0f / k.fx, 1.0f / k.fy, o.min_depth_m, o.max_depth_m);
@@ -81,7 +76,8 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   const int min_neighbours =
       o.min_neighbours != 0 ? o.min_neighbours : (o.window * o.window + 1) / 2;
   push.size_window = shader::ivec4(raw.width, raw.height, radius, min_neighbours);
-  push.jump = shader::vec4(o.max_depth_jump_ratio, 0.f, 0.f, 0.f);
+  push.depth_format =
+      shader::vec4(o.max_depth_jump_ratio, 1.0f / o.depth_scale, raw.is_float ? 1.f : 0.f, 0.f);
 
   const size_t n = size_t(raw.width) * size_t(raw.height);
   out->width = raw.width;
@@ -90,9 +86,9 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   out->normals.resize(n);
   out->valid.resize(n);
   if (context.backend() == Backend::kVulkan) {
-    ComputeNormalsVulkan(*context.vulkan(), raw, convert, push, o.method, out);
+    ComputeNormalsVulkan(*context.vulkan(), raw, push, o.method, out);
   } else {
-    ComputeNormalsCpu(raw, convert, push, o.method, context.cpu_threads(), out);
+    ComputeNormalsCpu(raw, push, o.method, context.cpu_threads(), out);
   }
 }
 

@@ -22,11 +22,9 @@ struct RawDepth {
   int height = 0;
 };
 
-void ComputeNormalsCpu(const RawDepth& depth, const shader::DepthConvertPush& convert,
-                       const shader::NormalsPush& push, NormalMethod method, int threads,
-                       NormalMap* out);
+void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
+                       NormalMethod method, int threads, NormalMap* out);
 void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
-                          const shader::DepthConvertPush& convert,
                           const shader::NormalsPush& push, NormalMethod method, NormalMap* out);
 
 }  // namespace vkslam
@@ -34,7 +32,7 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
 namespace vkslam::shader {
 // The C++ view of the push constants must match the std430 layout the shaders see.
 static_assert(sizeof(NormalsPush) == 64 && offsetof(NormalsPush, size_window) == 32 &&
-              offsetof(NormalsPush, jump) == 48);
+              offsetof(NormalsPush, depth_format) == 48);
 static_assert(sizeof(DepthConvertPush) == 32 && offsetof(DepthConvertPush, depth_range) == 8 &&
               offsetof(DepthConvertPush, inv_depth_scale) == 16);
 static_assert(sizeof(DownsamplePush) == 32 && offsetof(DownsamplePush, out_size) == 8 &&

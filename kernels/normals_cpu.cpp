@@ -34,21 +34,24 @@ inline uint32_t RawWord(const float* d, size_t i) {
 template <typename T>
 class DepthRowRing {
  public:
-  DepthRowRing(const T* raw, const shader::DepthConvertPush& convert, int radius)
-      : raw_(raw), convert_(convert), radius_(radius), stride_(convert.size.x + 2 * radius),
+  DepthRowRing(const T* raw, const NormalsPush& p, int radius)
+      : raw_(raw), width_(p.size_window.x), height_(p.size_window.y),
+        is_float_(p.depth_format.z > 0.0f ? 1 : 0), inv_scale_(p.depth_format.y),
+        range_(p.inv_focal_range.z, p.inv_focal_range.w), radius_(radius),
+        stride_(width_ + 2 * radius),
         slots_(2 * radius + 1), storage_(size_t(stride_) * (slots_ + 1), 0.0f),
         loaded_(slots_, -1) {}
 
   // Pointer to column 0 of row v (columns -r .. w - 1 + r are readable); a zero row outside.
   const float* Row(int v) {
-    if (v < 0 || v >= convert_.size.y) return storage_.data() + size_t(stride_) * slots_ + radius_;
+    if (v < 0 || v >= height_) return storage_.data() + size_t(stride_) * slots_ + radius_;
     const int slot = v % slots_;
     float* row = storage_.data() + size_t(stride_) * slot + radius_;
     if (loaded_[slot] != v) {
-      const size_t base = size_t(v) * size_t(convert_.size.x);
-      for (int u = 0; u < convert_.size.x; ++u) {
-        row[u] = shader::SanitizedDepth(RawWord(raw_, base + u), convert_.input_is_float,
-                                        convert_.inv_depth_scale, convert_.depth_range);
+      // The unpacked half of RawDepthToMetres in the shaders: same conversion, same bits.
+      const size_t base = size_t(v) * size_t(width_);
+      for (int u = 0; u < width_; ++u) {
+        row[u] = shader::SanitizedDepth(RawWord(raw_, base + u), is_float_, inv_scale_, range_);
       }
       loaded_[slot] = v;
     }
@@ -57,7 +60,9 @@ class DepthRowRing {
 
  private:
   const T* raw_;
-  shader::DepthConvertPush convert_;
+  int width_, height_, is_float_;
+  float inv_scale_;
+  vec2 range_;
   int radius_, stride_, slots_;
   std::vector<float> storage_;  // slots_ rows + one zero row
   std::vector<int> loaded_;
@@ -78,15 +83,14 @@ inline void Store(const NormalResult& r, size_t i, float* __restrict points,
 }
 
 template <NormalMethod kMethod, int kRadius, typename T>
-inline void NormalsBand(const T* raw, const shader::DepthConvertPush& convert,
-                        const NormalsPush& push, int v_begin, int v_end,
+inline void NormalsBand(const T* raw, const NormalsPush& push, int v_begin, int v_end,
                         float* __restrict points, float* __restrict normals,
                         uint8_t* __restrict valid) {
   // A local copy the compiler can keep in registers: the shared functions take the push
   // constants by value, and copying them from memory in every iteration blocks vectorization.
   const NormalsPush p = push;
   const int w = p.size_window.x;
-  DepthRowRing<T> ring(raw, convert, kRadius);
+  DepthRowRing<T> ring(raw, p, kRadius);
   for (int v = v_begin; v < v_end; ++v) {
     const float* __restrict rows[2 * kRadius + 1];
     for (int dv = -kRadius; dv <= kRadius; ++dv) rows[dv + kRadius] = ring.Row(v + dv);
@@ -129,10 +133,9 @@ inline void NormalsBand(const T* raw, const shader::DepthConvertPush& convert,
 #endif
 
 #define VKSLAM_BAND(name, method, radius, type)                                               \
-  VKSLAM_VECTOR_CLONES void name(const type* raw, const shader::DepthConvertPush& convert,   \
-                                 const NormalsPush& p, int v_begin, int v_end, float* points, \
-                                 float* normals, uint8_t* valid) {                            \
-    NormalsBand<method, radius>(raw, convert, p, v_begin, v_end, points, normals, valid);     \
+  VKSLAM_VECTOR_CLONES void name(const type* raw, const NormalsPush& p, int v_begin,         \
+                                 int v_end, float* points, float* normals, uint8_t* valid) {  \
+    NormalsBand<method, radius>(raw, p, v_begin, v_end, points, normals, valid);              \
   }
 VKSLAM_BAND(CrossBandU16, NormalMethod::kCrossProduct, 1, uint16_t)
 VKSLAM_BAND(CrossBandF32, NormalMethod::kCrossProduct, 1, float)
@@ -145,12 +148,10 @@ VKSLAM_BAND(Covariance7BandF32, NormalMethod::kCovariance, 3, float)
 #undef VKSLAM_BAND
 
 template <typename T>
-using BandFunction = void (*)(const T*, const shader::DepthConvertPush&, const NormalsPush&, int,
-                              int, float*, float*, uint8_t*);
+using BandFunction = void (*)(const T*, const NormalsPush&, int, int, float*, float*, uint8_t*);
 
 template <typename T>
-void RunBands(BandFunction<T> band, const T* raw, const shader::DepthConvertPush& convert,
-              const NormalsPush& p, int threads, NormalMap* out) {
+void RunBands(BandFunction<T> band, const T* raw, const NormalsPush& p, int threads, NormalMap* out) {
   const int h = p.size_window.y;
   float* points = out->points.data()->data();
   float* normals = out->normals.data()->data();
@@ -159,7 +160,7 @@ void RunBands(BandFunction<T> band, const T* raw, const shader::DepthConvertPush
   {
     const int t = omp_get_thread_num(), n = omp_get_num_threads();
     const int v_begin = int(int64_t(h) * t / n), v_end = int(int64_t(h) * (t + 1) / n);
-    band(raw, convert, p, v_begin, v_end, points, normals, valid);
+    band(raw, p, v_begin, v_end, points, normals, valid);
   }
 }
 
@@ -173,20 +174,19 @@ BandFunction<float> PickBand(NormalMethod method, int radius, const float*) {
 }
 
 template <typename T>
-void Dispatch(const T* raw, const shader::DepthConvertPush& convert, const NormalsPush& p,
+void Dispatch(const T* raw, const NormalsPush& p,
               NormalMethod method, int threads, NormalMap* out) {
-  RunBands(PickBand(method, p.size_window.z, raw), raw, convert, p, threads, out);
+  RunBands(PickBand(method, p.size_window.z, raw), raw, p, threads, out);
 }
 
 }  // namespace
 
-void ComputeNormalsCpu(const RawDepth& depth, const shader::DepthConvertPush& convert,
-                       const shader::NormalsPush& push, NormalMethod method, int threads,
-                       NormalMap* out) {
+void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
+                       NormalMethod method, int threads, NormalMap* out) {
   if (depth.is_float) {
-    Dispatch(static_cast<const float*>(depth.data), convert, push, method, threads, out);
+    Dispatch(static_cast<const float*>(depth.data), push, method, threads, out);
   } else {
-    Dispatch(static_cast<const uint16_t*>(depth.data), convert, push, method, threads, out);
+    Dispatch(static_cast<const uint16_t*>(depth.data), push, method, threads, out);
   }
 }
 

@@ -1,5 +1,5 @@
-// Vulkan path of ComputeNormals: upload the raw depth once, convert it to metres and estimate
-// normals in two dispatches of one submit, read back points and normals.
+// Vulkan path of ComputeNormals: upload the raw depth once, estimate normals in one dispatch
+// (which converts the raw words itself), read back points and normals: one submit.
 #include <cstring>
 
 #include "vkslam/engine/command_stream.h"
@@ -8,18 +8,14 @@
 namespace vkslam {
 
 void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
-                          const shader::DepthConvertPush& convert,
                           const shader::NormalsPush& push, NormalMethod method, NormalMap* out) {
   using engine::Access;
   const size_t n = size_t(depth.width) * size_t(depth.height);
   const size_t raw_bytes = n * (depth.is_float ? sizeof(float) : sizeof(uint16_t));
   engine::DeviceBuffer& raw = device.Workspace("normals.raw_depth", raw_bytes);
-  engine::DeviceBuffer& metres = device.Workspace("normals.depth_m", n * sizeof(float));
   engine::DeviceBuffer& points = device.Workspace("normals.points", n * 16);
   engine::DeviceBuffer& normals = device.Workspace("normals.normals", n * 16);
   const engine::Workgroup wg = device.ImageWorkgroup();
-  const engine::ComputeKernel& to_metres =
-      device.Kernel("depth_to_metres", 2, sizeof(shader::DepthConvertPush), wg);
   const engine::ComputeKernel& estimate =
       device.Kernel(method == NormalMethod::kCrossProduct ? "normals_cross" : "normals_covariance",
                     3, sizeof(shader::NormalsPush), wg);
@@ -28,9 +24,8 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
 
   engine::CommandStream stream(device);
   stream.Upload(raw, depth.data, raw_bytes);
-  stream.Dispatch(to_metres, {{&raw, Access::kRead}, {&metres, Access::kWrite}}, convert, gx, gy);
   stream.Dispatch(estimate,
-                  {{&metres, Access::kRead}, {&points, Access::kWrite}, {&normals, Access::kWrite}},
+                  {{&raw, Access::kRead}, {&points, Access::kWrite}, {&normals, Access::kWrite}},
                   push, gx, gy);
   stream.Download(points, out->points.data(), n * 16);
   stream.Download(normals, n * 16, [out, n](const void* data) {

@@ -1,19 +1,22 @@
 #version 450
 // Windowed-covariance normals (normals.h, method b), one invocation per pixel, k x k window
 // with k = 2 r + 1 from the push constants.
-// Binding 0: sanitized depth metres (float); 1: points (vec4); 2: normals (vec4).
+// Binding 0: the caller's depth words (uint16 pairs or float bits); 1: points (vec4);
+// 2: normals (vec4).
 // Push: NormalsPush. Dispatch: ceil(width / wg.x) x ceil(height / wg.y).
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 #include "common/normals.glsl"
-layout(std430, binding = 0) readonly buffer Depth { float depth[]; };
+layout(std430, binding = 0) readonly buffer Depth { uint depth_words[]; };
 layout(std430, binding = 1) writeonly buffer Points { vec4 points[]; };
 layout(std430, binding = 2) writeonly buffer Normals { vec4 normals[]; };
 layout(push_constant) uniform Push { NormalsPush p; };
 
 float DepthAt(int u, int v) {
   bool inside = u >= 0 && v >= 0 && u < p.size_window.x && v < p.size_window.y;
-  return inside ? depth[v * p.size_window.x + u] : 0.0f;
+  int i = v * p.size_window.x + u;
+  int word = p.depth_format.z > 0.0f ? i : i >> 1;
+  return inside ? RawDepthToMetres(depth_words[word], i, p) : 0.0f;
 }
 
 void main() {

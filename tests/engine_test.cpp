@@ -66,6 +66,28 @@ TEST(BackendChoice, AutoPrefersAGpuThenTheCpuDevice) {
   EXPECT_THROW(Context(Backend::kVulkan, o), Error);
 }
 
+// With no ICD the loader finds no driver: Vulkan must fail with the reason, auto must fall back.
+TEST(BackendChoice, NoDriverGivesAReasonAndAutoFallsBack) {
+  const char* old = std::getenv("VK_ICD_FILENAMES");
+  const std::string saved = old ? old : "";
+  setenv("VK_ICD_FILENAMES", "/nonexistent/vkslam_no_icd.json", 1);
+  ContextOptions o;
+  o.quiet = true;
+  try {
+    Context c(Backend::kVulkan, o);
+    ADD_FAILURE() << "expected no Vulkan device";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), Error::Category::kDevice);
+    EXPECT_THAT(e.what(), ::testing::AnyOf(HasSubstr("ICD"), HasSubstr("no Vulkan physical device")));
+  }
+  if (BackendFromEnvironment() == Backend::kAuto) {
+    Context c(Backend::kAuto, o);
+    EXPECT_EQ(c.backend(), Backend::kCpu);
+    EXPECT_THAT(c.selection_reason(), HasSubstr("CPU backend because"));
+  }
+  if (old) setenv("VK_ICD_FILENAMES", saved.c_str(), 1); else unsetenv("VK_ICD_FILENAMES");
+}
+
 TEST(ShaderRegistry, EveryShaderIsEmbeddedAndReflects) {
   const std::vector<std::string> names = engine::ShaderNames();
   for (const char* expected : {"empty", "depth_to_metres", "depth_downsample", "normals_cross", "normals_covariance"}) {
@@ -122,6 +144,30 @@ TEST_F(EngineTest, ManyDispatchesOneSubmitWithAutomaticBarriers) {
     for (size_t i = 0; i < a[l].data.size(); ++i) ASSERT_NEAR(a[l].data[i], b[l].data[i], 1e-6f) << l;
   }
   EXPECT_GE(gpu().last_device_time_ms(), 0.0);
+}
+
+// The discrete-GPU data path (device-local buffers, staging copies both ways) on a device with
+// unified memory: results must be identical to the mapped path.
+TEST_F(EngineTest, StagingPathGivesIdenticalResults) {
+  ContextOptions o;
+  o.quiet = true;
+  o.enable_validation = true;
+  o.force_staging_buffers = true;
+  Context staged(Backend::kVulkan, o);
+  const DepthImageU16 depth = ReadDepthPng(BundledTumDepthFrames()[0]);
+  NormalOptions pca;
+  pca.method = NormalMethod::kCovariance;
+  const NormalMap a = ComputeNormals(gpu(), depth, TumFreiburg1Intrinsics(), pca);
+  const NormalMap b = ComputeNormals(staged, depth, TumFreiburg1Intrinsics(), pca);
+  EXPECT_EQ(a.valid, b.valid);
+  EXPECT_TRUE(std::equal(a.normals.begin(), a.normals.end(), b.normals.begin()));
+  EXPECT_TRUE(std::equal(a.points.begin(), a.points.end(), b.points.begin()));
+  DepthImageF32 metres(depth.width, depth.height);
+  for (size_t i = 0; i < depth.data.size(); ++i) metres.data[i] = depth.data[i] / 5000.f;
+  const auto pa = BuildDepthPyramid(gpu(), metres, {4, 0.05f});
+  const auto pb = BuildDepthPyramid(staged, metres, {4, 0.05f});
+  for (size_t l = 0; l < pa.size(); ++l) EXPECT_EQ(pa[l].data, pb[l].data) << "level " << l;
+  for (const std::string& m : staged.validation_messages()) ADD_FAILURE() << m;
 }
 
 TEST_F(EngineTest, EmptyDispatchRoundTrip) {

@@ -324,7 +324,8 @@ TEST_F(NormalsParityTest, EdgeSizes) {
       }
     }
     for (const NormalOptions& o : {Cross(), Covariance(7)}) {
-      const std::string what = std::to_string(w) + "x" + std::to_string(h) + " window " + std::to_string(o.window);
+      const std::string what = std::to_string(w) + "x" + std::to_string(h) +
+                               (o.method == NormalMethod::kCrossProduct ? " cross" : " pca7");
       ExpectParity(Compare(ComputeNormals(cpu(), crop, kK, o), ComputeNormals(gpu(), crop, kK, o)), what);
       ExpectParity(Compare(ComputeNormals(cpu(), crop_m, kK, o), ComputeNormals(gpu(), crop_m, kK, o)), what + " float");
     }

@@ -8,6 +8,15 @@
 #include "depth.glsl"
 #include "normals_layout.h"
 
+// Sanitized depth (metres, 0 = unusable) of pixel i from the caller's raw words: one uint16 per
+// half word, or float bits, as p.depth_format says.
+float RawDepthToMetres(uint word, int i, NormalsPush p) {
+  bool is_float = p.depth_format.z > 0.0f;
+  uint raw = is_float ? word : (word >> uint(16 * (i & 1))) & 0xffffu;
+  return SanitizedDepth(raw, is_float ? 1 : 0, p.depth_format.y,
+                        vec2(p.inv_focal_range.z, p.inv_focal_range.w));
+}
+
 struct NormalResult {
   vec4 point;   // (x, y, z, 1) or 0
   vec4 normal;  // (n, curvature) or 0
@@ -18,7 +27,7 @@ struct NormalResult {
 NormalResult CrossProductNormal(vec2 uv, float zc, float zl, float zr, float zu, float zd,
                                 NormalsPush p) {
   vec2 inv_focal = vec2(p.inv_focal_range.x, p.inv_focal_range.y);
-  float jump = p.jump.x;
+  float jump = p.depth_format.x;
   float l_ok = Flag(SameSurface(zc, zl, jump));
   float r_ok = Flag(SameSurface(zc, zr, jump));
   float u_ok = Flag(SameSurface(zc, zu, jump));
@@ -66,7 +75,7 @@ WindowMoments EmptyMoments() {
 
 WindowMoments AddWindowPixel(WindowMoments m, vec3 centre, float zc, vec2 uv, float z,
                              NormalsPush p) {
-  float ok = Flag(SameSurface(zc, z, p.jump.x));
+  float ok = Flag(SameSurface(zc, z, p.depth_format.x));
   vec3 d = ok > 0.0f ? Unproject(uv, z, p.intrinsics, vec2(p.inv_focal_range.x, p.inv_focal_range.y)) - centre
                      : vec3(0.0f);
   m.count += ok;

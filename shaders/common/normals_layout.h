@@ -7,7 +7,8 @@ struct NormalsPush {
   vec4 intrinsics;       // fx, fy, cx, cy (pixels)
   vec4 inv_focal_range;  // 1 / fx, 1 / fy, min depth m, max depth m
   ivec4 size_window;     // width, height, window radius r (k = 2 r + 1), min_neighbours
-  vec4 jump;             // max_depth_jump_ratio, unused x3
+  vec4 depth_format;     // max_depth_jump_ratio, metres per uint16 unit, input is float (1) or
+                         // packed uint16 pairs (0), unused
 };
 
 #endif

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The main job on bundled data: installs what vkslam needs (and the PCL / Open3D peers for the
+# comparison), builds, estimates normals on a bundled TUM frame with both methods, writes the
+# pictures to demo-out/, then runs a short benchmark against the peers.
+# Usage: tools/demo.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source tools/install_deps.sh
+vkslam_install_deps --peers
+
+cmake -S . -B build/demo -DCMAKE_BUILD_TYPE=Release -DVKSLAM_BENCH_PEERS=ON -DVKSLAM_BUILD_TESTS=OFF
+cmake --build build/demo -j"$(nproc)" --target vkslam_cli vkslam_bench
+
+frame=tests/data/tum_fr1_xyz/depth/1305031102.262886.png
+mkdir -p demo-out
+./build/demo/tools/vkslam devices
+for method in cross pca; do
+  ./build/demo/tools/vkslam normals --depth "$frame" --intrinsics 517.3,516.5,318.6,255.3 \
+    --depth-scale 5000 --method "$method" --window 5 --repeat 20 \
+    --out "demo-out/normals_$method.png" --ply "demo-out/points_$method.ply"
+done
+echo "vkslam demo: normal maps in demo-out/normals_cross.png and demo-out/normals_pca.png"
+./build/demo/bench/vkslam-bench --quick --json demo-out/bench.json

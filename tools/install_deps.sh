@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages vkslam needs (as root, or through sudo). Sourced by
+# tools/test.sh and tools/demo.sh; `tools/install_deps.sh --peers` also installs the benchmark
+# peers (PCL, Open3D). Does nothing when everything is already installed.
+set -euo pipefail
+
+VKSLAM_PACKAGES=(
+  build-essential cmake pkg-config
+  mesa-vulkan-drivers libvulkan-dev vulkan-tools vulkan-validationlayers
+  glslang-tools glslang-dev spirv-tools
+  libglm-dev libeigen3-dev libembree-dev libceres-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libpng-dev
+)
+VKSLAM_PEER_PACKAGES=(libpcl-dev libopen3d-dev)
+
+vkslam_install_deps() {
+  local wanted=("${VKSLAM_PACKAGES[@]}")
+  if [[ "${1:-}" == "--peers" ]]; then wanted+=("${VKSLAM_PEER_PACKAGES[@]}"); fi
+  local missing=()
+  for p in "${wanted[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [[ ${#missing[@]} -eq 0 ]]; then
+    echo "vkslam: all ${#wanted[@]} Debian packages already installed"
+    return 0
+  fi
+  local sudo=""
+  if [[ $(id -u) -ne 0 ]]; then
+    command -v sudo >/dev/null || { echo "vkslam: need root (or sudo) to install: ${missing[*]}" >&2; return 1; }
+    sudo="sudo"
+  fi
+  echo "vkslam: installing ${missing[*]}"
+  $sudo apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+}
+
+if [[ "${BASH_SOURCE[0]}" == "$0" ]]; then
+  vkslam_install_deps "$@"
+fi

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs what vkslam needs, builds it and runs the whole test suite:
+#   1. Release build, every test with VKSLAM_BACKEND=cpu (Vulkan tests skip: "no Vulkan here");
+#   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails;
+#   3. a build under AddressSanitizer + UndefinedBehaviorSanitizer, run on both backends.
+# Usage: tools/test.sh            (from anywhere; builds in build/test-*)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source tools/install_deps.sh
+vkslam_install_deps
+
+jobs=$(nproc)
+export MESA_SHADER_CACHE_DISABLE=true  # lavapipe: deterministic, no cache left behind
+
+echo "== release build"
+cmake -S . -B build/test-release -DCMAKE_BUILD_TYPE=Release -DVKSLAM_BUILD_BENCH=ON
+cmake --build build/test-release -j"$jobs"
+
+echo "== suite, CPU backend (VKSLAM_BACKEND=cpu)"
+(cd build/test-release && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs")
+echo "== suite, Vulkan backend on $(vulkaninfo --summary 2>/dev/null | grep -m1 deviceName | sed 's/.*= //' || echo '?')"
+(cd build/test-release && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs")
+
+echo "== AddressSanitizer + UndefinedBehaviorSanitizer build"
+cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZE=ON \
+  -DVKSLAM_BUILD_BENCH=OFF -DVKSLAM_BUILD_TOOLS=OFF
+cmake --build build/test-asan -j"$jobs" --target vkslam_tests
+# Leak checking is off: the Vulkan driver and validation layer keep process-lifetime
+# allocations that LeakSanitizer reports; our own objects are covered by ASan's other checks.
+export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+(cd build/test-asan && VKSLAM_BACKEND=cpu ./tests/vkslam_tests --gtest_brief=1)
+(cd build/test-asan && VKSLAM_BACKEND=vulkan ./tests/vkslam_tests --gtest_brief=1)
+echo "== all test passes finished"
