@@ -7,7 +7,8 @@
 
 namespace vkslam::engine {
 
-ComputeKernel::ComputeKernel(VulkanDevice& device, const std::string& shader, Workgroup workgroup)
+ComputeKernel::ComputeKernel(VulkanDevice& device, const std::string& shader, Workgroup workgroup,
+                             const std::vector<uint32_t>& constants)
     : device_(device), name_(shader), workgroup_(workgroup) {
   const EmbeddedShader& spirv = FindShader(shader);
   interface_ = ReflectShader(spirv.words, spirv.word_count);
@@ -60,10 +61,12 @@ ComputeKernel::ComputeKernel(VulkanDevice& device, const std::string& shader, Wo
     CheckVk(vk.vkCreatePipelineLayout(dev, &layout_info, nullptr, &layout_),
             "vkCreatePipelineLayout");
 
-    const uint32_t sizes[3] = {workgroup.x, workgroup.y, workgroup.z};
-    VkSpecializationMapEntry entries[3];
-    for (uint32_t i = 0; i < 3; ++i) entries[i] = {i, i * 4u, 4u};
-    VkSpecializationInfo spec{3, entries, sizeof(sizes), sizes};
+    std::vector<uint32_t> values = {workgroup.x, workgroup.y, workgroup.z};
+    values.insert(values.end(), constants.begin(), constants.end());
+    std::vector<VkSpecializationMapEntry> entries(values.size());
+    for (uint32_t i = 0; i < values.size(); ++i) entries[i] = {i, i * 4u, 4u};
+    VkSpecializationInfo spec{static_cast<uint32_t>(entries.size()), entries.data(),
+                              values.size() * sizeof(uint32_t), values.data()};
     VkComputePipelineCreateInfo pipeline_info{};
     pipeline_info.sType = VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO;
     pipeline_info.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;

@@ -1,9 +1,11 @@
 // Internal: a compute pipeline built from an embedded shader, with its descriptor-set layout
 // (storage buffers at set 0, bindings 0..n-1) and push-constant range. The workgroup size is
-// fed through specialization constants 0, 1, 2 (local_size_x_id / y_id / z_id in the shader).
+// fed through specialization constants 0, 1, 2 (local_size_x_id / y_id / z_id in the shader),
+// further 32-bit constants through ids 3, 4, ...
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "vkslam/engine/spirv_reflect.h"
 #include "vkslam/engine/vulkan_device.h"
@@ -12,7 +14,8 @@ namespace vkslam::engine {
 
 class ComputeKernel {
  public:
-  ComputeKernel(VulkanDevice& device, const std::string& shader, Workgroup workgroup);
+  ComputeKernel(VulkanDevice& device, const std::string& shader, Workgroup workgroup,
+                const std::vector<uint32_t>& constants = {});
   ~ComputeKernel();
   ComputeKernel(const ComputeKernel&) = delete;
   ComputeKernel& operator=(const ComputeKernel&) = delete;

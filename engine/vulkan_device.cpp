@@ -328,16 +328,16 @@ Workgroup VulkanDevice::ImageWorkgroup() const {
 }
 
 const ComputeKernel& VulkanDevice::Kernel(const std::string& shader, uint32_t binding_count,
-                                          uint32_t push_bytes, Workgroup workgroup) {
-  auto key = std::make_pair(shader, workgroup);
+                                          uint32_t push_bytes, Workgroup workgroup,
+                                          const std::vector<uint32_t>& constants) {
+  KernelKey key{shader, workgroup, constants};
   auto it = kernels_.find(key);
-  if (it != kernels_.end()) {
-    it->second->CheckInterface(binding_count, push_bytes);
-    return *it->second;
+  if (it == kernels_.end()) {
+    auto kernel = std::make_unique<ComputeKernel>(*this, shader, workgroup, constants);
+    it = kernels_.emplace(std::move(key), std::move(kernel)).first;
   }
-  auto kernel = std::make_unique<ComputeKernel>(*this, shader, workgroup);
-  kernel->CheckInterface(binding_count, push_bytes);
-  return *kernels_.emplace(key, std::move(kernel)).first->second;
+  it->second->CheckInterface(binding_count, push_bytes);
+  return *it->second;
 }
 
 DeviceBuffer& VulkanDevice::Workspace(const std::string& name, size_t bytes) {

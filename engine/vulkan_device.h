@@ -61,8 +61,11 @@ class VulkanDevice {
   // workgroup, created on first use. Throws Error (kDevice) if the SPIR-V does not declare
   // exactly `binding_count` storage buffers (set 0, bindings 0..n-1) and a push-constant block
   // of `push_bytes` bytes.
+  // `constants` feed specialization constants 3, 4, ... (compile-time values such as a window
+  // size, so the device compiler can unroll).
   const ComputeKernel& Kernel(const std::string& shader, uint32_t binding_count,
-                              uint32_t push_bytes, Workgroup workgroup);
+                              uint32_t push_bytes, Workgroup workgroup,
+                              const std::vector<uint32_t>& constants = {});
 
   // A device buffer kept for reuse between calls under `name` (e.g. "normals.points"), grown
   // when `bytes` exceeds its size. Reuse avoids allocating and first-touching large buffers on
@@ -92,7 +95,17 @@ class VulkanDevice {
   double timestamp_period_ns_ = 0;
   bool force_staging_ = false;
   DeviceInfo info_;
-  std::map<std::pair<std::string, Workgroup>, std::unique_ptr<ComputeKernel>> kernels_;
+  struct KernelKey {
+    std::string shader;
+    Workgroup workgroup;
+    std::vector<uint32_t> constants;
+    bool operator<(const KernelKey& o) const {
+      if (shader != o.shader) return shader < o.shader;
+      if (workgroup < o.workgroup || o.workgroup < workgroup) return workgroup < o.workgroup;
+      return constants < o.constants;
+    }
+  };
+  std::map<KernelKey, std::unique_ptr<ComputeKernel>> kernels_;
   std::map<std::string, std::unique_ptr<DeviceBuffer>> workspaces_;
   mutable std::mutex messages_mutex_;
   std::vector<std::string> validation_messages_;

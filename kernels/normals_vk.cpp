@@ -16,9 +16,11 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
   engine::DeviceBuffer& points = device.Workspace("normals.points", n * 16);
   engine::DeviceBuffer& normals = device.Workspace("normals.normals", n * 16);
   const engine::Workgroup wg = device.ImageWorkgroup();
+  const bool cross = method == NormalMethod::kCrossProduct;
   const engine::ComputeKernel& estimate =
-      device.Kernel(method == NormalMethod::kCrossProduct ? "normals_cross" : "normals_covariance",
-                    3, sizeof(shader::NormalsPush), wg);
+      cross ? device.Kernel("normals_cross", 3, sizeof(shader::NormalsPush), wg)
+            : device.Kernel("normals_covariance", 3, sizeof(shader::NormalsPush), wg,
+                            {uint32_t(push.size_window.z)});
   const uint32_t gx = engine::GroupsFor(depth.width, wg.x);
   const uint32_t gy = engine::GroupsFor(depth.height, wg.y);
 

@@ -1,6 +1,7 @@
 #version 450
 // Windowed-covariance normals (normals.h, method b), one invocation per pixel, k x k window
-// with k = 2 r + 1 from the push constants.
+// with k = 2 r + 1; r is specialization constant 3 (so the compiler unrolls the window) and
+// must equal the push constants' radius.
 // Binding 0: the caller's depth words (uint16 pairs or float bits); 1: points (vec4);
 // 2: normals (vec4).
 // Push: NormalsPush. Dispatch: ceil(width / wg.x) x ceil(height / wg.y).
@@ -11,6 +12,7 @@ layout(std430, binding = 0) readonly buffer Depth { uint depth_words[]; };
 layout(std430, binding = 1) writeonly buffer Points { vec4 points[]; };
 layout(std430, binding = 2) writeonly buffer Normals { vec4 normals[]; };
 layout(push_constant) uniform Push { NormalsPush p; };
+layout(constant_id = 3) const int kWindowRadius = 2;
 
 float DepthAt(int u, int v) {
   bool inside = u >= 0 && v >= 0 && u < p.size_window.x && v < p.size_window.y;
@@ -24,7 +26,7 @@ void main() {
   if (px.x >= p.size_window.x || px.y >= p.size_window.y) return;
   float zc = DepthAt(px.x, px.y);
   vec3 centre = Unproject(vec2(px), zc, p.intrinsics, vec2(p.inv_focal_range.x, p.inv_focal_range.y));
-  int r = p.size_window.z;
+  const int r = kWindowRadius;
   WindowMoments m = EmptyMoments();
   for (int dv = -r; dv <= r; ++dv) {
     for (int du = -r; du <= r; ++du) {

@@ -21,6 +21,10 @@ echo "== suite, CPU backend (VKSLAM_BACKEND=cpu)"
 echo "== suite, Vulkan backend on $(vulkaninfo --summary 2>/dev/null | grep -m1 deviceName | sed 's/.*= //' || echo '?')"
 (cd build/test-release && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs")
 
+echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds shader access)"
+(cd build/test-release && VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
+  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*')
+
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build"
 cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZE=ON \
   -DVKSLAM_BUILD_BENCH=OFF -DVKSLAM_BUILD_TOOLS=OFF
