@@ -75,6 +75,12 @@ nlohmann::json Record::ToJson() const {
     r["max_ms"] = reuse.max;
     r["wall_ms"] = reuse_wall_ms;
     if (!reuse_device_ms.empty()) r["device_median_ms"] = Summarize(reuse_device_ms).median;
+    if (bytes_moved > 0 && reuse.median > 0) {
+      r["gb_per_s"] = bytes_moved / (reuse.median * 1e-3) / 1e9;
+      if (bandwidth_limit_gb_per_s > 0) {
+        r["ratio_to_bandwidth"] = r["gb_per_s"].get<double>() / bandwidth_limit_gb_per_s;
+      }
+    }
     j["reused_output"] = r;
   }
   if (bytes_moved > 0) {

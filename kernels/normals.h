@@ -82,8 +82,10 @@ NormalMap ComputeNormals(Context& context, const DepthImageU16& depth,
 NormalMap ComputeNormals(Context& context, const DepthImageF32& depth_m,
                          const PinholeIntrinsics& intrinsics, const NormalOptions& options = {});
 
-// Same, writing into *out and reusing its storage when the size is unchanged (per-frame use
-// without reallocating). *out is resized; on error its contents are unspecified.
+// Same, writing into *out and reusing its storage when the size is unchanged. Use this in a
+// per-frame loop: a VGA NormalMap is 11 MB, and writing freshly allocated pages can cost more
+// than the kernel (measured here: 0.5 ms into a kept map, 14 ms into a new one; see
+// bench/README.md). *out is resized; on error its contents are unspecified.
 void ComputeNormals(Context& context, const DepthImageU16& depth,
                     const PinholeIntrinsics& intrinsics, const NormalOptions& options,
                     NormalMap* out);
