@@ -21,6 +21,20 @@ SharedState& State() {
   return state;
 }
 
+// Destroys the shared contexts when the test program ends but before exit handlers run: the
+// Vulkan driver and layers tear down their own globals at exit, and a device destroyed after
+// that crashes inside them (seen with GPU-assisted validation on lavapipe).
+class SharedContextsEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    ExpectNoValidationMessages();
+    State().vulkan.reset();
+    State().cpu.reset();
+  }
+};
+const auto* const kRegisterEnvironment =
+    ::testing::AddGlobalTestEnvironment(new SharedContextsEnvironment);
+
 }  // namespace
 
 std::string SkipReason(Backend backend) {
