@@ -1,7 +1,8 @@
 // CPU twin of normals_cross.comp / normals_covariance.comp: the same per-pixel functions from
 // shaders/common/normals.glsl, looped over rows with OpenMP. Each thread owns a band of rows and
-// keeps the 2 r + 1 sanitized depth rows its window needs in a small ring (padded by r zeros on
-// both sides, so the inner loop has no bounds tests and vectorizes).
+// keeps the 2 r + 1 rows of unprojected points its window needs in a small ring (padded by r
+// zeros on both sides, so the inner loop has no bounds tests and vectorizes). The shaders
+// unproject each neighbour where they read it; the values are the same.
 #include <omp.h>
 
 #include <cstdint>
@@ -30,41 +31,65 @@ inline uint32_t RawWord(const float* d, size_t i) {
   return bits;
 }
 
-// Sanitized depth rows v - r .. v + r of one thread's band, each padded by r zeros.
+// One image row of unprojected points (Unproject of the sanitized depth, z = 0 where
+// unusable), as three arrays so the pixel loop loads them as vectors; columns -r .. w - 1 + r
+// are readable (zeros outside the image).
+struct PointRow {
+  const float* x;
+  const float* y;
+  const float* z;
+};
+
+inline vec3 PointAt(const PointRow& row, int u) { return vec3(row.x[u], row.y[u], row.z[u]); }
+
+// The point rows v - r .. v + r of one thread's band, each computed once and kept in a ring of
+// 2 r + 1 slots, so every pixel is converted and unprojected once however many windows use it.
 template <typename T>
-class DepthRowRing {
+class PointRowRing {
  public:
-  DepthRowRing(const T* raw, const NormalsPush& p, int radius)
-      : raw_(raw), width_(p.size_window.x), height_(p.size_window.y),
-        is_float_(p.depth_format.z > 0.0f ? 1 : 0), inv_scale_(p.depth_format.y),
-        range_(p.inv_focal_range.z, p.inv_focal_range.w), radius_(radius),
-        stride_(width_ + 2 * radius),
-        slots_(2 * radius + 1), storage_(size_t(stride_) * (slots_ + 1), 0.0f),
+  PointRowRing(const T* raw, const NormalsPush& p, int radius)
+      : raw_(raw), p_(p), radius_(radius), stride_(p.size_window.x + 2 * radius),
+        slots_(2 * radius + 1), storage_(size_t(stride_) * 3 * (slots_ + 1), 0.0f),
         loaded_(slots_, -1) {}
 
-  // Pointer to column 0 of row v (columns -r .. w - 1 + r are readable); a zero row outside.
-  const float* Row(int v) {
-    if (v < 0 || v >= height_) return storage_.data() + size_t(stride_) * slots_ + radius_;
+  // Row v; an all-zero row outside the image.
+  PointRow Row(int v) {
+    const int width = p_.size_window.x;
+    if (v < 0 || v >= p_.size_window.y) return Slot(slots_);
     const int slot = v % slots_;
-    float* row = storage_.data() + size_t(stride_) * slot + radius_;
     if (loaded_[slot] != v) {
-      // The unpacked half of RawDepthToMetres in the shaders: same conversion, same bits.
-      const size_t base = size_t(v) * size_t(width_);
-      for (int u = 0; u < width_; ++u) {
-        row[u] = shader::SanitizedDepth(RawWord(raw_, base + u), is_float_, inv_scale_, range_);
+      float* x = storage_.data() + size_t(stride_) * 3 * slot + radius_;
+      float* y = x + stride_;
+      float* z = y + stride_;
+      const int is_float = p_.depth_format.z > 0.0f ? 1 : 0;
+      const vec2 range(p_.inv_focal_range.z, p_.inv_focal_range.w);
+      const vec2 inv_focal(p_.inv_focal_range.x, p_.inv_focal_range.y);
+      const size_t base = size_t(v) * size_t(width);
+      for (int u = 0; u < width; ++u) {
+        // The unpacked half of RawDepthToMetres in the shaders: same conversion, same bits.
+        const float depth = shader::SanitizedDepth(RawWord(raw_, base + u), is_float,
+                                                   p_.depth_format.y, range);
+        const vec3 point = shader::Unproject(vec2(float(u), float(v)), depth, p_.intrinsics,
+                                             inv_focal);
+        x[u] = point.x;
+        y[u] = point.y;
+        z[u] = point.z;
       }
       loaded_[slot] = v;
     }
-    return row;
+    return Slot(slot);
   }
 
  private:
+  PointRow Slot(int slot) const {
+    const float* x = storage_.data() + size_t(stride_) * 3 * slot + radius_;
+    return {x, x + stride_, x + 2 * stride_};
+  }
+
   const T* raw_;
-  int width_, height_, is_float_;
-  float inv_scale_;
-  vec2 range_;
+  NormalsPush p_;
   int radius_, stride_, slots_;
-  std::vector<float> storage_;  // slots_ rows + one zero row
+  std::vector<float> storage_;  // slots_ rows + one zero row, each x | y | z
   std::vector<int> loaded_;
 };
 
@@ -90,21 +115,18 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, int v_begin, int 
   // constants by value, and copying them from memory in every iteration blocks vectorization.
   const NormalsPush p = push;
   const int w = p.size_window.x;
-  DepthRowRing<T> ring(raw, p, kRadius);
+  PointRowRing<T> ring(raw, p, kRadius);
   for (int v = v_begin; v < v_end; ++v) {
-    const float* __restrict rows[2 * kRadius + 1];
+    PointRow rows[2 * kRadius + 1];
     for (int dv = -kRadius; dv <= kRadius; ++dv) rows[dv + kRadius] = ring.Row(v + dv);
     const size_t base = size_t(v) * size_t(w);
     for (int u = 0; u < w; ++u) {
       NormalResult r;
+      const vec3 centre = PointAt(rows[kRadius], u);
       if constexpr (kMethod == NormalMethod::kCrossProduct) {
-        const float* mid = rows[1];
-        r = shader::CrossProductNormal(vec2(float(u), float(v)), mid[u], mid[u - 1], mid[u + 1],
-                                       rows[0][u], rows[2][u], p);
+        r = shader::CrossProductNormal(centre, PointAt(rows[1], u - 1), PointAt(rows[1], u + 1),
+                                       PointAt(rows[0], u), PointAt(rows[2], u), p);
       } else {
-        const float zc = rows[kRadius][u];
-        const vec3 centre = shader::Unproject(vec2(float(u), float(v)), zc, p.intrinsics,
-                                              vec2(p.inv_focal_range.x, p.inv_focal_range.y));
         shader::WindowMoments m = shader::EmptyMoments();
         // One flat loop over the window (row-major, the shader's order) that GCC unrolls fully,
         // so the loop over u vectorizes.
@@ -112,10 +134,9 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, int v_begin, int 
 #pragma GCC unroll 49
         for (int k = 0; k < kSide * kSide; ++k) {
           const int dv = k / kSide - kRadius, du = k % kSide - kRadius;
-          m = shader::AddWindowPixel(m, centre, zc, vec2(float(u + du), float(v + dv)),
-                                     rows[dv + kRadius][u + du], p);
+          m = shader::AddWindowPoint(m, centre, PointAt(rows[dv + kRadius], u + du), p);
         }
-        r = shader::CovarianceNormal(m, centre, zc, p);
+        r = shader::CovarianceNormal(m, centre, centre.z, p);
       }
       Store(r, base + u, points, normals, valid);
     }

@@ -32,7 +32,9 @@ void main() {
     for (int du = -r; du <= r; ++du) {
       int u = px.x + du;
       int v = px.y + dv;
-      m = AddWindowPixel(m, centre, zc, vec2(u, v), DepthAt(u, v), p);
+      vec3 point = Unproject(vec2(u, v), DepthAt(u, v), p.intrinsics,
+                             vec2(p.inv_focal_range.x, p.inv_focal_range.y));
+      m = AddWindowPoint(m, centre, point, p);
     }
   }
   NormalResult result = CovarianceNormal(m, centre, zc, p);

@@ -18,12 +18,17 @@ float DepthAt(int u, int v) {
   return inside ? RawDepthToMetres(depth_words[word], i, p) : 0.0f;
 }
 
+vec3 PointAt(int u, int v) {
+  return Unproject(vec2(u, v), DepthAt(u, v), p.intrinsics,
+                   vec2(p.inv_focal_range.x, p.inv_focal_range.y));
+}
+
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
   if (px.x >= p.size_window.x || px.y >= p.size_window.y) return;
-  NormalResult r = CrossProductNormal(vec2(px), DepthAt(px.x, px.y), DepthAt(px.x - 1, px.y),
-                                      DepthAt(px.x + 1, px.y), DepthAt(px.x, px.y - 1),
-                                      DepthAt(px.x, px.y + 1), p);
+  NormalResult r = CrossProductNormal(PointAt(px.x, px.y), PointAt(px.x - 1, px.y),
+                                      PointAt(px.x + 1, px.y), PointAt(px.x, px.y - 1),
+                                      PointAt(px.x, px.y + 1), p);
   int i = px.y * p.size_window.x + px.x;
   points[i] = r.point;
   normals[i] = r.normal;

@@ -7,9 +7,15 @@
 #include <Eigen/Geometry>
 
 #include <memory>
+#include <ostream>
 #include <string>
 
 #include "vkslam/vkslam.h"
+
+namespace vkslam {
+// How GoogleTest prints a backend parameter.
+inline void PrintTo(Backend backend, std::ostream* os) { *os << BackendName(backend); }
+}  // namespace vkslam
 
 namespace vkslam::testing {
 

@@ -25,14 +25,15 @@ echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds 
 (cd build/test-release && VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
   ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*')
 
-echo "== AddressSanitizer + UndefinedBehaviorSanitizer build"
+echo "== AddressSanitizer + UndefinedBehaviorSanitizer build, suite on both backends"
 cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZE=ON \
   -DVKSLAM_BUILD_BENCH=OFF -DVKSLAM_BUILD_TOOLS=OFF
 cmake --build build/test-asan -j"$jobs" --target vkslam_tests
 # Leak checking is off: the Vulkan driver and validation layer keep process-lifetime
 # allocations that LeakSanitizer reports; our own objects are covered by ASan's other checks.
+# The install test is left out here: it links a plain application against the instrumented
+# library.
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-(cd build/test-asan && VKSLAM_BACKEND=cpu ./tests/vkslam_tests --gtest_brief=1)
-(cd build/test-asan && VKSLAM_BACKEND=vulkan ./tests/vkslam_tests --gtest_brief=1)
-echo "== all test passes finished"
+(cd build/test-asan && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs" -E '^install\.')
+(cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^install\.')

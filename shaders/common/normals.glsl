@@ -23,20 +23,17 @@ struct NormalResult {
 };
 
 // Method (a): cross product of central differences over the 4-neighbourhood, one-sided where
-// one side fails the same-surface test.
-NormalResult CrossProductNormal(vec2 uv, float zc, float zl, float zr, float zu, float zd,
+// one side fails the same-surface test. Inputs are the unprojected points of the pixel and its
+// neighbours (Unproject of the sanitized depth; z = 0 where unusable), so a caller may compute
+// each pixel's point once and share it between neighbours.
+NormalResult CrossProductNormal(vec3 c, vec3 left, vec3 right, vec3 up, vec3 down,
                                 NormalsPush p) {
-  vec2 inv_focal = vec2(p.inv_focal_range.x, p.inv_focal_range.y);
   float jump = p.depth_format.x;
-  float l_ok = Flag(SameSurface(zc, zl, jump));
-  float r_ok = Flag(SameSurface(zc, zr, jump));
-  float u_ok = Flag(SameSurface(zc, zu, jump));
-  float d_ok = Flag(SameSurface(zc, zd, jump));
-  vec3 c = Unproject(uv, zc, p.intrinsics, inv_focal);
-  vec3 left = Unproject(uv - vec2(1.0f, 0.0f), zl, p.intrinsics, inv_focal);
-  vec3 right = Unproject(uv + vec2(1.0f, 0.0f), zr, p.intrinsics, inv_focal);
-  vec3 up = Unproject(uv - vec2(0.0f, 1.0f), zu, p.intrinsics, inv_focal);
-  vec3 down = Unproject(uv + vec2(0.0f, 1.0f), zd, p.intrinsics, inv_focal);
+  float zc = c.z;
+  float l_ok = Flag(SameSurface(zc, left.z, jump));
+  float r_ok = Flag(SameSurface(zc, right.z, jump));
+  float u_ok = Flag(SameSurface(zc, up.z, jump));
+  float d_ok = Flag(SameSurface(zc, down.z, jump));
   vec3 du = l_ok > 0.0f ? (r_ok > 0.0f ? right - left : c - left) : right - c;
   vec3 dv = u_ok > 0.0f ? (d_ok > 0.0f ? down - up : c - up) : down - c;
   // Image u runs along +x and v along +y, so dv x du points toward the camera (-z).
@@ -73,11 +70,10 @@ WindowMoments EmptyMoments() {
   return m;
 }
 
-WindowMoments AddWindowPixel(WindowMoments m, vec3 centre, float zc, vec2 uv, float z,
-                             NormalsPush p) {
-  float ok = Flag(SameSurface(zc, z, p.depth_format.x));
-  vec3 d = ok > 0.0f ? Unproject(uv, z, p.intrinsics, vec2(p.inv_focal_range.x, p.inv_focal_range.y)) - centre
-                     : vec3(0.0f);
+// Adds one window pixel, given as its unprojected point (z = 0 where unusable).
+WindowMoments AddWindowPoint(WindowMoments m, vec3 centre, vec3 point, NormalsPush p) {
+  float ok = Flag(SameSurface(centre.z, point.z, p.depth_format.x));
+  vec3 d = ok > 0.0f ? point - centre : vec3(0.0f);
   m.count += ok;
   m.sum += d;
   m.sum_sq += d * d;
