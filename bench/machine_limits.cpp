@@ -48,6 +48,17 @@ Record MakeRecord(const char* kernel, int threads, size_t array_bytes) {
   return record;
 }
 
+// One untimed pass (page placement, caches), then `runs` timed ones.
+template <typename Pass>
+void TimePasses(Record* record, int runs, const Pass& pass) {
+  pass();
+  for (int run = 0; run < runs; ++run) {
+    const double start = NowMs();
+    pass();
+    record->wall_ms.push_back(NowMs() - start);
+  }
+}
+
 }  // namespace
 
 Record MeasureMemcpyBandwidth(int threads, int runs, size_t array_bytes) {
@@ -69,12 +80,7 @@ Record MeasureMemcpyBandwidth(int threads, int runs, size_t array_bytes) {
   };
 
   Record record = MakeRecord("memcpy", threads, array_bytes);
-  pass();
-  for (int run = 0; run < runs; ++run) {
-    const double start = NowMs();
-    pass();
-    record.wall_ms.push_back(NowMs() - start);
-  }
+  TimePasses(&record, runs, pass);
   if (a[count / 2] != 1.0) record.note = "memcpy check failed";
   record.bytes_moved = 2.0 * double(count * sizeof(double));
   record.bytes_formula = "2 * array_bytes (read src + write dst)";
@@ -100,12 +106,7 @@ Record MeasureTriadBandwidth(int threads, int runs, size_t array_bytes) {
   };
 
   Record record = MakeRecord("triad", threads, array_bytes);
-  pass();
-  for (int run = 0; run < runs; ++run) {
-    const double start = NowMs();
-    pass();
-    record.wall_ms.push_back(NowMs() - start);
-  }
+  TimePasses(&record, runs, pass);
   if (pa[count / 2] != 7.0) record.note = "triad check failed";
   record.bytes_moved = 3.0 * double(count * sizeof(double));
   record.bytes_formula = "3 * array_bytes (read b, c + write a; no write-allocate)";
