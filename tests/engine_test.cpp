@@ -9,6 +9,7 @@
 #include "vkslam/engine/command_stream.h"
 #include "vkslam/engine/shader_registry.h"
 #include "vkslam/engine/spirv_reflect.h"
+#include "vkslam/kernels/normals_backends.h"
 
 namespace vkslam::testing {
 namespace {
@@ -168,6 +169,35 @@ TEST_F(EngineTest, StagingPathGivesIdenticalResults) {
   const auto pb = BuildDepthPyramid(staged, metres, {4, 0.05f});
   for (size_t l = 0; l < pa.size(); ++l) EXPECT_EQ(pa[l].data, pb[l].data) << "level " << l;
   for (const std::string& m : staged.validation_messages()) ADD_FAILURE() << m;
+}
+
+// depth_to_metres on packed uint16 input (odd pixel count, so the last word is half used),
+// driven through the engine API directly: every raw value, 0 and the range limits included.
+TEST_F(EngineTest, DepthToMetresUnpacksUint16) {
+  engine::VulkanDevice& d = *gpu().vulkan();
+  const int w = 257, h = 3;
+  std::vector<uint16_t> raw(size_t(w) * h);
+  for (size_t i = 0; i < raw.size(); ++i) raw[i] = uint16_t(i * 97 % 65536);
+  shader::DepthConvertPush push{};
+  push.size = shader::ivec2(w, h);
+  push.depth_range = shader::vec2(0.5f, 10.0f);
+  push.inv_depth_scale = 1.0f / 5000.0f;
+  push.input_is_float = 0;
+  const engine::Workgroup wg = d.ImageWorkgroup();
+  const engine::ComputeKernel& kernel = d.Kernel("depth_to_metres", 2, sizeof(push), wg);
+  engine::DeviceBuffer in(d, raw.size() * 2, "test.raw");
+  engine::DeviceBuffer out(d, raw.size() * 4, "test.metres");
+  std::vector<float> metres(raw.size());
+  engine::CommandStream stream(d);
+  stream.Upload(in, raw.data(), raw.size() * 2);
+  stream.Dispatch(kernel, {{&in, engine::Access::kRead}, {&out, engine::Access::kWrite}}, push,
+                  engine::GroupsFor(w, wg.x), engine::GroupsFor(h, wg.y));
+  stream.Download(out, metres.data(), metres.size() * 4);
+  stream.Submit();
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const float z = float(raw[i]) * (1.0f / 5000.0f);  // the shader's rounding
+    ASSERT_EQ(metres[i], z >= 0.5f && z <= 10.0f ? z : 0.0f) << i;
+  }
 }
 
 TEST_F(EngineTest, EmptyDispatchRoundTrip) {
