@@ -1190,11 +1190,13 @@ void Bench::MeasureVkslamPlanes(const ImplSpec& spec, const std::vector<PlaneFra
     const DepthFrame& frame = pf.frame;
     PlaneExtractionOptions options;
     options.normals.depth_scale = frame.depth_scale;
-    // Two entry points: from depth (the whole pipeline, normals included) and from a normal map
-    // computed once outside the timing (segmentation alone, like PCL's precomputed normals).
-    for (const bool from_normals : {false, true}) {
+    // The whole pipeline from the depth image, normals included, through a PlaneExtractor kept
+    // across calls (the per-frame API). Segmentation alone is its total minus the normals
+    // stages (ReportPlanes); the NormalMap overload runs everything at full resolution and is
+    // not what a user times.
+    {
       Record record;
-      record.kernel = std::string(from_normals ? "planes-seg-" : "planes-") + pf.name;
+      record.kernel = "planes-" + pf.name;
       record.impl = spec.impl;
       record.device = context->device_name();
       record.threads = threads;
@@ -1204,20 +1206,14 @@ void Bench::MeasureVkslamPlanes(const ImplSpec& spec, const std::vector<PlaneFra
       std::vector<std::vector<std::pair<std::string, double>>> stages;
       PlaneSegmentation last;
       try {
-        NormalMap normals;
-        if (from_normals) {
-          ComputeNormals(*context, frame.depth, frame.intrinsics, options.normals, &normals);
-        }
+        PlaneExtractor extractor(*context, frame.intrinsics, options);
         for (int i = 0; i < kWarmupCalls + options_.runs; ++i) {
           const auto start = std::chrono::steady_clock::now();
-          PlaneSegmentation result =
-              from_normals ? ExtractPlanes(*context, normals, frame.intrinsics, options)
-                           : ExtractPlanes(*context, frame.depth, frame.intrinsics, options);
+          extractor.Extract(frame.depth, &last);
           const auto stop = std::chrono::steady_clock::now();
           if (i < kWarmupCalls) continue;
           record.wall_ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
-          stages.push_back(result.stage_ms);
-          last = std::move(result);
+          stages.push_back(last.stage_ms);
         }
       } catch (const Error& e) {
         const std::string category = CategoryName(e.category());
@@ -1239,8 +1235,7 @@ void Bench::MeasureVkslamPlanes(const ImplSpec& spec, const std::vector<PlaneFra
         stage_text += Format(" %s %.2f", stage.first.c_str(), stage.second);
       }
       record.settings = PlaneOptionsJson(options);
-      record.settings["input"] = from_normals ? "NormalMap (ComputeNormals once, untimed)"
-                                              : "DepthImageU16";
+      record.settings["input"] = "DepthImageU16 (PlaneExtractor::Extract)";
       record.settings["frame"] = pf.name;
       record.settings["hz"] = wall.median > 0 ? 1000.0 / wall.median : 0.0;
       record.settings["stage_median_ms"] = stage_json;

@@ -213,64 +213,122 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     double weight;
   };
   std::vector<Bin> bins;
+  // Seeds are the local maxima of the histogram smoothed over 3x3 bins (azimuth wraps around):
+  // the raw counts have many single-bin maxima in the noise around every mode.
+  const int rows = grid.rows, cols = grid.cols;
+  auto bin_at = [&](int r, int c) { return r * cols + (c + cols) % cols; };
+  std::vector<uint32_t> smooth(counts.size(), 0u);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      uint32_t sum = 0;
+      for (int dr = -1; dr <= 1; ++dr) {
+        if (r + dr < 0 || r + dr >= rows) continue;
+        for (int dc = -1; dc <= 1; ++dc) sum += counts[size_t(bin_at(r + dr, c + dc))];
+      }
+      smooth[size_t(r * cols + c)] = sum;
+    }
+  }
   std::vector<int> seeds;
   for (int b = 0; b < grid.bins(); ++b) {
     if (counts[b] == 0) continue;
     bins.push_back({SphereBinCentre(grid, b).cast<double>(), double(counts[b])});
-    // A seed is a local maximum among its 8 grid neighbours (azimuth wraps around); equal
-    // counts are broken by bin index so a plateau gives one seed.
-    const int row = b / grid.cols, col = b % grid.cols;
+    // Equal smoothed values are broken by the raw count, then by bin index, so a plateau gives
+    // one seed (a lone bin's neighbours all share its smoothed value).
+    const int row = b / cols, col = b % cols;
+    auto above = [&](int nb) {
+      if (smooth[nb] != smooth[b]) return smooth[nb] > smooth[b];
+      if (counts[nb] != counts[b]) return counts[nb] > counts[b];
+      return nb < b;
+    };
     bool is_max = true;
     for (int dr = -1; dr <= 1 && is_max; ++dr) {
       for (int dc = -1; dc <= 1 && is_max; ++dc) {
         const int r = row + dr;
-        if ((dr == 0 && dc == 0) || r < 0 || r >= grid.rows) continue;
-        const int nb = r * grid.cols + (col + dc + grid.cols) % grid.cols;
-        if (counts[nb] > counts[b] || (counts[nb] == counts[b] && nb < b)) is_max = false;
+        if ((dr == 0 && dc == 0) || r < 0 || r >= rows) continue;
+        const int nb = bin_at(r, col + dc);
+        if (nb != b && above(nb)) is_max = false;
       }
     }
     if (is_max) seeds.push_back(b);
   }
   std::sort(seeds.begin(), seeds.end(), [&](int a, int b) {
-    return counts[a] != counts[b] ? counts[a] > counts[b] : a < b;
+    return smooth[a] != smooth[b] ? smooth[a] > smooth[b] : a < b;
   });
+  // A mode with min_support pixels within support_angle has a densest 3x3 block (a seed) of at
+  // least min_support x (9 bins' area / the cap's area): weaker seeds cannot grow one.
+  const double cap_sr = 2.0 * M_PI * (1.0 - std::cos(double(support_angle_rad)));
+  const double min_seed = double(min_support) * 9.0 * (4.0 * M_PI / grid.bins()) / std::max(cap_sr, 1e-12);
+  seeds.erase(std::find_if(seeds.begin(), seeds.end(), [&](int b) { return double(smooth[b]) < min_seed; }),
+              seeds.end());
   if (seeds.size() > 256) seeds.resize(256);
 
   // Mean-shift with the vMF kernel over the bins within a window around the current mode.
   const double sigma = 1.0 / std::sqrt(double(kappa));
   const double window = std::min(M_PI, std::max(4.0 * sigma, 3.0 * std::sqrt(4.0 * M_PI / grid.bins())));
-  const double margin = 10.0 * kDegToRad;
+  const double margin = 4.0 * kDegToRad;
+  // The kernel exp(kappa (c - 1)) tabulated over the window's range of 1 - c and interpolated
+  // linearly (relative error below 1e-5 at kappa 300): the climbs evaluate it ~1e5 times.
+  const double c_window = std::cos(window);
+  constexpr int kKernelSteps = 1024;
+  const double kernel_step = std::max(1.0 - c_window, 1e-12) / kKernelSteps;
+  std::vector<double> kernel(kKernelSteps + 2);
+  for (int j = 0; j < kKernelSteps + 2; ++j) kernel[size_t(j)] = std::exp(-double(kappa) * j * kernel_step);
+  auto vmf = [&](double c) {
+    const double x = std::max(0.0, 1.0 - c) / kernel_step;
+    const int j = std::min(int(x), kKernelSteps);
+    const double f = x - j;
+    return kernel[size_t(j)] + f * (kernel[size_t(j) + 1] - kernel[size_t(j)]);
+  };
   struct Mode {
     Eigen::Vector3d direction;
     double density;
   };
   std::vector<Mode> converged;
+  std::vector<Bin> near;  // the bins within window + margin of the climb's anchor
+  // A climb that comes within the merge angle of a mode already found would end as its
+  // duplicate: it stops there (seeds go strongest first, so most flank seeds stop early).
+  const double cos_capture = merge_angle_rad > 0.f ? std::cos(double(merge_angle_rad)) : 2.0;
   for (int seed : seeds) {
     Eigen::Vector3d m = SphereBinCentre(grid, seed).cast<double>();
     Eigen::Vector3d anchor = m;
-    std::vector<const Bin*> near;
+    // Gathers the bins near the anchor and returns the support (votes within
+    // support_angle) there.
     auto collect = [&] {
       near.clear();
       const double c = std::cos(std::min(M_PI, window + margin));
+      const double c_support = std::cos(double(support_angle_rad));
+      double support = 0.0;
       for (const Bin& b : bins) {
-        if (b.centre.dot(anchor) >= c) near.push_back(&b);
+        const double d = b.centre.dot(anchor);
+        if (d >= c) near.push_back(b);
+        if (d >= c_support) support += b.weight;
       }
+      return support;
     };
-    collect();
+    auto captured = [&] {
+      for (const Mode& c : converged) {
+        if (c.direction.dot(m) >= cos_capture) return true;
+      }
+      return false;
+    };
+    if (captured()) continue;
+    // A seed without min_support votes around it lies in sparse territory: the mode it could
+    // climb to has a denser seed of its own, tried earlier.
+    if (collect() < double(min_support)) continue;
     double density = 0.0;
-    for (int it = 0; it < 50; ++it) {
+    bool absorbed = false;
+    for (int it = 0; it < 50 && !absorbed; ++it) {
       if (std::acos(std::clamp(m.dot(anchor), -1.0, 1.0)) > margin) {
         anchor = m;
         collect();
       }
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       density = 0.0;
-      const double c_window = std::cos(window);
-      for (const Bin* b : near) {
-        const double c = m.dot(b->centre);
+      for (const Bin& b : near) {
+        const double c = m.dot(b.centre);
         if (c < c_window) continue;
-        const double k = b->weight * std::exp(double(kappa) * (c - 1.0));
-        sum += k * b->centre;
+        const double k = b.weight * vmf(c);
+        sum += k * b.centre;
         density += k;
       }
       if (!(sum.norm() > 0.0)) break;
@@ -278,8 +336,9 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
       const double step = std::acos(std::clamp(next.dot(m), -1.0, 1.0));
       m = next;
       if (step < 1e-5) break;
+      absorbed = captured();
     }
-    converged.push_back({m, density});
+    if (!absorbed) converged.push_back({m, density});
   }
   std::stable_sort(converged.begin(), converged.end(),
                    [](const Mode& a, const Mode& b) { return a.density > b.density; });
@@ -334,74 +393,49 @@ std::vector<float> FindOffsetPeaks(const uint32_t* counts, const uint32_t* depth
 
 namespace {
 
-// Full-resolution points with the normals of pyramid level `level` (pixel (u, v) takes its
-// level pixel (u >> level, v >> level)); valid where both the point and that normal are.
-// *reassign gets the same normals only where the full-resolution normal agrees with the coarse
-// one within max_disagreement_rad: elsewhere (depth edges, where the coarse normal mixes two
-// surfaces, and far noisy pixels) it has none, and reassignment goes by distance alone.
-void CoarseNormalMaps(const NormalMap& full, const NormalMap& coarse, int level,
-                      float max_disagreement_rad, NormalMap* cluster, NormalMap* reassign) {
-  for (NormalMap* m : {cluster, reassign}) {
-    m->width = full.width;
-    m->height = full.height;
-    m->points = full.points;
-    m->normals.assign(full.normals.size(), Eigen::Vector4f::Zero());
-    m->valid.assign(full.valid.size(), 0);
-  }
-  const float cos_agree = std::cos(max_disagreement_rad);
-  for (int v = 0; v < full.height; ++v) {
-    const size_t coarse_row = size_t(std::min(v >> level, coarse.height - 1)) * size_t(coarse.width);
-    for (int u = 0; u < full.width; ++u) {
-      const size_t i = size_t(v) * size_t(full.width) + size_t(u);
-      const size_t c = coarse_row + size_t(std::min(u >> level, coarse.width - 1));
-      if (full.points[i].w() == 0.f) continue;
-      if (!coarse.valid[c]) {
-        // No coarse normal (image border, small regions): the pixel's own normal, if any.
-        if (full.valid[i]) {
-          cluster->normals[i] = reassign->normals[i] = full.normals[i];
-          cluster->valid[i] = reassign->valid[i] = 1;
-        }
-        continue;
-      }
-      cluster->normals[i] = coarse.normals[c];
-      cluster->valid[i] = 1;
-      if (full.valid[i] && full.normals[i].head<3>().dot(coarse.normals[c].head<3>()) >= cos_agree) {
-        reassign->normals[i] = coarse.normals[c];
-        reassign->valid[i] = 1;
-      }
-    }
-  }
-}
+// The pipeline after step 1. Steps 2-6 run on `coarse`, the points and normals of pyramid
+// level `level` (16x fewer pixels at level 2, and normals averaged over a wider support); step
+// 7 labels the full-resolution pixels of `full` from them, and the statistics come from the
+// full-resolution points. With level 0, coarse and full are the same map.
+// Buffers of image size kept between frames by a PlaneExtractor.
+struct FrameScratch {
+  ModeAssignment* assigned;
+  Image<uint16_t>* refined;
+};
 
-// The pipeline after step 1: `nm` gives the points and the reassignment's normals, `cluster`
-// the same points with the (smoother) normals that steps 2-3 cluster.
-PlaneSegmentation Extract(Context& context, const NormalMap& nm, const NormalMap& cluster,
-                          const NormalMap& reassign_normals, const PinholeIntrinsics& intrinsics,
-                          const PlaneExtractionOptions& o, PlaneSegmentation out) {
+void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, int level,
+             const PinholeIntrinsics& intrinsics, const PlaneExtractionOptions& o,
+             FrameScratch scratch, PlaneSegmentation* result) {
+  PlaneSegmentation& out = *result;
   StageClock clock(&out);
-  out.labels = Image<uint16_t>(nm.width, nm.height, 0);
+  out.labels.width = full.width;
+  out.labels.height = full.height;
+  out.labels.data.assign(full.valid.size(), 0);
+  // Pixel counts at the clustering level: a coarse pixel stands for 4^level full ones.
+  const int64_t per_coarse = int64_t(1) << (2 * level);
+  const int64_t min_coarse = std::max<int64_t>(3, o.min_plane_pixels / per_coarse);
 
-  const std::vector<uint32_t> votes = VoteNormalSphere(context, cluster, o.grid);
+  const std::vector<uint32_t> votes = VoteNormalSphere(context, coarse, o.grid);
   const float mode_angle = float(o.mode_angle_deg * kDegToRad);
   out.normal_modes = FindSphereModes(votes, o.grid, o.kappa, float(o.mode_merge_angle_deg * kDegToRad),
-                                     o.min_plane_pixels, mode_angle);
+                                     min_coarse, mode_angle);
   clock.Lap("sphere modes");
-  if (out.normal_modes.empty()) return out;
+  if (out.normal_modes.empty()) return;
 
-  const ModeAssignment assigned =
-      AssignNormalModes(context, cluster, out.normal_modes, mode_angle, o.offsets);
+  AssignNormalModes(context, coarse, out.normal_modes, mode_angle, o.offsets, scratch.assigned);
+  const ModeAssignment& assigned = *scratch.assigned;
   std::vector<OffsetPeak> peaks;
   for (size_t k = 0; k < out.normal_modes.size(); ++k) {
     const size_t first = k * size_t(o.offsets.bins);
     for (float d : FindOffsetPeaks(assigned.offset_counts.data() + first,
                                    assigned.offset_depth_cm.data() + first, o.offsets,
-                                   o.tolerance, std::max(3, o.min_plane_pixels / 2))) {
+                                   o.tolerance, std::max<int64_t>(3, min_coarse / 2))) {
       if (peaks.size() < size_t(kMaxOffsetPeaks)) peaks.push_back({int(k) + 1, d});
     }
   }
   clock.Lap("offset peaks");
   const Image<uint16_t> classes =
-      AssignOffsetClasses(context, nm, assigned.mode, out.normal_modes, peaks, o.tolerance);
+      AssignOffsetClasses(context, coarse, assigned.mode, out.normal_modes, peaks, o.tolerance);
   const ComponentLabels components = LabelConnectedComponents(context, classes);
   clock.Lap("components");
 
@@ -409,16 +443,17 @@ PlaneSegmentation Extract(Context& context, const NormalMap& nm, const NormalMap
   // reassignment, which gives their pixels to a neighbouring plane or to none.
   std::vector<uint16_t> relabel;
   std::vector<Fit> fits = KeepFits(
-      AccumulateSegmentMoments(context, nm, components.labels, components.count),
-      std::max<int64_t>(16, o.min_plane_pixels / 8), &relabel);
+      AccumulateSegmentMoments(context, coarse, components.labels, components.count),
+      std::max<int64_t>(4, o.min_plane_pixels / 8 / per_coarse), &relabel);
   Image<uint16_t> labels = Relabel(components.labels, relabel);
+  clock.Lap("fit");
   const float reassign_angle = float(o.reassign_angle_deg * kDegToRad);
   auto reassign = [&](int passes) {
     for (int pass = 0; pass < passes; ++pass) {
-      labels = ReassignToPlanes(context, reassign_normals, labels, PlaneVectors(fits), o.tolerance, reassign_angle,
-                                o.reassign_radius);
+      labels = ReassignToPlanes(context, coarse, labels, PlaneVectors(fits), o.tolerance,
+                                reassign_angle, o.reassign_radius);
     }
-    fits = KeepFits(AccumulateSegmentMoments(context, nm, labels, int(fits.size())), 3, &relabel);
+    fits = KeepFits(AccumulateSegmentMoments(context, coarse, labels, int(fits.size())), 3, &relabel);
     labels = Relabel(labels, relabel);
   };
   reassign(o.reassign_passes);
@@ -427,27 +462,35 @@ PlaneSegmentation Extract(Context& context, const NormalMap& nm, const NormalMap
   // Merge touching planes that agree, refit the unions, claim pixels once more.
   const std::vector<uint16_t> merged = MergeTouching(labels, fits, o);
   labels = Relabel(labels, merged);
-  fits = KeepFits(AccumulateSegmentMoments(context, nm, labels, int(fits.size())), 3, &relabel);
+  fits = KeepFits(AccumulateSegmentMoments(context, coarse, labels, int(fits.size())), 3, &relabel);
   labels = Relabel(labels, relabel);
   reassign(1);
   clock.Lap("merge");
 
-  // Final statistics; drop small planes; number by size, largest first.
+  // Step 7: every full-resolution pixel picks among the planes around its coarse cell.
+  RefinePlaneLabels(context, full, coarse, labels, level, PlaneVectors(fits), o.tolerance,
+                    reassign_angle, float(o.normal_agreement_deg * kDegToRad), 1, scratch.refined);
+  const Image<uint16_t>& full_labels = *scratch.refined;
+  clock.Lap("refine");
+
+  // Final statistics from the full-resolution points; drop small planes; number by size,
+  // largest first.
   const std::vector<SegmentMoments> moments =
-      AccumulateSegmentMoments(context, nm, labels, int(fits.size()));
+      AccumulateSegmentMoments(context, full, full_labels, int(fits.size()));
+  std::vector<Fit> final_fits(fits.size() + 1);
+  for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = FitPlane(moments[k]);
+  // A pixel's footprint on its plane is z^3 / (fx fy d) (solid angle times range^2 over the
+  // cosine of the incidence angle), summed as SegmentMoments::sum_z_cubed.
   std::vector<double> area(fits.size() + 1, 0.0);
   const double inv_fxfy = 1.0 / (double(intrinsics.fx) * double(intrinsics.fy));
-  for (size_t i = 0; i < labels.data.size(); ++i) {
-    const uint16_t l = labels.data[i];
-    if (l == 0 || nm.points[i].w() == 0.f) continue;
-    // A pixel's footprint on the plane: z^3 / (fx fy d) (solid angle times range^2 over the
-    // cosine of the incidence angle).
-    const double z = nm.points[i].z();
-    area[l] += z * z * z * inv_fxfy / std::max(fits[l - 1].offset, 1e-3);
+  for (size_t k = 1; k <= fits.size(); ++k) {
+    area[k] = moments[k].sum_z_cubed * inv_fxfy / std::max(final_fits[k].offset, 1e-3);
   }
   std::vector<uint16_t> order;
   for (size_t k = 1; k <= fits.size(); ++k) {
-    if (moments[k].count >= o.min_plane_pixels && area[k] >= o.min_plane_area_m2) order.push_back(uint16_t(k));
+    if (final_fits[k].count >= o.min_plane_pixels && area[k] >= o.min_plane_area_m2) {
+      order.push_back(uint16_t(k));
+    }
   }
   std::stable_sort(order.begin(), order.end(),
                    [&](uint16_t a, uint16_t b) { return moments[a].count > moments[b].count; });
@@ -455,7 +498,7 @@ PlaneSegmentation Extract(Context& context, const NormalMap& nm, const NormalMap
   for (size_t r = 0; r < order.size(); ++r) {
     const uint16_t k = order[r];
     final_label[k] = uint16_t(r + 1);
-    const Fit f = FitPlane(moments[k]);
+    const Fit& f = final_fits[k];
     Plane p;
     p.label = uint16_t(r + 1);
     p.normal = f.normal;
@@ -469,9 +512,8 @@ PlaneSegmentation Extract(Context& context, const NormalMap& nm, const NormalMap
     p.u_max = moments[k].u_max, p.v_max = moments[k].v_max;
     out.planes.push_back(p);
   }
-  out.labels = Relabel(labels, final_label);
+  for (size_t i = 0; i < full_labels.data.size(); ++i) out.labels.data[i] = final_label[full_labels.data[i]];
   clock.Lap("statistics");
-  return out;
 }
 
 }  // namespace
@@ -481,55 +523,79 @@ PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
                                 const PlaneExtractionOptions& options) {
   CheckOptions(options);
   intrinsics.Validate();
-  return Extract(context, normals, normals, normals, intrinsics, options, {});
+  PlaneSegmentation out;
+  ModeAssignment assigned;
+  Image<uint16_t> refined;
+  Extract(context, normals, normals, 0, intrinsics, options, {&assigned, &refined}, &out);
+  return out;
+}
+
+PlaneExtractor::PlaneExtractor(Context& context, const PinholeIntrinsics& intrinsics,
+                               const PlaneExtractionOptions& options)
+    : context_(context), intrinsics_(intrinsics), options_(options) {
+  CheckOptions(options_);
+  intrinsics_.Validate();
+  if (!(options_.normals.depth_scale > 0.f) || !std::isfinite(options_.normals.depth_scale)) {
+    Invalid("PlaneExtractionOptions::normals.depth_scale = " +
+            std::to_string(options_.normals.depth_scale) + " must be finite and > 0");
+  }
+}
+
+void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* out) {
+  out->planes.clear();
+  out->normal_modes.clear();
+  out->stage_ms.clear();
+  StageClock clock(out);
+  ComputeNormals(context_, depth_m, intrinsics_, options_.normals, &full_);
+  clock.Lap("normals");
+  // Tiny images get fewer levels (a level is at least 2x2 pixels here).
+  int level = options_.cluster_level;
+  while (level > 0 && std::min(depth_m.width, depth_m.height) < (2 << level)) --level;
+  if (level == 0) {
+    vkslam::Extract(context_, full_, full_, 0, intrinsics_, options_, {&assigned_, &refined_}, out);
+    return;
+  }
+  NormalOptions coarse_options = options_.cluster_normals;
+  coarse_options.depth_scale = options_.normals.depth_scale;
+  coarse_options.min_depth_m = options_.normals.min_depth_m;
+  coarse_options.max_depth_m = options_.normals.max_depth_m;
+  coarse_options.max_depth_jump_ratio = options_.normals.max_depth_jump_ratio;
+  coarse_options.non_finite_depth = NonFiniteDepth::kTreatAsInvalid;  // checked above
+  BuildDepthPyramid(context_, depth_m, {level + 1, options_.normals.max_depth_jump_ratio},
+                    &pyramid_);
+  ComputeNormals(context_, pyramid_.back(), intrinsics_.AtLevel(level), coarse_options, &coarse_);
+  clock.Lap("cluster normals");
+  vkslam::Extract(context_, full_, coarse_, level, intrinsics_, options_, {&assigned_, &refined_},
+                  out);
+}
+
+void PlaneExtractor::Extract(const DepthImageU16& depth, PlaneSegmentation* out) {
+  if (depth.width <= 0 || depth.height <= 0 || depth.data.size() != size_t(depth.width) * size_t(depth.height)) {
+    Invalid("ExtractPlanes: depth image " + std::to_string(depth.width) + "x" +
+            std::to_string(depth.height) + " with " + std::to_string(depth.data.size()) + " pixels");
+  }
+  depth_m_.width = depth.width;
+  depth_m_.height = depth.height;
+  depth_m_.data.resize(depth.data.size());
+  const float inv_scale = 1.f / options_.normals.depth_scale;
+  for (size_t i = 0; i < depth.data.size(); ++i) depth_m_.data[i] = float(depth.data[i]) * inv_scale;
+  Extract(depth_m_, out);
 }
 
 PlaneSegmentation ExtractPlanes(Context& context, const DepthImageF32& depth_m,
                                 const PinholeIntrinsics& intrinsics,
                                 const PlaneExtractionOptions& options) {
-  CheckOptions(options);
-  intrinsics.Validate();
   PlaneSegmentation out;
-  StageClock clock(&out);
-  NormalMap normals;
-  ComputeNormals(context, depth_m, intrinsics, options.normals, &normals);
-  clock.Lap("normals");
-  // Tiny images get fewer levels (a level is at least 2x2 pixels here).
-  int level = options.cluster_level;
-  while (level > 0 && std::min(depth_m.width, depth_m.height) < (2 << level)) --level;
-  if (level == 0) {
-    return Extract(context, normals, normals, normals, intrinsics, options, out);
-  }
-  NormalOptions coarse_options = options.normals;
-  coarse_options.non_finite_depth = NonFiniteDepth::kTreatAsInvalid;  // checked above
-  const std::vector<DepthImageF32> pyramid = BuildDepthPyramid(
-      context, depth_m, {level + 1, options.normals.max_depth_jump_ratio});
-  NormalMap coarse;
-  ComputeNormals(context, pyramid.back(), intrinsics.AtLevel(level),
-                 coarse_options, &coarse);
-  NormalMap cluster, reassign;
-  CoarseNormalMaps(normals, coarse, level,
-                   float(options.normal_agreement_deg * kDegToRad), &cluster, &reassign);
-  clock.Lap("cluster normals");
-  return Extract(context, normals, cluster, reassign, intrinsics, options, out);
+  PlaneExtractor(context, intrinsics, options).Extract(depth_m, &out);
+  return out;
 }
 
 PlaneSegmentation ExtractPlanes(Context& context, const DepthImageU16& depth,
                                 const PinholeIntrinsics& intrinsics,
                                 const PlaneExtractionOptions& options) {
-  CheckOptions(options);
-  if (!(options.normals.depth_scale > 0.f) || !std::isfinite(options.normals.depth_scale)) {
-    Invalid("PlaneExtractionOptions::normals.depth_scale = " +
-            std::to_string(options.normals.depth_scale) + " must be finite and > 0");
-  }
-  if (depth.width <= 0 || depth.height <= 0 || depth.data.size() != size_t(depth.width) * size_t(depth.height)) {
-    Invalid("ExtractPlanes: depth image " + std::to_string(depth.width) + "x" +
-            std::to_string(depth.height) + " with " + std::to_string(depth.data.size()) + " pixels");
-  }
-  DepthImageF32 depth_m(depth.width, depth.height, 0.f);
-  const float inv_scale = 1.f / options.normals.depth_scale;
-  for (size_t i = 0; i < depth.data.size(); ++i) depth_m.data[i] = float(depth.data[i]) * inv_scale;
-  return ExtractPlanes(context, depth_m, intrinsics, options);
+  PlaneSegmentation out;
+  PlaneExtractor(context, intrinsics, options).Extract(depth, &out);
+  return out;
 }
 
 }  // namespace vkslam

@@ -44,15 +44,23 @@ namespace vkslam {
 
 struct PlaneExtractionOptions {
   PlaneExtractionOptions() {
-    normals.method = NormalMethod::kCovariance;
-    normals.window = 5;
+    cluster_normals.method = NormalMethod::kCovariance;
+    cluster_normals.window = 5;
   }
-  NormalOptions normals;  // default: 5x5 covariance
-  // Pyramid level whose normals drive the clustering (steps 2-3; 0 = full resolution). Level
-  // l averages 2^l x 2^l pixels depth-aware (kernels/pyramid.h), which divides a flat
-  // surface's noise by about 2^l and widens the normal's support to k 2^l pixels, as PCL's
-  // normal smoothing size does. Offsets, distances and fits always use the full-resolution
-  // points. In [0, 4]; ignored by the NormalMap overload.
+  // Full-resolution normals (default: 3x3 cross product, the cheapest): they only decide, at
+  // each pixel, whether the clustering level's normal applies there (normal_agreement_deg).
+  // depth_scale, min/max_depth_m and max_depth_jump_ratio here also apply to the clustering
+  // level.
+  NormalOptions normals;
+  // Normals of the clustering level (default: 5x5 covariance); depth_scale, min/max_depth_m,
+  // max_depth_jump_ratio and non_finite_depth are taken from `normals`.
+  NormalOptions cluster_normals;
+  // Pyramid level that the clustering, offset split, components, fits, reassignment and
+  // merging run on (0 = full resolution). Level l averages 2^l x 2^l pixels depth-aware
+  // (kernels/pyramid.h): 4^l times fewer pixels, a flat surface's noise divided by about 2^l,
+  // and a normal support of k 2^l pixels, as PCL's normal smoothing size. The final labels are
+  // per full-resolution pixel (RefinePlaneLabels) and the plane statistics come from the
+  // full-resolution points. In [0, 4]; the NormalMap overload always runs at level 0.
   int cluster_level = 2;
   SphereGrid grid;        // default 64 x 128 bins (about 2.2 degrees each)
   // von Mises-Fisher concentration of the mean-shift kernel (1 / kappa ~ angular variance in
@@ -67,7 +75,8 @@ struct PlaneExtractionOptions {
   // within normal_agreement_deg; elsewhere (depth edges, far noisy pixels) distance decides.
   float reassign_angle_deg = 45.f;    // (0, 90]
   float normal_agreement_deg = 30.f;  // (0, 90]
-  int reassign_radius = 2;          // neighbourhood searched for candidate planes, [0, 8]
+  int reassign_radius = 2;          // neighbourhood searched for candidate planes, in pixels
+                                    // of the clustering level, [0, 8]
   int reassign_passes = 2;          // each pass can grow a plane by reassign_radius pixels
   float merge_angle_deg = 4.f;      // touching planes closer than this (and within the
                                     // tolerance of each other's centroid) merge, [0, 90]
@@ -102,10 +111,33 @@ PlaneSegmentation ExtractPlanes(Context& context, const DepthImageU16& depth,
 PlaneSegmentation ExtractPlanes(Context& context, const DepthImageF32& depth_m,
                                 const PinholeIntrinsics& intrinsics,
                                 const PlaneExtractionOptions& options = {});
-// From a normal map already computed (options.normals is ignored).
+// From a normal map already computed (options.normals, cluster_normals and cluster_level are
+// ignored: everything runs on this map).
 PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
                                 const PinholeIntrinsics& intrinsics,
                                 const PlaneExtractionOptions& options = {});
+
+// The same pipeline for a stream of frames: keeps its full-resolution and clustering-level
+// buffers between calls, so a frame allocates (and page-faults) nothing of image size. The
+// recommended per-frame call; results equal ExtractPlanes'. Not thread-safe: one per thread.
+class PlaneExtractor {
+ public:
+  // Throws as ExtractPlanes for bad options or intrinsics.
+  PlaneExtractor(Context& context, const PinholeIntrinsics& intrinsics,
+                 const PlaneExtractionOptions& options = {});
+  void Extract(const DepthImageU16& depth, PlaneSegmentation* out);
+  void Extract(const DepthImageF32& depth_m, PlaneSegmentation* out);
+
+ private:
+  Context& context_;
+  PinholeIntrinsics intrinsics_;
+  PlaneExtractionOptions options_;
+  DepthImageF32 depth_m_;
+  std::vector<DepthImageF32> pyramid_;
+  NormalMap full_, coarse_;
+  ModeAssignment assigned_;
+  Image<uint16_t> refined_;
+};
 
 // Step 2 alone: the modes of a spherical histogram, strongest first.
 std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts,

@@ -98,6 +98,28 @@ shader::vec4 ToleranceModel(const DepthTolerance& t) { return {t.a, t.b, t.c, t.
 
 bool OnVulkan(Context& c) { return c.backend() == Backend::kVulkan; }
 
+// Planes as the shaders' vec4 table, after checking each is finite with a unit normal and that
+// every label of the image names one of them.
+std::vector<shader::vec4> PlaneTable(const std::vector<Eigen::Vector4f>& planes,
+                                     const Image<uint16_t>& labels, const char* stage) {
+  if (planes.size() > size_t(kMaxOffsetPeaks)) Invalid(std::string(stage) + ": too many planes");
+  std::vector<shader::vec4> p;
+  for (size_t k = 0; k < planes.size(); ++k) {
+    const Eigen::Vector4f& q = planes[k];
+    if (!q.allFinite() || std::abs(q.head<3>().norm() - 1.f) > 1e-4f) {
+      Invalid(std::string(stage) + ": plane " + std::to_string(k) + " is not finite with a unit normal");
+    }
+    p.emplace_back(q.x(), q.y(), q.z(), q.w());
+  }
+  for (uint16_t l : labels.data) {
+    if (l > p.size()) {
+      Invalid(std::string(stage) + ": label image holds label " + std::to_string(l) + " but only " +
+              std::to_string(p.size()) + " planes were given");
+    }
+  }
+  return p;
+}
+
 }  // namespace
 
 Eigen::Vector3f SphereBinCentre(const SphereGrid& grid, int bin) {
@@ -137,6 +159,14 @@ std::vector<uint32_t> VoteNormalSphere(Context& context, const NormalMap& normal
 ModeAssignment AssignNormalModes(Context& context, const NormalMap& normals,
                                  const std::vector<Eigen::Vector3f>& modes, float max_angle_rad,
                                  const OffsetHistogramRange& range) {
+  ModeAssignment out;
+  AssignNormalModes(context, normals, modes, max_angle_rad, range, &out);
+  return out;
+}
+
+void AssignNormalModes(Context& context, const NormalMap& normals,
+                       const std::vector<Eigen::Vector3f>& modes, float max_angle_rad,
+                       const OffsetHistogramRange& range, ModeAssignment* out) {
   CheckNormalMap(normals, "AssignNormalModes");
   CheckAngle(max_angle_rad, "AssignNormalModes: max_angle_rad");
   if (!(range.bin_m > 0.f) || !std::isfinite(range.bin_m) || !std::isfinite(range.lowest_m) ||
@@ -151,13 +181,11 @@ ModeAssignment AssignNormalModes(Context& context, const NormalMap& normals,
   shader::ClusterPush push{};
   push.size_modes = shader::ivec4(normals.width, normals.height, int(m.size()), range.bins);
   push.cluster_range = shader::vec4(std::cos(max_angle_rad), range.bin_m, range.lowest_m, 0.f);
-  ModeAssignment out;
   if (OnVulkan(context)) {
-    AssignNormalModesVulkan(*context.vulkan(), normals, m, push, &out);
+    AssignNormalModesVulkan(*context.vulkan(), normals, m, push, out);
   } else {
-    AssignNormalModesCpu(normals, m, push, context.cpu_threads(), &out);
+    AssignNormalModesCpu(normals, m, push, context.cpu_threads(), out);
   }
-  return out;
 }
 
 Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
@@ -257,7 +285,31 @@ void SegmentMoments::Add(const SegmentMoments& o) {
   count += o.count;
   sum += o.sum;
   sum_outer += o.sum_outer;
+  sum_z_cubed += o.sum_z_cubed;
 }
+
+namespace {
+
+// One label's sums while a row stays on it (a run): registers instead of memory per pixel.
+struct MomentRun {
+  int64_t count = 0;
+  double x = 0, y = 0, z = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0, z3 = 0;
+  int u_first = 0, u_last = 0;
+  void Flush(SegmentMoments* m, int v) const {
+    if (count == 0) return;
+    if (m->count == 0) m->u_min = u_first, m->u_max = u_last, m->v_min = m->v_max = v;
+    m->u_min = std::min(m->u_min, u_first), m->u_max = std::max(m->u_max, u_last);
+    m->v_min = std::min(m->v_min, v), m->v_max = std::max(m->v_max, v);
+    m->count += count;
+    m->sum += Eigen::Vector3d(x, y, z);
+    Eigen::Matrix3d outer;
+    outer << xx, xy, xz, xy, yy, yz, xz, yz, zz;
+    m->sum_outer += outer;
+    m->sum_z_cubed += z3;
+  }
+};
+
+}  // namespace
 
 template <typename Label>
 std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const NormalMap& normals,
@@ -278,6 +330,12 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
     std::vector<SegmentMoments>& mine = partial[size_t(omp_get_thread_num())];
 #pragma omp for schedule(static)
     for (int v = 0; v < h; ++v) {
+      int64_t run_label = 0;
+      MomentRun run;
+      auto flush = [&] {
+        if (run_label != 0) run.Flush(&mine[size_t(run_label)], v);
+        run = MomentRun();
+      };
       for (int u = 0; u < w; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
         const int64_t label = int64_t(labels.data[i]);
@@ -286,15 +344,20 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
           bad_label = true;
           continue;
         }
-        SegmentMoments& m = mine[size_t(label)];
-        const Eigen::Vector3d p = normals.points[i].head<3>().cast<double>();
-        if (m.count == 0) m.u_min = m.u_max = u, m.v_min = m.v_max = v;
-        m.u_min = std::min(m.u_min, u), m.u_max = std::max(m.u_max, u);
-        m.v_min = std::min(m.v_min, v), m.v_max = std::max(m.v_max, v);
-        ++m.count;
-        m.sum += p;
-        m.sum_outer.noalias() += p * p.transpose();
+        if (label != run_label) {
+          flush();
+          run_label = label;
+          run.u_first = u;
+        }
+        const double x = normals.points[i].x(), y = normals.points[i].y(), z = normals.points[i].z();
+        ++run.count;
+        run.u_last = u;
+        run.x += x, run.y += y, run.z += z;
+        run.xx += x * x, run.xy += x * y, run.xz += x * z;
+        run.yy += y * y, run.yz += y * z, run.zz += z * z;
+        run.z3 += z * z * z;
       }
+      flush();
     }
   }
   if (bad_label) Invalid(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
@@ -321,21 +384,7 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
   CheckTolerance(tolerance, stage);
   CheckAngle(max_angle_rad, "ReassignToPlanes: max_angle_rad");
   if (radius < 0 || radius > 8) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 8]");
-  if (planes.size() > size_t(kMaxOffsetPeaks)) Invalid(std::string(stage) + ": too many planes");
-  std::vector<shader::vec4> p;
-  for (size_t k = 0; k < planes.size(); ++k) {
-    const Eigen::Vector4f& q = planes[k];
-    if (!q.allFinite() || std::abs(q.head<3>().norm() - 1.f) > 1e-4f) {
-      Invalid(std::string(stage) + ": plane " + std::to_string(k) + " is not finite with a unit normal");
-    }
-    p.emplace_back(q.x(), q.y(), q.z(), q.w());
-  }
-  for (uint16_t l : labels.data) {
-    if (l > p.size()) {
-      Invalid(std::string(stage) + ": label image holds label " + std::to_string(l) + " but only " +
-              std::to_string(p.size()) + " planes were given");
-    }
-  }
+  const std::vector<shader::vec4> p = PlaneTable(planes, labels, stage);
   shader::ReassignPush push{};
   push.size_planes = shader::ivec4(normals.width, normals.height, int(p.size()), radius);
   push.tolerance = ToleranceModel(tolerance);
@@ -347,6 +396,55 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
     ReassignToPlanesCpu(normals, labels, p, push, context.cpu_threads(), &out);
   }
   return out;
+}
+
+Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                                  const Image<uint16_t>& coarse_labels, int level,
+                                  const std::vector<Eigen::Vector4f>& planes,
+                                  const DepthTolerance& tolerance, float max_angle_rad,
+                                  float max_disagreement_rad, int radius) {
+  Image<uint16_t> out;
+  RefinePlaneLabels(context, full, coarse, coarse_labels, level, planes, tolerance, max_angle_rad,
+                    max_disagreement_rad, radius, &out);
+  return out;
+}
+
+void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                       const Image<uint16_t>& coarse_labels, int level,
+                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
+                       float max_angle_rad, float max_disagreement_rad, int radius,
+                       Image<uint16_t>* out) {
+  const char* stage = "RefinePlaneLabels";
+  CheckNormalMap(full, stage);
+  CheckNormalMap(coarse, stage);
+  CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
+  CheckTolerance(tolerance, stage);
+  CheckAngle(max_angle_rad, "RefinePlaneLabels: max_angle_rad");
+  CheckAngle(max_disagreement_rad, "RefinePlaneLabels: max_disagreement_rad");
+  if (level < 0 || level > 4) Invalid(std::string(stage) + ": level " + std::to_string(level) + " not in [0, 4]");
+  if (radius < 0 || radius > 4) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
+  // The coarse map must be the pyramid level of the full one: each dimension halved `level`
+  // times, rounding up or down (kernels/pyramid.h rounds down; odd sizes are accepted).
+  auto fits_level = [&](int full_size, int coarse_size) {
+    return coarse_size >= std::max(1, full_size >> level) &&
+           coarse_size <= std::max(1, (full_size + (1 << level) - 1) >> level);
+  };
+  if (!fits_level(full.width, coarse.width) || !fits_level(full.height, coarse.height)) {
+    Invalid(std::string(stage) + ": coarse map " + Size(coarse.width, coarse.height) +
+            " is not level " + std::to_string(level) + " of " + Size(full.width, full.height));
+  }
+  const std::vector<shader::vec4> p = PlaneTable(planes, coarse_labels, stage);
+  shader::RefinePush push{};
+  push.size = shader::ivec4(full.width, full.height, coarse.width, coarse.height);
+  push.shape = shader::ivec4(level, radius, int(p.size()), 0);
+  push.tolerance = ToleranceModel(tolerance);
+  push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad),
+                             std::cos(max_disagreement_rad), 0.f);
+  if (OnVulkan(context)) {
+    RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out);
+  } else {
+    RefinePlaneLabelsCpu(full, coarse, coarse_labels, p, push, context.cpu_threads(), out);
+  }
 }
 
 }  // namespace vkslam

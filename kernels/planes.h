@@ -71,6 +71,10 @@ struct ModeAssignment {
 ModeAssignment AssignNormalModes(Context& context, const NormalMap& normals,
                                  const std::vector<Eigen::Vector3f>& modes, float max_angle_rad,
                                  const OffsetHistogramRange& range);
+// The same into *out, reusing its memory (per-frame use).
+void AssignNormalModes(Context& context, const NormalMap& normals,
+                       const std::vector<Eigen::Vector3f>& modes, float max_angle_rad,
+                       const OffsetHistogramRange& range, ModeAssignment* out);
 
 // Point-to-plane tolerance at depth z: max(min_m, k_sigma (a + b (z - c)^2)). The default noise
 // curve is Kinect v1's axial noise (Nguyen, Izadi, Lovell, 3DIMPVT 2012, eq. 6); set a, b, c
@@ -116,6 +120,8 @@ struct SegmentMoments {
   int64_t count = 0;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   Eigen::Matrix3d sum_outer = Eigen::Matrix3d::Zero();  // sum of p p^T
+  double sum_z_cubed = 0.0;  // sum of z^3: a pixel's footprint on a plane at distance d is
+                             // z^3 / (fx fy d), so this gives the plane's area
   int u_min = 0, v_min = 0, u_max = -1, v_max = -1;      // image bounding box (inclusive)
   void Add(const SegmentMoments& other);
 };
@@ -133,5 +139,25 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
                                  const std::vector<Eigen::Vector4f>& planes,
                                  const DepthTolerance& tolerance, float max_angle_rad,
                                  int radius);
+
+// Stage 7. Full-resolution labels from labels computed at pyramid level `level` (coarse: the
+// NormalMap of that level, coarse_labels its size; full pixel (u, v) lies in coarse cell
+// (min(u >> level, cw - 1), min(v >> level, ch - 1))). Each full-resolution pixel with a point
+// takes the plane that scores best among the labels of the (2 radius + 1)^2 coarse cells around
+// its cell, as ReassignToPlanes, with the coarse cell's normal checked against the plane within
+// max_angle_rad only where the pixel's own normal is valid and agrees with the coarse one within
+// max_disagreement_rad (elsewhere distance alone decides): pixel-accurate borders for the cost of
+// one full-resolution pass. level in [0, 4], radius in [0, 4].
+Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                                  const Image<uint16_t>& coarse_labels, int level,
+                                  const std::vector<Eigen::Vector4f>& planes,
+                                  const DepthTolerance& tolerance, float max_angle_rad,
+                                  float max_disagreement_rad, int radius);
+// The same into *out, reusing its memory (per-frame use).
+void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                       const Image<uint16_t>& coarse_labels, int level,
+                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
+                       float max_angle_rad, float max_disagreement_rad, int radius,
+                       Image<uint16_t>* out);
 
 }  // namespace vkslam

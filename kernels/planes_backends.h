@@ -25,6 +25,10 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
 void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels,
                          const std::vector<shader::vec4>& planes,
                          const shader::ReassignPush& push, int threads, Image<uint16_t>* out);
+void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
+                          const Image<uint16_t>& coarse_labels,
+                          const std::vector<shader::vec4>& planes, const shader::RefinePush& push,
+                          int threads, Image<uint16_t>* out);
 
 void VoteNormalSphereVulkan(engine::VulkanDevice& device, const NormalMap& normals,
                             const shader::SphereGridPush& push, std::vector<uint32_t>* counts);
@@ -40,6 +44,11 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
                             const std::vector<shader::vec4>& planes,
                             const shader::ReassignPush& push, Image<uint16_t>* out);
 
+void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
+                             const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                             const std::vector<shader::vec4>& planes,
+                             const shader::RefinePush& push, Image<uint16_t>* out);
+
 }  // namespace vkslam
 
 namespace vkslam::shader {
@@ -47,4 +56,5 @@ static_assert(sizeof(SphereGridPush) == 16);
 static_assert(sizeof(ClusterPush) == 32 && offsetof(ClusterPush, cluster_range) == 16);
 static_assert(sizeof(OffsetClassPush) == 48 && offsetof(OffsetClassPush, tolerance_min) == 32);
 static_assert(sizeof(ReassignPush) == 48 && offsetof(ReassignPush, limits) == 32);
+static_assert(sizeof(RefinePush) == 64 && offsetof(RefinePush, limits) == 48);
 }  // namespace vkslam::shader

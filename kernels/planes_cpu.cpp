@@ -23,6 +23,31 @@ using shader::vec4;
 inline vec3 Xyz(const Eigen::Vector4f& v) { return vec3(v.x(), v.y(), v.z()); }
 inline vec3 Xyz(const vec4& v) { return vec3(v.x, v.y, v.z); }
 
+// Grow-only per-thread scratch: after the first frame a call allocates (and page-faults)
+// nothing of image size. Contents are undefined; callers fill what they use.
+template <typename T, int kSlot>
+std::vector<T>& Scratch(size_t n) {
+  thread_local std::vector<T> v;
+  if (v.size() < n) v.resize(n);
+  return v;
+}
+
+template <typename T>
+void Reshape(Image<T>* image, int w, int h, T fill) {
+  image->width = w;
+  image->height = h;
+  image->data.assign(size_t(w) * size_t(h), fill);
+}
+
+// The candidate-choice rule of the reassignment shaders: the best score wins, equal scores go
+// to the lower label, so the order candidates come in does not matter.
+inline void KeepBest(float score, int label, float* best, int* best_label) {
+  if (score > *best || (score == *best && score >= 0.0f && label < *best_label)) {
+    *best = score;
+    *best_label = label;
+  }
+}
+
 // Sums per-thread histograms (each `size` counts, thread-major) into out.
 void SumHistograms(const std::vector<uint32_t>& per_thread, size_t size, int threads,
                    std::vector<uint32_t>* out) {
@@ -59,9 +84,11 @@ void AssignNormalModesCpu(const NormalMap& normals, const std::vector<vec4>& mod
   const float cos_max = p.cluster_range.x, bin_m = p.cluster_range.y, lowest = p.cluster_range.z;
   const size_t hist = size_t(num_modes) * size_t(bins);
   const int64_t n = int64_t(normals.valid.size());
-  out->mode = Image<uint8_t>(normals.width, normals.height, 0);
-  std::vector<uint32_t> per_thread(hist * size_t(threads), 0u);
-  std::vector<uint32_t> per_thread_cm(hist * size_t(threads), 0u);
+  Reshape<uint8_t>(&out->mode, normals.width, normals.height, 0);
+  std::vector<uint32_t>& per_thread = Scratch<uint32_t, 0>(hist * size_t(threads));
+  std::vector<uint32_t>& per_thread_cm = Scratch<uint32_t, 1>(hist * size_t(threads));
+  std::fill_n(per_thread.begin(), hist * size_t(threads), 0u);
+  std::fill_n(per_thread_cm.begin(), hist * size_t(threads), 0u);
 #pragma omp parallel num_threads(threads)
   {
     uint32_t* h = per_thread.data() + size_t(omp_get_thread_num()) * hist;
@@ -124,15 +151,56 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y;
   *out = Image<uint16_t>(w, h, 0);
+  // The smallest and largest non-zero label of each pixel's (clipped) window, by separable
+  // min / max filters: where they agree the window holds one candidate (interior pixels, and
+  // pixels beside unlabelled ones) and acceptance alone decides, as the full loop would.
+  const size_t n = labels.data.size();
+  std::vector<uint16_t>& row_lo = Scratch<uint16_t, 4>(n);
+  std::vector<uint16_t>& row_hi = Scratch<uint16_t, 5>(n);
+  std::vector<uint16_t>& lo = Scratch<uint16_t, 6>(n);
+  std::vector<uint16_t>& hi = Scratch<uint16_t, 7>(n);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int v = 0; v < h; ++v) {
+    const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
+    for (int u = 0; u < w; ++u) {
+      uint16_t l = 0xffff, g = 0;
+      for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
+        const uint16_t label = row[x];
+        l = std::min<uint16_t>(l, label == 0 ? uint16_t(0xffff) : label);
+        g = std::max<uint16_t>(g, label);
+      }
+      row_lo[size_t(v) * size_t(w) + size_t(u)] = l;
+      row_hi[size_t(v) * size_t(w) + size_t(u)] = g;
+    }
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      uint16_t l = 0xffff, g = 0;
+      for (int y = std::max(0, v - radius); y <= std::min(h - 1, v + radius); ++y) {
+        l = std::min(l, row_lo[size_t(y) * size_t(w) + size_t(u)]);
+        g = std::max(g, row_hi[size_t(y) * size_t(w) + size_t(u)]);
+      }
+      lo[size_t(v) * size_t(w) + size_t(u)] = l;
+      hi[size_t(v) * size_t(w) + size_t(u)] = g;
+    }
+  }
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       const size_t i = size_t(v) * size_t(w) + size_t(u);
-      if (normals.points[i].w() == 0.f) continue;
+      if (normals.points[i].w() == 0.f || hi[i] == 0) continue;  // no point, or no candidate
       const vec3 point = Xyz(normals.points[i]);
       const vec3 normal = Xyz(normals.normals[i]);
       const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
       const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+      if (lo[i] == hi[i]) {
+        const uint16_t only = hi[i];
+        const bool ok = shader::PlaneAccepts(normal, has_normal, point, planes[only - 1],
+                                             tolerance, cos_max);
+        out->data[i] = ok ? only : uint16_t(0);
+        continue;
+      }
       float best = -1.0f;
       int best_label = 0;
       // The neighbourhood in row-major order, as the shader: the first best label wins ties
@@ -147,13 +215,94 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
           if (label == 0 || label == best_label) continue;
           const float s = shader::PlaneScore(normal, has_normal, point, planes[label - 1],
                                              tolerance, cos_max);
-          if (s > best || (s == best && s >= 0.0f && label < best_label)) {
-            best = s;
-            best_label = label;
-          }
+          KeepBest(s, label, &best, &best_label);
         }
       }
       out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+    }
+  }
+}
+
+void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
+                          const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+                          const shader::RefinePush& p, int threads, Image<uint16_t>* out) {
+  const int w = p.size.x, h = p.size.y, cw = p.size.z, ch = p.size.w;
+  const int level = p.shape.x, radius = p.shape.y;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
+  // The distinct labels around each coarse cell, once per cell instead of once per pixel (the
+  // winner does not depend on the order candidates are scored in: best score, then lowest
+  // label, as the shader's loop).
+  const int span = 2 * radius + 1;
+  const size_t stride = size_t(span) * size_t(span);
+  std::vector<uint16_t>& candidates = Scratch<uint16_t, 2>(size_t(cw) * size_t(ch) * stride);
+  std::vector<uint8_t>& candidate_count = Scratch<uint8_t, 3>(size_t(cw) * size_t(ch));
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int cv = 0; cv < ch; ++cv) {
+    for (int cu = 0; cu < cw; ++cu) {
+      const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      uint16_t* list = candidates.data() + c * stride;
+      int count = 0;
+      for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+        for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+          const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+          if (label != 0 && std::find(list, list + count, label) == list + count) list[count++] = label;
+        }
+      }
+      candidate_count[c] = uint8_t(count);
+    }
+  }
+  Reshape<uint16_t>(out, w, h, 0);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int v = 0; v < h; ++v) {
+    const int cv = std::min(v >> level, ch - 1);
+    for (int cu = 0; cu < cw; ++cu) {
+      const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      const int count = candidate_count[c];
+      if (count == 0) continue;
+      const int u_begin = cu << level, u_end = std::min(w, (cu + 1) << level);
+      const vec3 coarse_normal = Xyz(coarse.normals[c]);
+      const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
+      const uint16_t* list = candidates.data() + c * stride;
+      if (count == 1) {
+        // Most pixels: one candidate, and acceptance decides (the shader's loop gives the
+        // same). Its normal test depends on the pixel only through has_normal.
+        const int label = list[0];
+        const vec4 plane = planes[size_t(label) - 1];
+        const bool facing = shader::PlaneFacing(coarse_normal, 1.0f, plane, cos_max);
+        for (int u = u_begin; u < u_end; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          const Eigen::Vector4f& p4 = full.points[i];
+          if (p4.w() == 0.f) continue;
+          const vec3 point = Xyz(p4);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          if (!(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) continue;
+          const bool ok = facing || shader::RefineHasNormal(Xyz(full.normals[i]),
+                                                            full.valid[i] ? 1.0f : 0.0f,
+                                                            coarse_normal, coarse_valid,
+                                                            cos_agree) == 0.0f;
+          out->data[i] = ok ? uint16_t(label) : uint16_t(0);
+        }
+        continue;
+      }
+      for (int u = u_begin; u < u_end; ++u) {
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (full.points[i].w() == 0.f) continue;
+        const vec3 point = Xyz(full.points[i]);
+        const float has_normal =
+            shader::RefineHasNormal(Xyz(full.normals[i]), full.valid[i] ? 1.0f : 0.0f,
+                                    coarse_normal, coarse_valid, cos_agree);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        float best = -1.0f;
+        int best_label = 0;
+        for (int k = 0; k < count; ++k) {
+          const int label = list[k];
+          const float s = shader::PlaneScore(coarse_normal, has_normal, point, planes[label - 1],
+                                             tolerance, cos_max);
+          KeepBest(s, label, &best, &best_label);
+        }
+        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+      }
     }
   }
 }

@@ -185,4 +185,34 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
   stream.Submit();
 }
 
+void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
+                             const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                             const std::vector<shader::vec4>& planes,
+                             const shader::RefinePush& push, Image<uint16_t>* out) {
+  const size_t n = full.valid.size(), nc = coarse.valid.size();
+  const engine::Workgroup wg = LinearWorkgroup(device);
+  const engine::ComputeKernel& refine =
+      device.Kernel("planes_refine", 8, sizeof(shader::RefinePush), wg);
+
+  *out = Image<uint16_t>(full.width, full.height, 0);
+  engine::CommandStream stream(device);
+  const NormalBuffers in = UploadNormalMap(device, stream, full, true);
+  DeviceBuffer& coarse_normals = device.Workspace("planes.coarse_normals", nc * 16);
+  DeviceBuffer& coarse_valid = device.Workspace("planes.coarse_valid", WordBytes(nc));
+  DeviceBuffer& label_image = device.Workspace("planes.coarse_labels", WordBytes(nc * 2));
+  stream.Upload(coarse_normals, coarse.normals.data(), nc * 16);
+  stream.Upload(coarse_valid, coarse.valid.data(), nc);
+  stream.Upload(label_image, coarse_labels.data.data(), nc * 2);
+  DeviceBuffer& plane_table = UploadTable(device, stream, "planes.planes", planes);
+  DeviceBuffer& result = device.Workspace("planes.refined", WordBytes(n * 2));
+  const LinearGroups g = GroupsForItems((n + 1) / 2, wg);
+  stream.Dispatch(refine, {{in.points, Access::kRead}, {in.normals, Access::kRead},
+                           {in.valid, Access::kRead}, {&coarse_normals, Access::kRead},
+                           {&coarse_valid, Access::kRead}, {&label_image, Access::kRead},
+                           {&plane_table, Access::kRead}, {&result, Access::kWrite}},
+                  push, g.x, g.y);
+  stream.Download(result, out->data.data(), n * 2);
+  stream.Submit();
+}
+
 }  // namespace vkslam

@@ -10,6 +10,13 @@ namespace vkslam {
 
 std::vector<DepthImageF32> BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
                                              const PyramidOptions& options) {
+  std::vector<DepthImageF32> levels;
+  BuildDepthPyramid(context, depth_m, options, &levels);
+  return levels;
+}
+
+void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
+                       const PyramidOptions& options, std::vector<DepthImageF32>* out) {
   auto invalid = [](const std::string& m) { throw Error(Error::Category::kInvalidArgument, m); };
   if (depth_m.width <= 0 || depth_m.height <= 0) invalid("pyramid input depth image is empty");
   if (depth_m.data.size() != size_t(depth_m.width) * size_t(depth_m.height)) {
@@ -42,13 +49,11 @@ std::vector<DepthImageF32> BuildDepthPyramid(Context& context, const DepthImageF
       invalid(s.str());
     }
   }
-  std::vector<DepthImageF32> levels;
   if (context.backend() == Backend::kVulkan) {
-    BuildDepthPyramidVulkan(*context.vulkan(), depth_m, options, &levels);
+    BuildDepthPyramidVulkan(*context.vulkan(), depth_m, options, out);
   } else {
-    BuildDepthPyramidCpu(depth_m, options, context.cpu_threads(), &levels);
+    BuildDepthPyramidCpu(depth_m, options, context.cpu_threads(), out);
   }
-  return levels;
 }
 
 }  // namespace vkslam

@@ -29,5 +29,9 @@ constexpr double kPyramidParityRelative = 1e-6;
 // empty image, a size mismatch, levels < 1, a level that would be empty, or a negative depth.
 std::vector<DepthImageF32> BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
                                              const PyramidOptions& options = {});
+// The same into *levels, reusing its images' memory where their sizes already match (per-frame
+// use: no image-sized allocation after the first frame).
+void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
+                       const PyramidOptions& options, std::vector<DepthImageF32>* levels);
 
 }  // namespace vkslam

@@ -24,7 +24,15 @@ float FineAt(const DepthImageF32& fine, int u, int v) {
 
 void BuildDepthPyramidCpu(const DepthImageF32& depth_m, const PyramidOptions& options,
                           int threads, std::vector<DepthImageF32>* levels) {
-  levels->assign(1, DepthImageF32(depth_m.width, depth_m.height));
+  // Every pixel of every level is written below, so existing images are only resized.
+  auto shape = [&](size_t l, int w, int h) {
+    DepthImageF32& image = (*levels)[l];
+    image.width = w;
+    image.height = h;
+    image.data.resize(size_t(w) * size_t(h));
+  };
+  levels->resize(size_t(options.levels));
+  shape(0, depth_m.width, depth_m.height);
   const shader::vec2 range(0.0f, kNoMaxDepth);
   float* level0 = levels->front().data.data();
   const int64_t n = int64_t(depth_m.data.size());
@@ -35,8 +43,9 @@ void BuildDepthPyramidCpu(const DepthImageF32& depth_m, const PyramidOptions& op
     level0[i] = shader::SanitizedDepth(bits, 1, 1.0f, range);
   }
   for (int l = 1; l < options.levels; ++l) {
-    const DepthImageF32& fine = (*levels)[l - 1];
-    DepthImageF32 coarse(CoarserSize(fine.width), CoarserSize(fine.height));
+    const DepthImageF32& fine = (*levels)[size_t(l) - 1];
+    shape(size_t(l), CoarserSize(fine.width), CoarserSize(fine.height));
+    DepthImageF32& coarse = (*levels)[size_t(l)];
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int v = 0; v < coarse.height; ++v) {
       for (int u = 0; u < coarse.width; ++u) {
@@ -46,7 +55,6 @@ void BuildDepthPyramidCpu(const DepthImageF32& depth_m, const PyramidOptions& op
             options.max_depth_jump_ratio);
       }
     }
-    levels->push_back(std::move(coarse));
   }
 }
 

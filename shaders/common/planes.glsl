@@ -58,15 +58,39 @@ float DistanceScore(float distance_m, float tolerance_m) {
   return a <= tolerance_m ? 1.0f - a / tolerance_m : -1.0f;
 }
 
-// Fitted plane (n, d) for reassignment: distance within the depth tolerance and, where the pixel
-// has a normal (has_normal = 1), the normal within the angle; the score is the distance score.
-// Pixels without a normal (depth edges, sparse windows) are placed by distance alone.
+// Signed distance of point p from plane (n, d): n . p + d.
+float PlaneDistance(vec4 plane, vec3 p) { return dot(vec3(plane.x, plane.y, plane.z), p) + plane.w; }
+
+// Whether a pixel's normal n allows plane (n, d): within the angle, or the pixel has no normal
+// (has_normal = 0: depth edges, sparse windows), where distance alone decides.
+bool PlaneFacing(vec3 n, float has_normal, vec4 plane, float cos_max) {
+  return has_normal == 0.0f || dot(n, vec3(plane.x, plane.y, plane.z)) >= cos_max;
+}
+
+// Fitted plane (n, d) for reassignment: distance within the depth tolerance and the normal
+// allowed by PlaneFacing; the score is the distance score.
 float PlaneScore(vec3 n, float has_normal, vec3 p, vec4 plane, float tolerance_m,
                  float cos_max) {
-  vec3 pn = vec3(plane.x, plane.y, plane.z);
-  float distance = dot(pn, p) + plane.w;
-  float facing_ok = max(dot(n, pn) >= cos_max ? 1.0f : 0.0f, 1.0f - has_normal);
-  return facing_ok > 0.0f ? DistanceScore(distance, tolerance_m) : -1.0f;
+  return PlaneFacing(n, has_normal, plane, cos_max)
+             ? DistanceScore(PlaneDistance(plane, p), tolerance_m)
+             : -1.0f;
+}
+
+// Whether PlaneScore(...) >= 0, without its division: for a pixel with a single candidate
+// only acceptance matters.
+bool PlaneAccepts(vec3 n, float has_normal, vec3 p, vec4 plane, float tolerance_m,
+                  float cos_max) {
+  return PlaneFacing(n, has_normal, plane, cos_max) &&
+         abs(PlaneDistance(plane, p)) <= tolerance_m;
+}
+
+// Whether a full-resolution pixel's normal is checked against a candidate plane when it is
+// labelled from the clustering level: only where its own normal (valid_full) and its coarse
+// cell's (valid_coarse) exist and agree within the angle; elsewhere (depth edges, where the
+// coarse normal mixes two surfaces, and far noisy pixels) the distance alone decides.
+float RefineHasNormal(vec3 n_full, float valid_full, vec3 n_coarse, float valid_coarse,
+                      float cos_agree) {
+  return valid_full * valid_coarse * (dot(n_full, n_coarse) >= cos_agree ? 1.0f : 0.0f);
 }
 
 #endif

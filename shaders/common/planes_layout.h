@@ -28,4 +28,13 @@ struct ReassignPush {
   vec4 limits;         // smallest tolerance m, cos(max normal angle), unused x2
 };
 
+// Full-resolution labels from the clustering level's labels (RefinePlaneLabels).
+struct RefinePush {
+  ivec4 size;     // full width, height, coarse width, coarse height
+  ivec4 shape;    // level (a coarse pixel covers 2^level full pixels), radius (coarse pixels),
+                  // number of planes, unused
+  vec4 tolerance;  // as OffsetClassPush
+  vec4 limits;     // smallest tolerance m, cos(max normal angle), cos(max disagreement), unused
+};
+
 #endif
