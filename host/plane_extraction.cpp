@@ -46,16 +46,28 @@ void CheckOptions(const PlaneExtractionOptions& o) {
   if (o.reassign_passes < 0 || o.reassign_passes > 16) {
     s << "PlaneExtractionOptions::reassign_passes = " << o.reassign_passes << " must be in [0, 16]; ";
   }
-  const DepthTolerance& t = o.tolerance;
-  if (!(std::isfinite(t.a) && std::isfinite(t.b) && std::isfinite(t.c) && std::isfinite(t.k_sigma) &&
-        std::isfinite(t.min_m))) {
-    s << "PlaneExtractionOptions::tolerance (DepthTolerance) has a non-finite value; ";
-  } else if (t.a < 0 || t.b < 0 || t.k_sigma < 0 || !(t.min_m > 0)) {
-    s << "PlaneExtractionOptions::tolerance: a=" << t.a << ", b=" << t.b << ", k_sigma="
-      << t.k_sigma << " must be >= 0 and min_m=" << t.min_m << " > 0; ";
+  for (const auto& [t, name] : {std::pair<const DepthTolerance&, const char*>{o.tolerance, "tolerance"},
+                                 {o.membership, "membership"}}) {
+    if (!(std::isfinite(t.a) && std::isfinite(t.b) && std::isfinite(t.c) && std::isfinite(t.k_sigma) &&
+          std::isfinite(t.min_m))) {
+      s << "PlaneExtractionOptions::" << name << " (DepthTolerance) has a non-finite value; ";
+    } else if (t.a < 0 || t.b < 0 || t.k_sigma < 0 || !(t.min_m > 0)) {
+      s << "PlaneExtractionOptions::" << name << ": a=" << t.a << ", b=" << t.b << ", k_sigma="
+        << t.k_sigma << " must be >= 0 and min_m=" << t.min_m << " > 0; ";
+    }
   }
   if (o.cluster_level < 0 || o.cluster_level > 4) {
     s << "PlaneExtractionOptions::cluster_level = " << o.cluster_level << " must be in [0, 4]; ";
+  }
+  if (!(o.merge_tolerance_fraction >= 0.f) || !std::isfinite(o.merge_tolerance_fraction)) {
+    s << "PlaneExtractionOptions::merge_tolerance_fraction = " << o.merge_tolerance_fraction
+      << " must be finite and >= 0; ";
+  }
+  if (!(o.absorb_distance_m >= 0.0) || !std::isfinite(o.absorb_distance_m) ||
+      !(o.absorb_max_fraction >= 0.0 && o.absorb_max_fraction <= 1.0)) {
+    s << "PlaneExtractionOptions::absorb_distance_m = " << o.absorb_distance_m
+      << " must be finite and >= 0 and absorb_max_fraction = " << o.absorb_max_fraction
+      << " in [0, 1]; ";
   }
   if (o.min_plane_pixels < 3) {
     s << "PlaneExtractionOptions::min_plane_pixels = " << o.min_plane_pixels << " must be >= 3; ";
@@ -139,42 +151,117 @@ Image<uint16_t> Relabel(const Image<Label>& labels, const std::vector<uint16_t>&
   return out;
 }
 
-// Touching planes (4-neighbour pixels with different labels) whose parameters agree are
-// merged; returns old label -> new label and the merged count.
-std::vector<uint16_t> MergeTouching(const Image<uint16_t>& labels, const std::vector<Fit>& fits,
-                                    const PlaneExtractionOptions& o) {
+// How well plane (n, d) explains a segment: the RMS distance of its points, from the moments
+// (n^T C n + (n . c + d)^2 with centroid c and scatter C, so no pixel is revisited).
+double RmsToPlane(const SegmentMoments& m, const Eigen::Vector3d& n, double d) {
+  const double count = double(m.count);
+  const Eigen::Vector3d c = m.sum / count;
+  const Eigen::Matrix3d scatter = m.sum_outer / count - c * c.transpose();
+  const double along = n.dot(c) + d;
+  return std::sqrt(std::max(0.0, n.dot(scatter * n) + along * along));
+}
+
+// Whether two segments are one plane: their normals within the merge angle, and the plane
+// fitted to their union adds little to each part's RMS distance: sqrt(rms_union^2 -
+// rms_own^2) at most merge_tolerance_fraction of the depth tolerance at the part's centroid.
+// Parallel surfaces farther apart than about that tolerance, steps and bends stay apart; the
+// test does not loosen for parts that are rough (or hold absorbed things), as a ratio would.
+bool OnePlane(const SegmentMoments& a, const SegmentMoments& b, const PlaneExtractionOptions& o) {
+  const Fit fa = FitPlane(a), fb = FitPlane(b);
+  if (fa.count == 0 || fb.count == 0) return false;
+  if (fa.normal.dot(fb.normal) < std::cos(o.merge_angle_deg * kDegToRad)) return false;
+  SegmentMoments both = a;
+  both.Add(b);
+  const Fit fu = FitPlane(both);
+  if (fu.count == 0) return false;
+  for (const Fit* part : {&fa, &fb}) {
+    const SegmentMoments& m = part == &fa ? a : b;
+    const double rms = RmsToPlane(m, fu.normal, fu.offset);
+    const double extra = std::sqrt(std::max(0.0, rms * rms - part->rms * part->rms));
+    const double limit =
+        o.merge_tolerance_fraction * o.tolerance.AtDepth(float(part->centroid.z()));
+    if (extra > limit) return false;
+  }
+  return true;
+}
+
+// Whether `small` lies on `large`: at most absorb_max_fraction of its pixels, its normal within
+// the merge angle and its points within absorb_distance_m of the large plane (RMS): papers,
+// mats and other thin things lying on a desk or floor, which would otherwise split it.
+bool LiesOn(const SegmentMoments& small, const SegmentMoments& large, const PlaneExtractionOptions& o) {
+  if (o.absorb_distance_m <= 0.0 || double(small.count) > o.absorb_max_fraction * double(large.count)) {
+    return false;
+  }
+  const Fit fs = FitPlane(small), fl = FitPlane(large);
+  if (fs.count == 0 || fl.count == 0) return false;
+  if (fs.normal.dot(fl.normal) < std::cos(o.merge_angle_deg * kDegToRad)) return false;
+  return RmsToPlane(small, fl.normal, fl.offset) <= o.absorb_distance_m;
+}
+
+// Merges touching segments that are one plane (OnePlane) and, if `absorb`, thin segments that
+// lie on a larger one (LiesOn). Segments touch where a row or
+// column steps from one label to another across at most `gap` unlabelled pixels. Pairs are
+// tried in decreasing order of contact (then by label), each against the unions formed so far,
+// so the result is deterministic. On return *moments holds each union's sums at its smallest
+// label (and nothing at the others); returns old label -> that label.
+std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool absorb,
+                                  const PlaneExtractionOptions& o,
+                                  std::vector<SegmentMoments>* moments) {
   const int w = labels.width, h = labels.height;
-  std::set<std::pair<uint16_t, uint16_t>> touching;
+  std::vector<uint32_t> contacts;  // (low label << 16 | high label), one per contact
+  auto touch = [&](uint16_t a, uint16_t b) {
+    if (a != b) contacts.push_back(uint32_t(std::min(a, b)) << 16 | std::max(a, b));
+  };
   for (int v = 0; v < h; ++v) {
+    const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
     for (int u = 0; u < w; ++u) {
-      const uint16_t a = labels.data[size_t(v) * w + u];
+      const uint16_t a = row[u];
       if (a == 0) continue;
-      const uint16_t right = u + 1 < w ? labels.data[size_t(v) * w + u + 1] : 0;
-      const uint16_t down = v + 1 < h ? labels.data[size_t(v + 1) * w + u] : 0;
-      if (right != 0 && right != a) touching.insert({std::min(a, right), std::max(a, right)});
-      if (down != 0 && down != a) touching.insert({std::min(a, down), std::max(a, down)});
+      for (int k = 1; k <= gap + 1 && u + k < w; ++k) {  // the next label along the row
+        if (row[u + k] != 0) {
+          touch(a, row[u + k]);
+          break;
+        }
+      }
+      for (int k = 1; k <= gap + 1 && v + k < h; ++k) {  // and down the column
+        const uint16_t b = labels.data[size_t(v + k) * size_t(w) + size_t(u)];
+        if (b != 0) {
+          touch(a, b);
+          break;
+        }
+      }
     }
   }
-  std::vector<uint16_t> parent(fits.size() + 1);
+  std::sort(contacts.begin(), contacts.end());
+  std::vector<std::pair<int64_t, uint32_t>> pairs;  // (-contacts, pair)
+  for (size_t i = 0; i < contacts.size();) {
+    size_t j = i;
+    while (j < contacts.size() && contacts[j] == contacts[i]) ++j;
+    pairs.emplace_back(-int64_t(j - i), contacts[i]);
+    i = j;
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<uint16_t> parent(moments->size());
   std::iota(parent.begin(), parent.end(), uint16_t(0));
   auto find = [&](uint16_t i) {
     while (parent[i] != i) i = parent[i] = parent[parent[i]];
     return i;
   };
-  const double cos_merge = std::cos(o.merge_angle_deg * kDegToRad);
-  for (const auto& [a, b] : touching) {
-    const Fit& fa = fits[a - 1];
-    const Fit& fb = fits[b - 1];
-    const bool parallel = fa.normal.dot(fb.normal) >= cos_merge;
-    const bool coplanar =
-        std::abs(fa.normal.dot(fb.centroid) + fa.offset) <= o.tolerance.AtDepth(float(fb.centroid.z())) &&
-        std::abs(fb.normal.dot(fa.centroid) + fb.offset) <= o.tolerance.AtDepth(float(fa.centroid.z()));
-    if (parallel && coplanar) {
-      const uint16_t ra = find(a), rb = find(b);
-      if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+  // Two sweeps: a union formed late in the first can still meet its other neighbours.
+  for (int sweep = 0; sweep < 2; ++sweep) {
+    for (const auto& [count, pair] : pairs) {
+      const uint16_t ra = find(uint16_t(pair >> 16)), rb = find(uint16_t(pair & 0xffffu));
+      if (ra == rb) continue;
+      const SegmentMoments& a = (*moments)[ra];
+      const SegmentMoments& b = (*moments)[rb];
+      if (!OnePlane(a, b, o) && !(absorb && (LiesOn(a, b, o) || LiesOn(b, a, o)))) continue;
+      const uint16_t keep = std::min(ra, rb), drop = std::max(ra, rb);
+      parent[drop] = keep;
+      (*moments)[keep].Add((*moments)[drop]);
+      (*moments)[drop] = SegmentMoments();
     }
   }
-  std::vector<uint16_t> map(fits.size() + 1, 0);
+  std::vector<uint16_t> map(moments->size(), 0);
   for (size_t k = 1; k < map.size(); ++k) map[k] = find(uint16_t(k));
   return map;
 }
@@ -450,7 +537,7 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   const float reassign_angle = float(o.reassign_angle_deg * kDegToRad);
   auto reassign = [&](int passes) {
     for (int pass = 0; pass < passes; ++pass) {
-      labels = ReassignToPlanes(context, coarse, labels, PlaneVectors(fits), o.tolerance,
+      labels = ReassignToPlanes(context, coarse, labels, PlaneVectors(fits), o.membership,
                                 reassign_angle, o.reassign_radius);
     }
     fits = KeepFits(AccumulateSegmentMoments(context, coarse, labels, int(fits.size())), 3, &relabel);
@@ -459,24 +546,28 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   reassign(o.reassign_passes);
   clock.Lap("fit and reassign");
 
-  // Merge touching planes that agree, refit the unions, claim pixels once more.
-  const std::vector<uint16_t> merged = MergeTouching(labels, fits, o);
-  labels = Relabel(labels, merged);
-  fits = KeepFits(AccumulateSegmentMoments(context, coarse, labels, int(fits.size())), 3, &relabel);
+  // Merge touching planes that are one, refit the unions, claim pixels once more.
+  std::vector<SegmentMoments> coarse_moments =
+      AccumulateSegmentMoments(context, coarse, labels, int(fits.size()));
+  labels = Relabel(labels, MergePlanes(labels, 1, false, o, &coarse_moments));
+  fits = KeepFits(coarse_moments, 3, &relabel);
   labels = Relabel(labels, relabel);
   reassign(1);
   clock.Lap("merge");
 
   // Step 7: every full-resolution pixel picks among the planes around its coarse cell.
-  RefinePlaneLabels(context, full, coarse, labels, level, PlaneVectors(fits), o.tolerance,
+  RefinePlaneLabels(context, full, coarse, labels, level, PlaneVectors(fits), o.membership,
                     reassign_angle, float(o.normal_agreement_deg * kDegToRad), 1, scratch.refined);
   const Image<uint16_t>& full_labels = *scratch.refined;
   clock.Lap("refine");
 
   // Final statistics from the full-resolution points; drop small planes; number by size,
   // largest first.
-  const std::vector<SegmentMoments> moments =
+  // Planes that only meet at full resolution (across a coarse cell), or whose full-resolution
+  // fits agree better than their coarse ones, merge here; the unions' moments are sums.
+  std::vector<SegmentMoments> moments =
       AccumulateSegmentMoments(context, full, full_labels, int(fits.size()));
+  const std::vector<uint16_t> full_merge = MergePlanes(full_labels, 2, true, o, &moments);
   std::vector<Fit> final_fits(fits.size() + 1);
   for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = FitPlane(moments[k]);
   // A pixel's footprint on its plane is z^3 / (fx fy d) (solid angle times range^2 over the
@@ -512,7 +603,9 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
     p.u_max = moments[k].u_max, p.v_max = moments[k].v_max;
     out.planes.push_back(p);
   }
-  for (size_t i = 0; i < full_labels.data.size(); ++i) out.labels.data[i] = final_label[full_labels.data[i]];
+  for (size_t i = 0; i < full_labels.data.size(); ++i) {
+    out.labels.data[i] = final_label[full_merge[full_labels.data[i]]];
+  }
   clock.Lap("statistics");
 }
 

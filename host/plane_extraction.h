@@ -69,7 +69,17 @@ struct PlaneExtractionOptions {
   float mode_angle_deg = 15.f;        // pixel normal to its mode, (0, 90]
   float mode_merge_angle_deg = 4.f;   // modes closer than this are one, [0, 90]
   OffsetHistogramRange offsets;
+  // Noise model that splits a normal cluster by offset and decides merges (k sigma(z)).
   DepthTolerance tolerance;
+  // Distance within which a pixel may join a fitted plane (reassignment and full-resolution
+  // labelling). The same curve with a 1 cm floor: Kinect-class sensors add a systematic depth
+  // distortion of up to about +-1.5 cm across the image at 1 m on top of the axial noise, so
+  // a real desk bends by more than 3 sigma; the offset split keeps the tighter curve.
+  DepthTolerance membership = [] {
+    DepthTolerance t;
+    t.min_m = 0.015f;
+    return t;
+  }();
   // Reassignment checks a pixel's (clustering) normal against the plane within
   // reassign_angle_deg, but only where its full-resolution normal agrees with that normal
   // within normal_agreement_deg; elsewhere (depth edges, far noisy pixels) distance decides.
@@ -78,8 +88,18 @@ struct PlaneExtractionOptions {
   int reassign_radius = 2;          // neighbourhood searched for candidate planes, in pixels
                                     // of the clustering level, [0, 8]
   int reassign_passes = 2;          // each pass can grow a plane by reassign_radius pixels
-  float merge_angle_deg = 4.f;      // touching planes closer than this (and within the
-                                    // tolerance of each other's centroid) merge, [0, 90]
+  // Touching planes merge when their normals are within merge_angle_deg and the plane fitted
+  // to their union adds at most merge_tolerance_fraction of the depth tolerance to each part's
+  // RMS distance (sqrt(rms_union^2 - rms_own^2)). Runs on the clustering level and again at
+  // full resolution (bridging gaps of up to 2 unlabelled pixels).
+  float merge_angle_deg = 20.f;           // [0, 90]
+  float merge_tolerance_fraction = 0.5f;  // >= 0
+  // At full resolution a touching segment with at most absorb_max_fraction of a plane's pixels,
+  // its normal within merge_angle_deg and its points within absorb_distance_m (RMS) of that
+  // plane joins it: papers, mats and thin objects lying on a desk or floor (PCL's
+  // OrganizedMultiPlaneSegmentation keeps them in by its 2 cm distance threshold). 0 disables.
+  double absorb_distance_m = 0.015;  // >= 0
+  double absorb_max_fraction = 0.5;  // [0, 1]
   int min_plane_pixels = 800;       // >= 3
   double min_plane_area_m2 = 0.0;   // >= 0
 };

@@ -1,5 +1,6 @@
 vkslam_require(GTest libgtest-dev)
 include(GoogleTest)
+vkslam_require(nlohmann_json nlohmann-json3-dev 3)  # reads the PCL fixtures in data/pcl_omps
 
 add_executable(vkslam_tests
   test_support.cpp
@@ -9,8 +10,10 @@ add_executable(vkslam_tests
   image_io_test.cpp
   synthetic_scene_test.cpp
   planes_kernels_test.cpp
-  plane_extraction_test.cpp)
-target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers GTest::gmock GTest::gtest_main)
+  plane_extraction_test.cpp
+  plane_real_frames_test.cpp)
+target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
+                      GTest::gmock GTest::gtest_main)
 target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(vkslam_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
