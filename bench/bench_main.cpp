@@ -466,6 +466,7 @@ json PlaneOptionsJson(const PlaneExtractionOptions& o) {
           {"reassign_passes", o.reassign_passes},
           {"merge_angle_deg", o.merge_angle_deg},
           {"merge_tolerance_fraction", o.merge_tolerance_fraction},
+          {"edge_angle_deg", o.edge_angle_deg},
           {"absorb_distance_m", o.absorb_distance_m},
           {"absorb_max_fraction", o.absorb_max_fraction},
           {"min_plane_pixels", o.min_plane_pixels},

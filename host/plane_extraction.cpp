@@ -37,6 +37,10 @@ void CheckOptions(const PlaneExtractionOptions& o) {
   angle(o.reassign_angle_deg, "reassign_angle_deg", false);
   angle(o.merge_angle_deg, "merge_angle_deg", true);
   angle(o.normal_agreement_deg, "normal_agreement_deg", false);
+  angle(o.edge_angle_deg, "edge_angle_deg", false);
+  if (!(o.edge_min_curvature >= 0.f) || std::isnan(o.edge_min_curvature)) {
+    s << "PlaneExtractionOptions::edge_min_curvature = " << o.edge_min_curvature << " must be >= 0; ";
+  }
   if (!(o.kappa >= 1.f && o.kappa <= 1e6f)) {
     s << "PlaneExtractionOptions::kappa = " << o.kappa << " must be in [1, 1e6]; ";
   }
@@ -557,7 +561,8 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
 
   // Step 7: every full-resolution pixel picks among the planes around its coarse cell.
   RefinePlaneLabels(context, full, coarse, labels, level, PlaneVectors(fits), o.membership,
-                    reassign_angle, float(o.normal_agreement_deg * kDegToRad), 1, scratch.refined);
+                    reassign_angle, float(o.normal_agreement_deg * kDegToRad),
+                    float(o.edge_angle_deg * kDegToRad), o.edge_min_curvature, 1, scratch.refined);
   const Image<uint16_t>& full_labels = *scratch.refined;
   clock.Lap("refine");
 
@@ -626,6 +631,7 @@ PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
 PlaneExtractor::PlaneExtractor(Context& context, const PinholeIntrinsics& intrinsics,
                                const PlaneExtractionOptions& options)
     : context_(context), intrinsics_(intrinsics), options_(options) {
+
   CheckOptions(options_);
   intrinsics_.Validate();
   if (!(options_.normals.depth_scale > 0.f) || !std::isfinite(options_.normals.depth_scale)) {

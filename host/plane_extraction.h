@@ -44,13 +44,15 @@ namespace vkslam {
 
 struct PlaneExtractionOptions {
   PlaneExtractionOptions() {
+    normals.method = NormalMethod::kCovariance;
+    normals.window = 5;
     cluster_normals.method = NormalMethod::kCovariance;
     cluster_normals.window = 5;
   }
-  // Full-resolution normals (default: 3x3 cross product, the cheapest): they only decide, at
-  // each pixel, whether the clustering level's normal applies there (normal_agreement_deg).
-  // depth_scale, min/max_depth_m and max_depth_jump_ratio here also apply to the clustering
-  // level.
+  // Full-resolution normals (default: 5x5 covariance): they decide, at each pixel, whether the
+  // clustering level's normal applies there (normal_agreement_deg) and, at edges, which face a
+  // pixel belongs to (edge_angle_deg). depth_scale, min/max_depth_m and max_depth_jump_ratio
+  // here also apply to the clustering level.
   NormalOptions normals;
   // Normals of the clustering level (default: 5x5 covariance); depth_scale, min/max_depth_m,
   // max_depth_jump_ratio and non_finite_depth are taken from `normals`.
@@ -81,10 +83,16 @@ struct PlaneExtractionOptions {
     return t;
   }();
   // Reassignment checks a pixel's (clustering) normal against the plane within
-  // reassign_angle_deg, but only where its full-resolution normal agrees with that normal
-  // within normal_agreement_deg; elsewhere (depth edges, far noisy pixels) distance decides.
+  // reassign_angle_deg. At full resolution that normal is used where the pixel's own normal
+  // agrees with it within normal_agreement_deg; where they disagree (edges and thin faces,
+  // where the clustering normal mixes two surfaces) the pixel's own normal is checked within
+  // edge_angle_deg instead, but only in clustering cells whose curvature (the coarse normal's
+  // surface variation) is at least edge_min_curvature, i.e. that straddle an edge; in flat
+  // cells a disagreeing pixel normal is noise (far pixels) and distance decides.
   float reassign_angle_deg = 45.f;    // (0, 90]
   float normal_agreement_deg = 30.f;  // (0, 90]
+  float edge_angle_deg = 60.f;        // (0, 90]
+  float edge_min_curvature = 0.03f;   // >= 0
   int reassign_radius = 2;          // neighbourhood searched for candidate planes, in pixels
                                     // of the clustering level, [0, 8]
   int reassign_passes = 2;          // each pass can grow a plane by reassign_radius pixels

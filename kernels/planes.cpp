@@ -230,14 +230,11 @@ Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
   return classes;
 }
 
+namespace {
+
 // Union-find over pixels, the root of a set being its smallest pixel index, so numbering the
 // roots in raster order numbers components by their first pixel whatever the merge order.
-ComponentLabels LabelConnectedComponents(Context& /*context*/, const Image<uint16_t>& classes) {
-  if (classes.width <= 0 || classes.height <= 0 ||
-      classes.data.size() != size_t(classes.width) * size_t(classes.height)) {
-    Invalid("LabelConnectedComponents: class image " + Size(classes.width, classes.height) +
-            " with " + std::to_string(classes.data.size()) + " pixels");
-  }
+void ComponentLabelsCpu(const Image<uint16_t>& classes, ComponentLabels* out) {
   const int w = classes.width, h = classes.height;
   const size_t n = classes.data.size();
   std::vector<uint32_t> parent(n);
@@ -264,12 +261,33 @@ ComponentLabels LabelConnectedComponents(Context& /*context*/, const Image<uint1
       if (v > 0 && classes.data[i - w] == c) unite(i, i - uint32_t(w));
     }
   }
-  ComponentLabels out;
-  out.labels = Image<uint32_t>(w, h, 0u);
+  out->labels = Image<uint32_t>(w, h, 0u);
+  out->count = 0;
   for (size_t i = 0; i < n; ++i) {
     if (classes.data[i] == 0) continue;
     const uint32_t root = find(uint32_t(i));
-    out.labels.data[i] = root == i ? uint32_t(++out.count) : out.labels.data[root];
+    out->labels.data[i] = root == i ? uint32_t(++out->count) : out->labels.data[root];
+  }
+}
+
+}  // namespace
+
+ComponentLabels LabelConnectedComponents(Context& context, const Image<uint16_t>& classes) {
+  if (classes.width <= 0 || classes.height <= 0 ||
+      classes.data.size() != size_t(classes.width) * size_t(classes.height)) {
+    Invalid("LabelConnectedComponents: class image " + Size(classes.width, classes.height) +
+            " with " + std::to_string(classes.data.size()) + " pixels");
+  }
+  if (classes.data.size() >= size_t(0xffffffffu)) {
+    throw Error(Error::Category::kUnsupported,
+                "LabelConnectedComponents: class image " + Size(classes.width, classes.height) +
+                    " has too many pixels for 32-bit pixel indices");
+  }
+  ComponentLabels out;
+  if (OnVulkan(context)) {
+    LabelConnectedComponentsVulkan(*context.vulkan(), classes, &out);
+  } else {
+    ComponentLabelsCpu(classes, &out);
   }
   return out;
 }
@@ -402,18 +420,19 @@ Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const
                                   const Image<uint16_t>& coarse_labels, int level,
                                   const std::vector<Eigen::Vector4f>& planes,
                                   const DepthTolerance& tolerance, float max_angle_rad,
-                                  float max_disagreement_rad, int radius) {
+                                  float max_disagreement_rad, float max_edge_angle_rad,
+                                  float edge_min_curvature, int radius) {
   Image<uint16_t> out;
   RefinePlaneLabels(context, full, coarse, coarse_labels, level, planes, tolerance, max_angle_rad,
-                    max_disagreement_rad, radius, &out);
+                    max_disagreement_rad, max_edge_angle_rad, edge_min_curvature, radius, &out);
   return out;
 }
 
 void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                        const Image<uint16_t>& coarse_labels, int level,
                        const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, int radius,
-                       Image<uint16_t>* out) {
+                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint16_t>* out) {
   const char* stage = "RefinePlaneLabels";
   CheckNormalMap(full, stage);
   CheckNormalMap(coarse, stage);
@@ -421,6 +440,11 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
   CheckTolerance(tolerance, stage);
   CheckAngle(max_angle_rad, "RefinePlaneLabels: max_angle_rad");
   CheckAngle(max_disagreement_rad, "RefinePlaneLabels: max_disagreement_rad");
+  CheckAngle(max_edge_angle_rad, "RefinePlaneLabels: max_edge_angle_rad");
+  if (!(edge_min_curvature >= 0.f) || std::isnan(edge_min_curvature)) {
+    Invalid(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
+            " must be >= 0");
+  }
   if (level < 0 || level > 4) Invalid(std::string(stage) + ": level " + std::to_string(level) + " not in [0, 4]");
   if (radius < 0 || radius > 4) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
   // The coarse map must be the pyramid level of the full one: each dimension halved `level`
@@ -439,7 +463,8 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
   push.shape = shader::ivec4(level, radius, int(p.size()), 0);
   push.tolerance = ToleranceModel(tolerance);
   push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad),
-                             std::cos(max_disagreement_rad), 0.f);
+                             std::cos(max_disagreement_rad), std::cos(max_edge_angle_rad));
+  push.edge = shader::vec4(edge_min_curvature, 0.f, 0.f, 0.f);
   if (OnVulkan(context)) {
     RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out);
   } else {

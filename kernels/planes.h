@@ -108,7 +108,10 @@ Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
                                     const DepthTolerance& tolerance);
 
 // Stage 4. 4-connected components of equal non-zero class. labels[i] in 1..count, numbered in
-// raster order of each component's first pixel (so the result is unique); 0 where class is 0.
+// raster order of each component's first pixel (so the result is unique and the backends agree
+// exactly); 0 where class is 0. CPU: sequential union-find. Vulkan: a union-find forest built on
+// the device (shaders/planes_components.comp; each tree's root is its component's first pixel),
+// numbered on the host in one pass. Images of 2^32 - 1 pixels or more: kUnsupported.
 struct ComponentLabels {
   Image<uint32_t> labels;
   int count = 0;
@@ -144,20 +147,24 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
 // NormalMap of that level, coarse_labels its size; full pixel (u, v) lies in coarse cell
 // (min(u >> level, cw - 1), min(v >> level, ch - 1))). Each full-resolution pixel with a point
 // takes the plane that scores best among the labels of the (2 radius + 1)^2 coarse cells around
-// its cell, as ReassignToPlanes, with the coarse cell's normal checked against the plane within
-// max_angle_rad only where the pixel's own normal is valid and agrees with the coarse one within
-// max_disagreement_rad (elsewhere distance alone decides): pixel-accurate borders for the cost of
-// one full-resolution pass. level in [0, 4], radius in [0, 4].
+// its cell, as ReassignToPlanes, with its normal check chosen per pixel: the coarse cell's
+// normal within max_angle_rad where the pixel's own normal agrees with it within
+// max_disagreement_rad; the pixel's own normal within max_edge_angle_rad where they disagree
+// (edges, thin faces) and the coarse cell's curvature (normal w) is at least
+// edge_min_curvature; none elsewhere (shaders/common/planes.glsl, RefineNormalCheck).
+// Pixel-accurate borders for the cost of one full-resolution pass. level in [0, 4], radius in
+// [0, 4], angles in [0, pi], edge_min_curvature >= 0.
 Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                                   const Image<uint16_t>& coarse_labels, int level,
                                   const std::vector<Eigen::Vector4f>& planes,
                                   const DepthTolerance& tolerance, float max_angle_rad,
-                                  float max_disagreement_rad, int radius);
+                                  float max_disagreement_rad, float max_edge_angle_rad,
+                                  float edge_min_curvature, int radius);
 // The same into *out, reusing its memory (per-frame use).
 void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                        const Image<uint16_t>& coarse_labels, int level,
                        const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, int radius,
-                       Image<uint16_t>* out);
+                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint16_t>* out);
 
 }  // namespace vkslam

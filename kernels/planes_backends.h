@@ -48,13 +48,17 @@ void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full
                              const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                              const std::vector<shader::vec4>& planes,
                              const shader::RefinePush& push, Image<uint16_t>* out);
+// Components as kernels/planes.h specifies them (numbered on the host from the device's forest).
+void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<uint16_t>& classes,
+                                    ComponentLabels* out);
 
 }  // namespace vkslam
 
 namespace vkslam::shader {
 static_assert(sizeof(SphereGridPush) == 16);
+static_assert(sizeof(ComponentsPush) == 16);
 static_assert(sizeof(ClusterPush) == 32 && offsetof(ClusterPush, cluster_range) == 16);
 static_assert(sizeof(OffsetClassPush) == 48 && offsetof(OffsetClassPush, tolerance_min) == 32);
 static_assert(sizeof(ReassignPush) == 48 && offsetof(ReassignPush, limits) == 32);
-static_assert(sizeof(RefinePush) == 64 && offsetof(RefinePush, limits) == 48);
+static_assert(sizeof(RefinePush) == 80 && offsetof(RefinePush, edge) == 64);
 }  // namespace vkslam::shader

@@ -230,6 +230,7 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
   const int level = p.shape.x, radius = p.shape.y;
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
+  const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
   // The distinct labels around each coarse cell, once per cell instead of once per pixel (the
   // winner does not depend on the order candidates are scored in: best score, then lowest
   // label, as the shader's loop).
@@ -260,16 +261,20 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
       const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
       const int count = candidate_count[c];
       if (count == 0) continue;
-      const int u_begin = cu << level, u_end = std::min(w, (cu + 1) << level);
-      const vec3 coarse_normal = Xyz(coarse.normals[c]);
+      // The last cell also takes the columns past cw << level (a rounded-down coarse width).
+      const int u_begin = cu << level;
+      const int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
+                         coarse.normals[c].w());
+      const vec3 coarse_normal = Xyz(coarse4);
       const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
       const uint16_t* list = candidates.data() + c * stride;
       if (count == 1) {
         // Most pixels: one candidate, and acceptance decides (the shader's loop gives the
-        // same). Its normal test depends on the pixel only through has_normal.
+        // same). Where the pixel's normal agrees with its cell's, the normal test is the cell's.
         const int label = list[0];
         const vec4 plane = planes[size_t(label) - 1];
-        const bool facing = shader::PlaneFacing(coarse_normal, 1.0f, plane, cos_max);
+        const bool cell_facing = shader::PlaneFacing(coarse_normal, 1.0f, plane, cos_max);
         for (int u = u_begin; u < u_end; ++u) {
           const size_t i = size_t(v) * size_t(w) + size_t(u);
           const Eigen::Vector4f& p4 = full.points[i];
@@ -277,10 +282,14 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
           const vec3 point = Xyz(p4);
           const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
           if (!(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) continue;
-          const bool ok = facing || shader::RefineHasNormal(Xyz(full.normals[i]),
-                                                            full.valid[i] ? 1.0f : 0.0f,
-                                                            coarse_normal, coarse_valid,
-                                                            cos_agree) == 0.0f;
+          const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
+                                                       full.valid[i] ? 1.0f : 0.0f, coarse4,
+                                                       coarse_valid, cos_agree, cos_max, cos_edge,
+                                                       edge_min_curvature);
+          const bool cell_check = check.w == cos_max && check.x == coarse_normal.x &&
+                                  check.y == coarse_normal.y && check.z == coarse_normal.z;
+          const bool ok = cell_check ? cell_facing
+                                     : shader::PlaneFacing(Xyz(check), 1.0f, plane, check.w);
           out->data[i] = ok ? uint16_t(label) : uint16_t(0);
         }
         continue;
@@ -289,16 +298,17 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
         const size_t i = size_t(v) * size_t(w) + size_t(u);
         if (full.points[i].w() == 0.f) continue;
         const vec3 point = Xyz(full.points[i]);
-        const float has_normal =
-            shader::RefineHasNormal(Xyz(full.normals[i]), full.valid[i] ? 1.0f : 0.0f,
-                                    coarse_normal, coarse_valid, cos_agree);
+        const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
+                                                     full.valid[i] ? 1.0f : 0.0f, coarse4,
+                                                     coarse_valid, cos_agree, cos_max, cos_edge,
+                                                     edge_min_curvature);
         const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
         float best = -1.0f;
         int best_label = 0;
         for (int k = 0; k < count; ++k) {
           const int label = list[k];
-          const float s = shader::PlaneScore(coarse_normal, has_normal, point, planes[label - 1],
-                                             tolerance, cos_max);
+          const float s = shader::PlaneScore(Xyz(check), 1.0f, point, planes[label - 1],
+                                             tolerance, check.w);
           KeepBest(s, label, &best, &best_label);
         }
         out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);

@@ -11,6 +11,7 @@
 #include <cstring>
 
 #include "vkslam/engine/command_stream.h"
+#include "vkslam/engine/error.h"
 #include "vkslam/kernels/planes_backends.h"
 
 namespace vkslam {
@@ -213,6 +214,62 @@ void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full
                   push, g.x, g.y);
   stream.Download(result, out->data.data(), n * 2);
   stream.Submit();
+}
+
+void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<uint16_t>& classes,
+                                    ComponentLabels* out) {
+  const size_t n = classes.data.size();
+  // Row segments of 32 pixels: enough invocations for a device (9600 at 640x480), and runs
+  // long enough that few contacts need a union.
+  constexpr int kSegment = 32;
+  constexpr uint32_t kNone = 0xffffffffu;
+  const engine::Workgroup wg = LinearWorkgroup(device);
+  const engine::ComputeKernel& kernel =
+      device.Kernel("planes_components", 2, sizeof(shader::ComponentsPush), wg);
+  const size_t segments =
+      size_t(classes.height) * ((size_t(classes.width) + kSegment - 1) / kSegment);
+  const LinearGroups g = GroupsForItems(segments, wg);
+
+  engine::CommandStream stream(device);
+  DeviceBuffer& class_image = device.Workspace("planes.component_classes", WordBytes(n * 2));
+  stream.Upload(class_image, classes.data.data(), n * 2);
+  DeviceBuffer& parents = device.Workspace("planes.component_parents", n * 4);
+  shader::ComponentsPush push{};
+  for (int pass = 0; pass < 2; ++pass) {
+    push.size = shader::ivec4(classes.width, classes.height, kSegment, pass);
+    stream.Dispatch(kernel, {{&class_image, Access::kRead}, {&parents, Access::kReadWrite}},
+                    push, g.x, g.y);
+  }
+  // Numbering in raster order straight from the downloaded forest: a root (its own parent) is
+  // a component's first pixel and takes the next number; any other pixel's parent lies before
+  // it in the same component, so its number is already known.
+  out->labels = Image<uint32_t>(classes.width, classes.height, 0u);
+  out->count = 0;
+  size_t bad = n;
+  stream.Download(parents, n * 4, [&](const void* data) {
+    const uint32_t* parent = static_cast<const uint32_t*>(data);
+    uint32_t* labels = out->labels.data.data();
+    uint32_t count = 0;
+    for (uint32_t i = 0; i < uint32_t(n); ++i) {
+      const uint32_t r = parent[i];
+      if (r == kNone) continue;
+      if (r == i) {
+        labels[i] = ++count;
+      } else if (r < i && labels[r] != 0) {
+        labels[i] = labels[r];
+      } else {
+        bad = i;
+        break;
+      }
+    }
+    out->count = int(count);
+  });
+  stream.Submit();
+  if (bad != n) {
+    throw Error(Error::Category::kDevice,
+                "LabelConnectedComponents: the device's forest gives pixel " + std::to_string(bad) +
+                    " a parent that is not a labelled pixel before it");
+  }
 }
 
 }  // namespace vkslam

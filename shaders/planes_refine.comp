@@ -1,9 +1,8 @@
 #version 450
 // Stage 7 of plane extraction: full-resolution labels from the labels of the clustering level.
 // Each full-resolution pixel with a point takes the best-scoring plane among the labels of the
-// (2 r + 1)^2 coarse cells around its own cell (distance within the depth tolerance; the coarse
-// normal within the angle where RefineHasNormal says it applies; ties to the lower label); 0 if
-// none qualifies.
+// (2 r + 1)^2 coarse cells around its own cell (distance within the depth tolerance; the normal
+// RefineNormalCheck picks within its angle; ties to the lower label); 0 if none qualifies.
 // Bindings: 0 full points (vec4), 1 full normals (vec4), 2 full valid (uint8, 4 per word),
 // 3 coarse normals (vec4), 4 coarse valid (uint8, 4 per word), 5 coarse labels (uint16, 2 per
 // word), 6 planes (vec4 n, d), 7 labels out (uint16, 2 per word, raster order).
@@ -38,10 +37,9 @@ int Refine(int i) {
   int cu = min((i % w) >> level, cw - 1), cv = min((i / w) >> level, ch - 1);
   int c = cv * cw + cu;
   vec3 point = point4.xyz;
-  vec3 coarse_normal = coarse_normals[c].xyz;
-  float has_normal = RefineHasNormal(normals[i].xyz, ByteFlag(valid_words[i >> 2], i),
-                                     coarse_normal, ByteFlag(coarse_valid_words[c >> 2], c),
-                                     p.limits.z);
+  vec4 check = RefineNormalCheck(normals[i].xyz, ByteFlag(valid_words[i >> 2], i),
+                                 coarse_normals[c], ByteFlag(coarse_valid_words[c >> 2], c),
+                                 p.limits.z, p.limits.y, p.limits.w, p.edge.x);
   float tolerance = DepthToleranceM(point.z, p.tolerance, p.limits.x);
   float best = -1.0f;
   int best_label = 0;
@@ -53,8 +51,7 @@ int Refine(int i) {
       if (x < 0 || x >= cw) continue;
       int label = LabelAt(y * cw + x);
       if (label == 0 || label == best_label) continue;
-      float s = PlaneScore(coarse_normal, has_normal, point, planes[label - 1], tolerance,
-                           p.limits.y);
+      float s = PlaneScore(check.xyz, 1.0f, point, planes[label - 1], tolerance, check.w);
       if (s > best || (s == best && s >= 0.0f && label < best_label)) {
         best = s;
         best_label = label;

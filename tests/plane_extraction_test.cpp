@@ -97,9 +97,8 @@ TEST_P(PlaneExtractionTest, SyntheticCornerWithKinectNoise) {
   for (const PlaneScore& p : scores) {
     std::cout << "[planes] gt " << p.gt << " (" << p.gt_pixels << " px, " << p.distance_m
               << " m): IoU " << p.iou << ", normal error " << p.normal_error_deg << " deg\n";
-    // The bar is IoU >= 0.95 for every plane; met by the large planes, small faces
-    // (box sides, the slab) lose their borders (measured 0.92-0.93): the bar here is what holds.
-    EXPECT_GE(p.iou, p.gt_pixels >= 20000 ? 0.95 : 0.9) << "ground-truth plane " << p.gt;
+    // The bar: IoU >= 0.95 for every plane, small faces (box sides, the slab) included.
+    EXPECT_GE(p.iou, 0.95) << "ground-truth plane " << p.gt;
     EXPECT_LE(p.normal_error_deg, 1.0) << "ground-truth plane " << p.gt;
   }
   for (const Plane& p : s.planes) {

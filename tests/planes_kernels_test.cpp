@@ -1,7 +1,7 @@
 // Plane-extraction pixel stages (kernels/planes.h): analytic ground truth on synthetic normal
 // maps (both backends), CPU vs Vulkan parity on real TUM frames with stated tolerances and
-// printed mismatch counts, the sphere grid's round trip, connected-component numbering, and
-// bad input.
+// printed mismatch counts, the sphere grid's round trip, connected components (numbering, a
+// flood-fill reference on adversarial shapes, parity on real frames' classes), and bad input.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -195,6 +195,156 @@ TEST_P(PlaneStagesTest, ReassignPicksTheNearerPlaneInTheNeighbourhood) {
   EXPECT_EQ(out.at(5, 1), 1) << "a pixel without a normal is placed by distance alone";
 }
 
+// A crease seen at level 2: full 34x16 pixels (coarse 8x4; columns 32 and 33 fall into the
+// last cell by the clamp), f = 500 px, principal point (16, 8). Plane A (label 1) is z = 1.5 m
+// left of column 13.5, plane B (label 2) turns away 45 degrees about y from there. The coarse
+// cells 0..3 carry label 1 and A's normal, so cell 3 (columns 12..15) straddles the crease; it
+// alone is curved (curvature 0.05, the others 0).
+struct Crease {
+  NormalMap full, coarse;
+  Image<uint16_t> coarse_labels;
+  std::vector<Eigen::Vector4f> planes;
+  Eigen::Vector3f n_a{0.f, 0.f, -1.f};
+  Eigen::Vector3f n_b = Eigen::Vector3f(1.f, 0.f, -1.f).normalized();
+};
+
+constexpr int kCreaseW = 34, kCreaseH = 16, kCreaseLevel = 2;
+
+Crease MakeCrease() {
+  const PinholeIntrinsics k{500.f, 500.f, 16.f, 8.f};
+  Crease s;
+  const float z_a = 1.5f, x_crease = (13.5f - k.cx) / k.fx * z_a;
+  const float d_a = z_a, d_b = -s.n_b.dot(Eigen::Vector3f(x_crease, 0.f, z_a));
+  s.planes = {{s.n_a.x(), s.n_a.y(), s.n_a.z(), d_a}, {s.n_b.x(), s.n_b.y(), s.n_b.z(), d_b}};
+  auto resize = [](NormalMap* m, int w, int h) {
+    m->width = w;
+    m->height = h;
+    m->points.assign(size_t(w) * h, Eigen::Vector4f::Zero());
+    m->normals.assign(size_t(w) * h, Eigen::Vector4f::Zero());
+    m->valid.assign(size_t(w) * h, 1);
+  };
+  resize(&s.full, kCreaseW, kCreaseH);
+  for (int v = 0; v < kCreaseH; ++v) {
+    for (int u = 0; u < kCreaseW; ++u) {
+      const bool on_a = u < 14;
+      const Eigen::Vector3f n = on_a ? s.n_a : s.n_b;
+      const float d = on_a ? d_a : d_b;
+      const Eigen::Vector3f ray((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.f);
+      const size_t i = size_t(v) * kCreaseW + u;
+      s.full.points[i] << ray * (d / -n.dot(ray)), 1.f;
+      s.full.normals[i] << n, 0.f;
+    }
+  }
+  const int cw = kCreaseW >> kCreaseLevel, ch = kCreaseH >> kCreaseLevel;
+  resize(&s.coarse, cw, ch);
+  s.coarse_labels = Image<uint16_t>(cw, ch, 0);
+  for (int cv = 0; cv < ch; ++cv) {
+    for (int cu = 0; cu < cw; ++cu) {
+      const size_t c = size_t(cv) * cw + cu;
+      const size_t centre = size_t(cv * 4 + 2) * kCreaseW + size_t(cu * 4 + 2);
+      s.coarse.points[c] = s.full.points[centre];
+      s.coarse.normals[c] << (cu < 4 ? s.n_a : s.n_b), (cu == 3 ? 0.05f : 0.f);
+      s.coarse_labels.at(cu, cv) = cu < 4 ? 1 : 2;
+    }
+  }
+  return s;
+}
+
+TEST_P(PlaneStagesTest, RefineGivesCreasePixelsToTheNearerPlane) {
+  Crease s = MakeCrease();
+  const int w = kCreaseW;
+  auto at = [&](int u, int v) { return size_t(v) * w + u; };
+  // (u=5, v=2): 10 cm behind A along its ray, off both planes -> 0. (u=6, v=2): no point -> 0.
+  s.full.points[at(5, 2)].head<3>() *= (1.6f / 1.5f);
+  s.full.points[at(6, 2)] = Eigen::Vector4f::Zero();
+  s.full.normals[at(6, 2)] = Eigen::Vector4f::Zero();
+  s.full.valid[at(6, 2)] = 0;
+  // (u=14, v=5) and (u=15, v=5) lie on B but carry A's normal, agreeing with their coarse cell:
+  // the coarse normal (A's) is then checked and rules B out, and A is within the depth tolerance
+  // (0.5 and 1.5 px from the crease: ~1.5 and ~4.5 mm; the tolerance is ~1.05 cm at 1.5 m).
+  s.full.normals[at(14, 5)] << s.n_a, 0.f;
+  s.full.normals[at(15, 5)] << s.n_a, 0.f;
+  // (u=14, v=9): B's normal but flagged invalid: never checked, distance alone.
+  s.full.normals[at(14, 9)] = Eigen::Vector4f::Zero();
+  s.full.valid[at(14, 9)] = 0;
+  // (u=15, v=11): a point on A (3.2 mm from B) with B's normal, disagreeing with its cell.
+  {
+    const Eigen::Vector3f ray((15 - 16.f) / 500.f, (11 - 8.f) / 500.f, 1.f);
+    s.full.points[at(15, 11)] << ray * 1.5f, 1.f;
+  }
+  const DepthTolerance tol;
+  const float a20 = Rad(20);
+  // edge_min_curvature = 1 (above any cell's): a pixel whose normal disagrees with its cell's
+  // is placed by distance alone.
+  const Image<uint16_t> out = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
+                                                kCreaseLevel, s.planes, tol, a20, a20, a20, 1.f, 1);
+  ASSERT_EQ(out.width, w);
+  ASSERT_EQ(out.height, kCreaseH);
+  auto expected_at = [](int u, int v) {
+    // Columns 0..13 (A) keep label 1. Columns 12..15 see both labels; in 14 and 15 the pixel's
+    // normal (B's) disagrees with its cell's (A's) by 45 degrees, so distance alone decides and
+    // the nearer plane B wins. From column 16 on the cells' normal is B's, which rules A out
+    // even where A's label is in the window (cell 4 sees cell 3).
+    int expected = u < 14 ? 1 : 2;
+    if (v == 2 && (u == 5 || u == 6)) expected = 0;
+    if (v == 5 && (u == 14 || u == 15)) expected = 1;
+    if (v == 11 && u == 15) expected = 1;  // nearer to A; its normal is not checked
+    return expected;
+  };
+  for (int v = 0; v < kCreaseH; ++v) {
+    for (int u = 0; u < w; ++u) {
+      ASSERT_EQ(int(out.at(u, v)), expected_at(u, v)) << "pixel (u=" << u << ", v=" << v << ")";
+    }
+  }
+  // The same into a kept output image of another size and content.
+  Image<uint16_t> kept(3, 2, 7);
+  RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes, tol,
+                    a20, a20, a20, 1.f, 1, &kept);
+  EXPECT_EQ(kept.width, w);
+  EXPECT_EQ(kept.height, kCreaseH);
+  EXPECT_EQ(kept.data, out.data);
+  // With edge_min_curvature 0.01 the disagreeing pixels of the curved cell 3 are checked with
+  // their own normal within the edge angle: (15, 11)'s normal (B's) rules A out, and B is
+  // within the tolerance; the other disagreeing pixels lie on B and keep it. A looser edge
+  // angle (50 degrees > 45) lets A back in, nearer; a threshold above the cell's curvature
+  // (0.1 > 0.05) leaves it to distance alone.
+  const Image<uint16_t> edge = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
+                                                 kCreaseLevel, s.planes, tol, a20, a20, a20,
+                                                 0.01f, 1);
+  const Image<uint16_t> loose = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
+                                                  kCreaseLevel, s.planes, tol, a20, a20, Rad(50),
+                                                  0.01f, 1);
+  const Image<uint16_t> flat = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
+                                                 kCreaseLevel, s.planes, tol, a20, a20, a20,
+                                                 0.1f, 1);
+  for (int v = 0; v < kCreaseH; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const int expected = (u == 15 && v == 11) ? 2 : expected_at(u, v);
+      ASSERT_EQ(int(edge.at(u, v)), expected) << "edge check, pixel (u=" << u << ", v=" << v << ")";
+    }
+  }
+  EXPECT_EQ(int(loose.at(15, 11)), 1);
+  EXPECT_EQ(flat.data, out.data);
+  // Radius 0: a pixel sees only its own cell's label, so cell 3's B pixels stay with A (within
+  // the tolerance, normal unchecked). With max_disagreement pi every valid normal agrees, the
+  // coarse normal (A's) is checked in all of cell 3, and its valid pixels get A as well.
+  const Image<uint16_t> r0 = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
+                                               kCreaseLevel, s.planes, tol, a20, a20, a20, 1.f, 0);
+  const Image<uint16_t> agree = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
+                                                  kCreaseLevel, s.planes, tol, a20, float(M_PI),
+                                                  a20, 0.01f, 1);
+  for (int v : {0, 9, 15}) {
+    for (int u : {14, 15}) {
+      EXPECT_EQ(int(r0.at(u, v)), 1) << "radius 0, pixel (u=" << u << ", v=" << v << ")";
+      if (v != 9 || u != 14) {
+        EXPECT_EQ(int(agree.at(u, v)), 1) << "all agree, pixel (u=" << u << ", v=" << v << ")";
+      }
+    }
+    EXPECT_EQ(int(r0.at(16, v)), 2);
+  }
+  EXPECT_EQ(int(agree.at(14, 9)), 2) << "an invalid normal never counts as agreeing";
+}
+
 // ---- backend-free pieces ---------------------------------------------------------------
 
 TEST(PlaneSphereGrid, BinOfBinCentreIsTheBin) {
@@ -206,31 +356,6 @@ TEST(PlaneSphereGrid, BinOfBinCentreIsTheBin) {
           << grid.rows << "x" << grid.cols << " centre " << c.transpose();
     }
   }
-}
-
-TEST(PlaneComponents, NumberedInRasterOrderOfFirstPixel) {
-  Image<uint16_t> classes(5, 4, 0);
-  classes.data = {1, 1, 0, 2, 2,  //
-                  0, 1, 0, 2, 0,  //
-                  3, 0, 0, 0, 2,  //
-                  3, 3, 1, 1, 0};
-  Context& c = SharedContext(Backend::kCpu);
-  const ComponentLabels l = LabelConnectedComponents(c, classes);
-  EXPECT_EQ(l.count, 5);
-  const std::vector<uint32_t> expected = {1, 1, 0, 2, 2,  //
-                                          0, 1, 0, 2, 0,  //
-                                          3, 0, 0, 0, 4,  //
-                                          3, 3, 5, 5, 0};
-  EXPECT_EQ(l.labels.data, expected);
-  // A U whose arms join only in the last row is one component; diagonal contact is not 4-connected;
-  // equal class is required.
-  Image<uint16_t> u(4, 3, 0);
-  u.data = {7, 0, 7, 9,  //
-            7, 0, 7, 0,  //
-            7, 7, 7, 8};
-  const ComponentLabels lu = LabelConnectedComponents(c, u);
-  EXPECT_EQ(lu.count, 3);
-  EXPECT_EQ(lu.labels.data, (std::vector<uint32_t>{1, 0, 1, 2, 1, 0, 1, 0, 1, 1, 1, 3}));
 }
 
 // ---- bad input -------------------------------------------------------------------------
@@ -289,6 +414,163 @@ TEST_P(PlaneStagesTest, BadInputIsRejectedWithAClearMessage) {
   ExpectInvalid([&] { ReassignToPlanes(c, s.map, Image<uint16_t>(8, 6, 0), planes, tol, 0.3f, 9); },
                 "radius 9 not in [0, 8]");
   ExpectInvalid([&] { LabelConnectedComponents(c, Image<uint16_t>()); }, "class image 0x0");
+  Image<uint16_t> short_classes(3, 2, 1);
+  short_classes.data.pop_back();
+  ExpectInvalid([&] { LabelConnectedComponents(c, short_classes); },
+                "class image 3x2 with 5 pixels");
+}
+
+// Stage 7's checks, through both overloads; a rejected call leaves *out as it was.
+TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
+  Context& c = context();
+  const Crease s = MakeCrease();  // 34x16 full, 8x4 coarse, level 2, labels 1 and 2
+  const DepthTolerance tol;
+  struct Case {
+    std::string what;
+    NormalMap coarse;
+    Image<uint16_t> labels;
+    int level = kCreaseLevel;
+    std::vector<Eigen::Vector4f> planes;
+    float max_angle = 0.3f, max_disagreement = 0.5f, max_edge_angle = 1.f;
+    float edge_min_curvature = 0.03f;
+    int radius = 1;
+    std::string fragment;
+  };
+  auto base = [&](const std::string& what, const std::string& fragment) {
+    Case k;
+    k.what = what;
+    k.coarse = s.coarse;
+    k.labels = s.coarse_labels;
+    k.planes = s.planes;
+    k.fragment = fragment;
+    return k;
+  };
+  std::vector<Case> cases;
+  {
+    Case k = base("coarse of level 1", "coarse map 8x4 is not level 1 of 34x16");
+    k.level = 1;
+    cases.push_back(k);
+  }
+  {
+    // A 9x4 map is level 2 of 34 columns (ceil 34 / 4 = 9) but then its labels must match it.
+    Case k = base("labels of another size",
+                  "coarse label image is 8x4 (32 pixels) but the normal map is 9x4");
+    k.coarse.width = 9;
+    k.coarse.points.resize(36);
+    k.coarse.normals.resize(36);
+    k.coarse.valid.resize(36);
+    cases.push_back(k);
+  }
+  {
+    Case k = base("coarse too small", "coarse map 7x4 is not level 2 of 34x16");
+    k.coarse.width = 7;
+    k.coarse.points.resize(28);
+    k.coarse.normals.resize(28);
+    k.coarse.valid.resize(28);
+    k.labels = Image<uint16_t>(7, 4, 1);
+    cases.push_back(k);
+  }
+  {
+    Case k = base("empty coarse", "normal map is empty (0x0)");
+    k.coarse = NormalMap{};
+    cases.push_back(k);
+  }
+  for (int level : {-1, 5}) {
+    Case k = base("level", "level " + std::to_string(level) + " not in [0, 4]");
+    k.level = level;
+    cases.push_back(k);
+  }
+  for (int radius : {-1, 5}) {
+    Case k = base("radius", "radius " + std::to_string(radius) + " not in [0, 4]");
+    k.radius = radius;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("missing plane", "label image holds label 3 but only 2 planes");
+    k.labels.at(2, 1) = 3;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("no planes", "label image holds label 1 but only 0 planes");
+    k.planes.clear();
+    cases.push_back(k);
+  }
+  {
+    Case k = base("non-unit normal", "plane 1 is not finite with a unit normal");
+    k.planes[1].head<3>() *= 1.01f;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("non-finite plane", "plane 0 is not finite with a unit normal");
+    k.planes[0].w() = NAN;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("negative angle", "RefinePlaneLabels: max_angle_rad = -0.1");
+    k.max_angle = -0.1f;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("negative disagreement", "RefinePlaneLabels: max_disagreement_rad = -0.1");
+    k.max_disagreement = -0.1f;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("NaN disagreement", "max_disagreement_rad = nan");
+    k.max_disagreement = NAN;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("negative edge angle", "RefinePlaneLabels: max_edge_angle_rad = -0.1");
+    k.max_edge_angle = -0.1f;
+    cases.push_back(k);
+  }
+  {
+    Case k = base("edge angle over pi", "RefinePlaneLabels: max_edge_angle_rad = 4");
+    k.max_edge_angle = 4.f;
+    cases.push_back(k);
+  }
+  for (float curvature : {-1.f, float(NAN)}) {
+    Case k = base("edge curvature", "RefinePlaneLabels: edge_min_curvature = ");
+    k.edge_min_curvature = curvature;
+    cases.push_back(k);
+  }
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.what);
+    ExpectInvalid(
+        [&] {
+          RefinePlaneLabels(c, s.full, k.coarse, k.labels, k.level, k.planes, tol, k.max_angle,
+                            k.max_disagreement, k.max_edge_angle, k.edge_min_curvature, k.radius);
+        },
+        k.fragment);
+    Image<uint16_t> kept(2, 3, 5);
+    ExpectInvalid(
+        [&] {
+          RefinePlaneLabels(c, s.full, k.coarse, k.labels, k.level, k.planes, tol, k.max_angle,
+                            k.max_disagreement, k.max_edge_angle, k.edge_min_curvature, k.radius,
+                            &kept);
+        },
+        k.fragment);
+    EXPECT_EQ(kept.width, 2);
+    EXPECT_EQ(kept.data, std::vector<uint16_t>(6, 5)) << "a rejected call wrote *out";
+  }
+  // The full map is checked too, and the tolerance.
+  NormalMap short_full = s.full;
+  short_full.valid.resize(3);
+  ExpectInvalid(
+      [&] {
+        RefinePlaneLabels(c, short_full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes, tol,
+                          0.3f, 0.5f, 1.f, 0.03f, 1);
+      },
+      "holds 544 points, 544 normals, 3 valid flags");
+  DepthTolerance zero_min;
+  zero_min.min_m = 0.f;
+  ExpectInvalid(
+      [&] {
+        RefinePlaneLabels(c, s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes, zero_min,
+                          0.3f, 0.5f, 1.f, 0.03f, 1);
+      },
+      "RefinePlaneLabels: DepthTolerance");
 }
 
 VKSLAM_INSTANTIATE_BACKENDS(PlaneStagesTest);
@@ -360,6 +642,195 @@ size_t Mismatches(const Image<T>& a, const Image<T>& b, const std::string& what)
   return count;
 }
 
+// ---- connected components on both backends ---------------------------------------------
+
+TEST_P(PlaneStagesTest, ComponentsNumberedInRasterOrderOfFirstPixel) {
+  Image<uint16_t> classes(5, 4, 0);
+  classes.data = {1, 1, 0, 2, 2,  //
+                  0, 1, 0, 2, 0,  //
+                  3, 0, 0, 0, 2,  //
+                  3, 3, 1, 1, 0};
+  Context& c = context();
+  const ComponentLabels l = LabelConnectedComponents(c, classes);
+  EXPECT_EQ(l.count, 5);
+  const std::vector<uint32_t> expected = {1, 1, 0, 2, 2,  //
+                                          0, 1, 0, 2, 0,  //
+                                          3, 0, 0, 0, 4,  //
+                                          3, 3, 5, 5, 0};
+  EXPECT_EQ(l.labels.data, expected);
+  // A U whose arms join only in the last row is one component; diagonal contact is not 4-connected;
+  // equal class is required.
+  Image<uint16_t> u(4, 3, 0);
+  u.data = {7, 0, 7, 9,  //
+            7, 0, 7, 0,  //
+            7, 7, 7, 8};
+  const ComponentLabels lu = LabelConnectedComponents(c, u);
+  EXPECT_EQ(lu.count, 3);
+  EXPECT_EQ(lu.labels.data, (std::vector<uint32_t>{1, 0, 1, 2, 1, 0, 1, 0, 1, 1, 1, 3}));
+}
+
+// Reference labelling by breadth-first flood fill from each unlabelled pixel in raster order
+// (so components are numbered by their first pixel, as kernels/planes.h specifies).
+ComponentLabels FloodFillComponents(const Image<uint16_t>& classes) {
+  const int w = classes.width, h = classes.height;
+  ComponentLabels out;
+  out.labels = Image<uint32_t>(w, h, 0u);
+  std::vector<size_t> queue;
+  for (size_t start = 0; start < classes.data.size(); ++start) {
+    if (classes.data[start] == 0 || out.labels.data[start] != 0) continue;
+    const uint32_t label = uint32_t(++out.count);
+    const uint16_t c = classes.data[start];
+    queue.assign(1, start);
+    out.labels.data[start] = label;
+    while (!queue.empty()) {
+      const size_t i = queue.back();
+      queue.pop_back();
+      const int u = int(i % size_t(w)), v = int(i / size_t(w));
+      const int du[] = {-1, 1, 0, 0}, dv[] = {0, 0, -1, 1};
+      for (int k = 0; k < 4; ++k) {
+        const int x = u + du[k], y = v + dv[k];
+        if (x < 0 || x >= w || y < 0 || y >= h) continue;
+        const size_t j = size_t(y) * size_t(w) + size_t(x);
+        if (classes.data[j] != c || out.labels.data[j] != 0) continue;
+        out.labels.data[j] = label;
+        queue.push_back(j);
+      }
+    }
+  }
+  return out;
+}
+
+// Class images that are hard for a parallel labelling: long thin paths (deep trees, many
+// hooks), one pixel per component, one component everywhere, degenerate shapes.
+std::vector<std::pair<std::string, Image<uint16_t>>> AdversarialClassImages() {
+  std::vector<std::pair<std::string, Image<uint16_t>>> images;
+  auto add = [&](const std::string& name, Image<uint16_t> image) {
+    images.emplace_back(name, std::move(image));
+  };
+  {
+    // A square spiral one pixel wide (class 3) with one-pixel gaps (class 0) between its
+    // turns: walk, and turn right where the next pixel or the one after it is taken or outside.
+    const int w = 101, h = 97;
+    Image<uint16_t> s(w, h, 0);
+    auto inside = [&](int u, int v) { return u >= 0 && u < w && v >= 0 && v < h; };
+    auto free_ahead = [&](int u, int v, int du, int dv) {
+      const int u1 = u + du, v1 = v + dv, u2 = u1 + du, v2 = v1 + dv;
+      return inside(u1, v1) && s.at(u1, v1) == 0 && !(inside(u2, v2) && s.at(u2, v2) != 0);
+    };
+    int u = 0, v = 0, du = 1, dv = 0;
+    s.at(0, 0) = 3;
+    for (;;) {
+      if (!free_ahead(u, v, du, dv)) {
+        const int t = du;
+        du = -dv;
+        dv = t;
+        if (!free_ahead(u, v, du, dv)) break;
+      }
+      u += du;
+      v += dv;
+      s.at(u, v) = 3;
+    }
+    add("spiral 101x97", std::move(s));
+  }
+  {
+    // A snake: rows of class 1 joined alternately at the right and left ends, separated by rows
+    // of class 2 (themselves one comb-shaped component per gap); the snake's first pixel is 0.
+    const int w = 160, h = 120;
+    Image<uint16_t> s(w, h, 2);
+    for (int v = 0; v < h; v += 2) {
+      for (int u = 0; u < w; ++u) s.at(u, v) = 1;
+      if (v + 1 < h) s.at((v / 2) % 2 == 0 ? w - 1 : 0, v + 1) = 1;
+    }
+    // The same turned by 90 degrees: columns joined at the bottom and top.
+    Image<uint16_t> t(h, w, 0);
+    for (int v = 0; v < w; ++v) {
+      for (int u = 0; u < h; ++u) t.at(u, v) = s.at(v, u);
+    }
+    add("snake 160x120", std::move(s));
+    add("snake 120x160 (columns)", std::move(t));
+  }
+  {
+    // A comb: teeth (class 5) joined only in the last row, so every tooth is its own tree until
+    // the bottom row links them all; and its mirror image, joined in the first row.
+    const int w = 129, h = 64;
+    Image<uint16_t> comb(w, h, 0), mirror(w, h, 0);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; u += 2) comb.at(u, v) = mirror.at(u, v) = 5;
+    }
+    for (int u = 0; u < w; ++u) comb.at(u, h - 1) = mirror.at(u, 0) = 5;
+    add("comb 129x64", std::move(comb));
+    add("comb mirrored 129x64", std::move(mirror));
+  }
+  {
+    Image<uint16_t> checker(64, 65, 0), blocks(65, 63, 0), diagonal(33, 33, 0);
+    for (int v = 0; v < checker.height; ++v) {
+      for (int u = 0; u < checker.width; ++u) checker.at(u, v) = uint16_t(1 + (u + v) % 2);
+    }
+    for (int v = 0; v < blocks.height; ++v) {
+      for (int u = 0; u < blocks.width; ++u) {
+        blocks.at(u, v) = ((u / 2 + v / 2) % 2) ? uint16_t(65535) : uint16_t(0);
+      }
+    }
+    // Stairs of one class touching only at corners: not 4-connected.
+    for (int v = 0; v < diagonal.height; ++v) diagonal.at(v, v) = 7;
+    add("checkerboard of classes 1 and 2, 64x65", std::move(checker));
+    add("2x2 checkerboard of class 65535 and 0, 65x63", std::move(blocks));
+    add("diagonal 33x33", std::move(diagonal));
+  }
+  add("one class 640x480", Image<uint16_t>(640, 480, 9));
+  add("all zero 160x120", Image<uint16_t>(160, 120, 0));
+  add("1x1", Image<uint16_t>(1, 1, 4));
+  {
+    Image<uint16_t> row(1000, 1, 1), column(1, 999, 1);
+    for (int u = 0; u < 1000; ++u) row.at(u, 0) = uint16_t(u % 7 == 6 ? 0 : 1 + (u / 97) % 2);
+    for (int v = 0; v < 999; ++v) column.at(0, v) = uint16_t(v % 5 == 4 ? 2 : 1);
+    add("1000x1", std::move(row));
+    add("1x999", std::move(column));
+    add("1x65 one class", Image<uint16_t>(1, 65, 3));
+    add("65x1 one class", Image<uint16_t>(65, 1, 3));
+  }
+  {
+    // Random classes 0..3 (fixed seed): many small components of every shape, odd sizes.
+    uint32_t state = 12345;
+    auto next = [&] {
+      state = state * 1664525u + 1013904223u;
+      return state >> 16;
+    };
+    for (auto [w, h] : {std::pair{641, 479}, {63, 64}, {33, 1}}) {
+      Image<uint16_t> r(w, h, 0);
+      for (uint16_t& c : r.data) c = uint16_t(next() % 4);
+      add("random 0..3 " + std::to_string(w) + "x" + std::to_string(h), std::move(r));
+    }
+    // Random but mostly one class: large components with ragged borders and holes.
+    Image<uint16_t> ragged(640, 480, 0);
+    for (uint16_t& c : ragged.data) c = next() % 8 == 0 ? uint16_t(next() % 3) : uint16_t(1);
+    add("ragged 640x480", std::move(ragged));
+  }
+  return images;
+}
+
+TEST_P(PlaneStagesTest, ComponentsMatchAFloodFill) {
+  for (const auto& [name, classes] : AdversarialClassImages()) {
+    const ComponentLabels expected = FloodFillComponents(classes);
+    const ComponentLabels got = LabelConnectedComponents(context(), classes);
+    ASSERT_EQ(got.labels.width, classes.width) << name;
+    ASSERT_EQ(got.labels.height, classes.height) << name;
+    EXPECT_EQ(got.count, expected.count) << name;
+    EXPECT_EQ(Mismatches(expected.labels, got.labels, name + " (flood fill vs this backend)"), 0u)
+        << name;
+  }
+  // The spiral and the snake are one component each, the checkerboard has one per pixel.
+  for (const auto& [name, classes] : AdversarialClassImages()) {
+    const int count = LabelConnectedComponents(context(), classes).count;
+    if (name.rfind("spiral", 0) == 0 || name.rfind("one class", 0) == 0) {
+      EXPECT_EQ(count, 1) << name;
+    }
+    if (name.rfind("snake", 0) == 0) EXPECT_EQ(count, 1 + 60) << name;  // + the 60 gap rows
+    if (name.rfind("checkerboard of classes", 0) == 0) EXPECT_EQ(count, 64 * 65) << name;
+    if (name.rfind("all zero", 0) == 0) EXPECT_EQ(count, 0) << name;
+  }
+}
+
 class PlaneStagesParityTest : public ParityTest {
  protected:
   // All four stages on `map`, CPU vs Vulkan, each from the same (CPU-derived) inputs.
@@ -408,6 +879,14 @@ class PlaneStagesParityTest : public ParityTest {
     const size_t class_mismatch = Mismatches(classes_cpu, classes_gpu, what + " classes");
     EXPECT_LE(double(class_mismatch), kLabelMismatchFraction * double(pixels)) << what;
 
+    // Components of the same classes: integers, equal element by element.
+    const ComponentLabels components_cpu = LabelConnectedComponents(cpu(), classes_cpu);
+    const ComponentLabels components_gpu = LabelConnectedComponents(gpu(), classes_cpu);
+    EXPECT_EQ(components_gpu.count, components_cpu.count) << what;
+    const size_t component_mismatch =
+        Mismatches(components_cpu.labels, components_gpu.labels, what + " components");
+    EXPECT_EQ(component_mismatch, 0u) << what;
+
     // One plane per peak (the mode's normal and the peak's offset); the classes are its labels.
     std::vector<Eigen::Vector4f> planes;
     for (const OffsetPeak& p : peaks) {
@@ -429,7 +908,8 @@ class PlaneStagesParityTest : public ParityTest {
               << " classed, " << nonzero(re_cpu) << " reassigned | sphere votes moved "
               << sphere_moved << ", mode mismatches " << mode_mismatch << ", offset votes moved "
               << offset_moved << ", class mismatches " << class_mismatch
-              << ", reassign mismatches " << re_mismatch << "\n";
+              << ", component mismatches " << component_mismatch << ", reassign mismatches "
+              << re_mismatch << "\n";
   }
 };
 
@@ -438,6 +918,114 @@ TEST_F(PlaneStagesParityTest, RealTumFrames) {
     if (path.find("tum_fr1_xyz") == std::string::npos) continue;
     const NormalMap map = ComputeNormals(cpu(), ReadDepthPng(path), kK, Covariance5());
     CompareStages(map, path.substr(path.rfind('/') + 1));
+  }
+}
+
+// Stage 7 on real frames: the coarse labels come from the CPU stages 1-3 and 6 run on pyramid
+// level `level` of the frame (as host/plane_extraction.cpp does, with one plane per offset
+// peak), so both backends refine the same coarse labels. Tolerance: kLabelMismatchFraction of
+// the full-resolution pixels, as the other label stages (a distance within a last bit of the
+// depth tolerance, or a score tie decided by a last-bit difference, moves a pixel; measured on
+// lavapipe: 0 on all four frames, levels 1 and 2, radius 1 and 2).
+TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
+  const SphereGrid grid;
+  const OffsetHistogramRange range;
+  const DepthTolerance tol;
+  for (const std::string& path : BundledTumDepthFrames()) {
+    const DepthImageU16 raw = ReadDepthPng(path);
+    DepthImageF32 depth_m(raw.width, raw.height, 0.f);
+    for (size_t i = 0; i < raw.data.size(); ++i) depth_m.data[i] = raw.data[i] / 5000.f;
+    const NormalMap full = ComputeNormals(cpu(), depth_m, kK, Covariance5());
+    const std::vector<DepthImageF32> pyramid = BuildDepthPyramid(cpu(), depth_m, {3, 0.05f});
+    for (int level : {1, 2}) {
+      NormalOptions coarse_options;
+      coarse_options.method = NormalMethod::kCovariance;
+      coarse_options.window = 3;
+      const NormalMap coarse =
+          ComputeNormals(cpu(), pyramid[size_t(level)], kK.AtLevel(level), coarse_options);
+      const std::vector<Eigen::Vector3f> modes =
+          ModesFrom(VoteNormalSphere(cpu(), coarse, grid), grid, 8);
+      ASSERT_FALSE(modes.empty()) << path;
+      const ModeAssignment a = AssignNormalModes(cpu(), coarse, modes, Rad(15), range);
+      const std::vector<OffsetPeak> peaks = PeaksFrom(a, range);
+      ASSERT_FALSE(peaks.empty()) << path;
+      std::vector<Eigen::Vector4f> planes;
+      for (const OffsetPeak& p : peaks) {
+        const Eigen::Vector3f& n = modes[p.mode - 1];
+        planes.emplace_back(n.x(), n.y(), n.z(), p.offset_m);
+      }
+      const Image<uint16_t> classes = AssignOffsetClasses(cpu(), coarse, a.mode, modes, peaks, tol);
+      const Image<uint16_t> labels =
+          ReassignToPlanes(cpu(), coarse, classes, planes, tol, Rad(20), 2);
+      for (int radius : {1, 2}) {
+        const std::string what = path.substr(path.rfind('/') + 1) + " level " +
+                                 std::to_string(level) + " radius " + std::to_string(radius);
+        // host/plane_extraction.h's defaults (45, 30, 60 degrees, edge cells from curvature
+        // 0.03): all three normal checks of RefineNormalCheck occur on these frames.
+        auto refine = [&](Context& c, Image<uint16_t>* out) {
+          RefinePlaneLabels(c, full, coarse, labels, level, planes, tol, Rad(45), Rad(30),
+                            Rad(60), 0.03f, radius, out);
+        };
+        // The reusing overload, the Vulkan one from an image of the wrong size.
+        Image<uint16_t> ref_cpu, ref_gpu(1, 1, 9);
+        refine(cpu(), &ref_cpu);
+        refine(gpu(), &ref_gpu);
+        ASSERT_EQ(ref_gpu.width, full.width) << what;
+        ASSERT_EQ(ref_gpu.height, full.height) << what;
+        const size_t mismatch = Mismatches(ref_cpu, ref_gpu, what + " refine");
+        const size_t labelled =
+            ref_cpu.data.size() - std::count(ref_cpu.data.begin(), ref_cpu.data.end(), 0);
+        EXPECT_GT(labelled, ref_cpu.data.size() / 4)
+            << what << ": a test that labels little tests little";
+        EXPECT_LE(double(mismatch), kLabelMismatchFraction * double(ref_cpu.data.size())) << what;
+        EXPECT_EQ(RefinePlaneLabels(gpu(), full, coarse, labels, level, planes, tol, Rad(45),
+                                    Rad(30), Rad(60), 0.03f, radius).data,
+                  ref_gpu.data)
+            << what << ": value-returning overload (Vulkan)";
+        EXPECT_EQ(RefinePlaneLabels(cpu(), full, coarse, labels, level, planes, tol, Rad(45),
+                                    Rad(30), Rad(60), 0.03f, radius).data,
+                  ref_cpu.data)
+            << what << ": value-returning overload (CPU)";
+        std::cout << "[parity] " << what << ": " << planes.size() << " planes, " << labelled
+                  << " of " << ref_cpu.data.size() << " px labelled, refine mismatches "
+                  << mismatch << "\n";
+      }
+    }
+  }
+}
+
+// Stage 4 on class images of real frames (stages 1-3 on the CPU, at full resolution and at
+// pyramid level 2 as the plane pipeline clusters): integer labels, so no tolerance: labels
+// and counts must be equal element by element.
+TEST_F(PlaneStagesParityTest, ComponentsOnRealTumFrames) {
+  const SphereGrid grid;
+  const OffsetHistogramRange range;
+  for (const std::string& path : BundledTumDepthFrames()) {
+    const DepthImageU16 raw = ReadDepthPng(path);
+    DepthImageF32 depth_m(raw.width, raw.height, 0.f);
+    for (size_t i = 0; i < raw.data.size(); ++i) depth_m.data[i] = raw.data[i] / 5000.f;
+    const std::vector<DepthImageF32> pyramid = BuildDepthPyramid(cpu(), depth_m, {3, 0.05f});
+    for (int level : {0, 2}) {
+      const NormalMap map = ComputeNormals(cpu(), pyramid[size_t(level)], kK.AtLevel(level),
+                                           Covariance5());
+      const std::vector<Eigen::Vector3f> modes =
+          ModesFrom(VoteNormalSphere(cpu(), map, grid), grid, 8);
+      ASSERT_FALSE(modes.empty()) << path;
+      const ModeAssignment a = AssignNormalModes(cpu(), map, modes, Rad(15), range);
+      const Image<uint16_t> classes =
+          AssignOffsetClasses(cpu(), map, a.mode, modes, PeaksFrom(a, range), DepthTolerance{});
+      const std::string what = path.substr(path.rfind('/') + 1) + " level " + std::to_string(level);
+      const ComponentLabels c = LabelConnectedComponents(cpu(), classes);
+      const ComponentLabels g = LabelConnectedComponents(gpu(), classes);
+      EXPECT_GT(c.count, 10) << what << ": a test with few components tests little";
+      EXPECT_EQ(g.count, c.count) << what;
+      const size_t mismatch = Mismatches(c.labels, g.labels, what + " components");
+      EXPECT_EQ(mismatch, 0u) << what;
+      EXPECT_EQ(LabelConnectedComponents(gpu(), classes).labels.data, g.labels.data)
+          << what << ": second call, kept workspaces";
+      std::cout << "[parity] " << what << ": " << classes.width << "x" << classes.height << ", "
+                << c.count << " components, label mismatches " << mismatch << "\n";
+    }
   }
 }
 
@@ -500,6 +1088,10 @@ TEST_F(PlaneStagesParityTest, StagingPathAndRepeatCallsAgreeExactly) {
   }
   const Image<uint16_t> re = ReassignToPlanes(gpu(), map, classes, planes, tol, Rad(20), 2);
   EXPECT_EQ(ReassignToPlanes(staged, map, classes, planes, tol, Rad(20), 2).data, re.data);
+  const ComponentLabels components = LabelConnectedComponents(gpu(), classes);
+  const ComponentLabels components_staged = LabelConnectedComponents(staged, classes);
+  EXPECT_EQ(components_staged.count, components.count);
+  EXPECT_EQ(components_staged.labels.data, components.labels.data);
   for (const std::string& m : staged.validation_messages()) ADD_FAILURE() << m;
 }
 

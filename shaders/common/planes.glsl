@@ -84,13 +84,21 @@ bool PlaneAccepts(vec3 n, float has_normal, vec3 p, vec4 plane, float tolerance_
          abs(PlaneDistance(plane, p)) <= tolerance_m;
 }
 
-// Whether a full-resolution pixel's normal is checked against a candidate plane when it is
-// labelled from the clustering level: only where its own normal (valid_full) and its coarse
-// cell's (valid_coarse) exist and agree within the angle; elsewhere (depth edges, where the
-// coarse normal mixes two surfaces, and far noisy pixels) the distance alone decides.
-float RefineHasNormal(vec3 n_full, float valid_full, vec3 n_coarse, float valid_coarse,
-                      float cos_agree) {
-  return valid_full * valid_coarse * (dot(n_full, n_coarse) >= cos_agree ? 1.0f : 0.0f);
+// The normal a full-resolution pixel is checked with against candidate planes when it is
+// labelled from the clustering level, as (normal, cos of the largest angle allowed):
+// - the coarse cell's normal within the reassignment angle, where the pixel's own normal agrees
+//   with it (cos_agree): smooth, with a 2^level times wider support;
+// - where they disagree and the coarse cell is curved (its curvature, the normal's w, at least
+//   edge_min_curvature: it straddles an edge or a thin face, so its normal mixes two surfaces),
+//   the pixel's own normal within the looser edge angle: it still tells a box side from its top;
+// - no check (cos -2) elsewhere: a flat cell with a disagreeing pixel normal is noise (far
+//   pixels), and a missing normal gives nothing to check; distance alone decides.
+vec4 RefineNormalCheck(vec3 n_full, float valid_full, vec4 coarse, float valid_coarse,
+                       float cos_agree, float cos_max, float cos_edge, float edge_min_curvature) {
+  vec3 n_coarse = vec3(coarse.x, coarse.y, coarse.z);
+  if (valid_full == 0.0f || valid_coarse == 0.0f) return vec4(n_coarse.x, n_coarse.y, n_coarse.z, -2.0f);
+  if (dot(n_full, n_coarse) >= cos_agree) return vec4(n_coarse.x, n_coarse.y, n_coarse.z, cos_max);
+  return vec4(n_full.x, n_full.y, n_full.z, coarse.w >= edge_min_curvature ? cos_edge : -2.0f);
 }
 
 #endif

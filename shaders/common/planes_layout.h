@@ -34,7 +34,15 @@ struct RefinePush {
   ivec4 shape;    // level (a coarse pixel covers 2^level full pixels), radius (coarse pixels),
                   // number of planes, unused
   vec4 tolerance;  // as OffsetClassPush
-  vec4 limits;     // smallest tolerance m, cos(max normal angle), cos(max disagreement), unused
+  vec4 limits;     // smallest tolerance m, cos(max normal angle), cos(max disagreement),
+                   // cos(max edge angle): see RefineNormalCheck
+  vec4 edge;       // smallest coarse curvature where a pixel's own normal is checked, unused x3
+};
+
+// Connected components of the class image (LabelConnectedComponents, planes_components.comp).
+struct ComponentsPush {
+  ivec4 size;  // width, height, pixels per row segment (one invocation each),
+               // pass (0 init, 1 merge)
 };
 
 #endif
