@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include <omp.h>
+
 #include <Eigen/Eigenvalues>
 
 #include "vkslam/engine/error.h"
@@ -209,31 +211,43 @@ bool LiesOn(const SegmentMoments& small, const SegmentMoments& large, const Plan
 // so the result is deterministic. On return *moments holds each union's sums at its smallest
 // label (and nothing at the others); returns old label -> that label.
 std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool absorb,
-                                  const PlaneExtractionOptions& o,
+                                  const PlaneExtractionOptions& o, int threads,
                                   std::vector<SegmentMoments>* moments) {
   const int w = labels.width, h = labels.height;
-  std::vector<uint32_t> contacts;  // (low label << 16 | high label), one per contact
-  auto touch = [&](uint16_t a, uint16_t b) {
-    if (a != b) contacts.push_back(uint32_t(std::min(a, b)) << 16 | std::max(a, b));
-  };
-  for (int v = 0; v < h; ++v) {
-    const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
-    for (int u = 0; u < w; ++u) {
-      const uint16_t a = row[u];
-      if (a == 0) continue;
-      for (int k = 1; k <= gap + 1 && u + k < w; ++k) {  // the next label along the row
-        if (row[u + k] != 0) {
-          touch(a, row[u + k]);
-          break;
+  // Contacts (low label << 16 | high label), one per touching pixel pair, gathered per row band
+  // by each thread and concatenated in thread order (the sort below makes the order moot).
+  std::vector<uint32_t> contacts;
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<uint32_t> mine;
+    auto touch = [&](uint16_t a, uint16_t b) {
+      if (a != b) mine.push_back(uint32_t(std::min(a, b)) << 16 | std::max(a, b));
+    };
+#pragma omp for schedule(static)
+    for (int v = 0; v < h; ++v) {
+      const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
+      for (int u = 0; u < w; ++u) {
+        const uint16_t a = row[u];
+        if (a == 0) continue;
+        for (int k = 1; k <= gap + 1 && u + k < w; ++k) {  // the next label along the row
+          if (row[u + k] != 0) {
+            touch(a, row[u + k]);
+            break;
+          }
+        }
+        for (int k = 1; k <= gap + 1 && v + k < h; ++k) {  // and down the column
+          const uint16_t b = labels.data[size_t(v + k) * size_t(w) + size_t(u)];
+          if (b != 0) {
+            touch(a, b);
+            break;
+          }
         }
       }
-      for (int k = 1; k <= gap + 1 && v + k < h; ++k) {  // and down the column
-        const uint16_t b = labels.data[size_t(v + k) * size_t(w) + size_t(u)];
-        if (b != 0) {
-          touch(a, b);
-          break;
-        }
-      }
+    }
+#pragma omp for ordered schedule(static, 1)
+    for (int t = 0; t < omp_get_num_threads(); ++t) {
+#pragma omp ordered
+      contacts.insert(contacts.end(), mine.begin(), mine.end());
     }
   }
   std::sort(contacts.begin(), contacts.end());
@@ -553,7 +567,7 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   // Merge touching planes that are one, refit the unions, claim pixels once more.
   std::vector<SegmentMoments> coarse_moments =
       AccumulateSegmentMoments(context, coarse, labels, int(fits.size()));
-  labels = Relabel(labels, MergePlanes(labels, 1, false, o, &coarse_moments));
+  labels = Relabel(labels, MergePlanes(labels, 1, false, o, 1, &coarse_moments));
   fits = KeepFits(coarse_moments, 3, &relabel);
   labels = Relabel(labels, relabel);
   reassign(1);
@@ -572,7 +586,7 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   // fits agree better than their coarse ones, merge here; the unions' moments are sums.
   std::vector<SegmentMoments> moments =
       AccumulateSegmentMoments(context, full, full_labels, int(fits.size()));
-  const std::vector<uint16_t> full_merge = MergePlanes(full_labels, 2, true, o, &moments);
+  const std::vector<uint16_t> full_merge = MergePlanes(full_labels, 2, true, o, context.cpu_threads(), &moments);
   std::vector<Fit> final_fits(fits.size() + 1);
   for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = FitPlane(moments[k]);
   // A pixel's footprint on its plane is z^3 / (fx fy d) (solid angle times range^2 over the
