@@ -1414,9 +1414,9 @@ void Bench::ReportPlanes(const std::vector<PlaneFrame>& frames) {
                            {"peer_median_ms", peer_ms},
                            {"ratio_ours_over_peer", ours_ms / peer_ms}});
       }
-      // Segmentation alone, ours read off the whole pipeline: its median minus the median of
-      // its "normals" stage (the depth overload's clustering path, which the NormalMap
-      // overload does not take).
+      // Segmentation alone, ours read off the whole pipeline: its median minus the medians of
+      // its normal stages ("normals" at full resolution, "cluster normals": the pyramid and
+      // the clustering level's normals), as PCL's segmentation alone excludes its normals.
       if (pair.peer_kernel != seg) continue;
       for (const std::string ours_impl : {"vkslam-cpu", "vkslam-vulkan"}) {
         const Record* ours = Find(full, ours_impl, pf.frame.depth.width);
@@ -1425,11 +1425,14 @@ void Bench::ReportPlanes(const std::vector<PlaneFrame>& frames) {
         for (const json& stage : ours->settings["stage_median_ms"]) {
           if (stage["stage"] == "normals") normals_ms = stage["median_ms"].get<double>();
         }
+        for (const json& stage : ours->settings["stage_median_ms"]) {
+          if (stage["stage"] == "cluster normals") normals_ms += stage["median_ms"].get<double>();
+        }
         if (std::isnan(normals_ms)) continue;
         const double ours_ms = Summarize(ours->wall_ms).median - normals_ms;
         const double peer_ms = Summarize(peer->wall_ms).median;
         std::printf("ratio %-6s %-14s %-16s / %-14s %-16s = %8.3f  (%.3f / %.3f ms; ours = "
-                    "whole call minus its normals stage)\n",
+                    "whole call minus its normal stages)\n",
                     pf.name.c_str(), ours_impl.c_str(), (full + "-nonormals").c_str(),
                     pair.peer_impl.c_str(), pair.peer_kernel.c_str(), ours_ms / peer_ms, ours_ms,
                     peer_ms);
@@ -1437,7 +1440,7 @@ void Bench::ReportPlanes(const std::vector<PlaneFrame>& frames) {
                            {"height", pf.frame.depth.height},
                            {"frame", pf.name},
                            {"ours_impl", ours_impl},
-                           {"ours_kernel", full + " minus its normals stage median"},
+                           {"ours_kernel", full + " minus its normal stages' medians"},
                            {"ours_threads", ours->threads},
                            {"ours_median_ms", ours_ms},
                            {"peer_impl", pair.peer_impl},

@@ -1,11 +1,14 @@
 // Plane extraction from one depth image by clustering normals on the unit sphere.
 //
-// Pipeline (each pixel stage is a kernels/planes.h stage run on the context's backend):
-//  1. normals (kernels/normals.h; default 5x5 covariance) at full resolution and, for the
-//     clustering, on a depth pyramid level (cluster_level);
-//  2. vote the valid normals into an equal-area spherical histogram; seed at its local maxima
-//     and climb to the modes of the normals' density by mean-shift on S^2 with a von
-//     Mises-Fisher kernel exp(kappa (m . n - 1)); modes closer than mode_merge_angle merge;
+// Pipeline (each pixel stage is a kernels/planes.h stage run on the context's backend). Steps
+// 2-6 run on a depth pyramid level (cluster_level, default 2: 160x120 for VGA), step 7 and the
+// statistics at full resolution:
+//  1. normals (kernels/normals.h; default 5x5 covariance) at full resolution and on the
+//     clustering level (the depth-aware pyramid averages 4x4 pixels: less noise, wider support);
+//  2. vote the valid normals into an equal-area spherical histogram; seed at the local maxima
+//     of the histogram smoothed over 3x3 bins and climb to the modes of the normals' density
+//     by mean-shift on S^2 with a von Mises-Fisher kernel exp(kappa (m . n - 1)); modes
+//     closer than mode_merge_angle merge;
 //  3. assign each pixel to the nearest mode within mode_angle, vote its offset d = -m . p;
 //  4. split each mode by offset: peaks of its 1-D offset histogram separated by at least twice
 //     the depth tolerance; assign pixels to the nearest peak within their own tolerance
@@ -13,10 +16,14 @@
 //  5. 4-connected components per (mode, offset) class, so coplanar but separate surfaces
 //     stay apart;
 //  6. least-squares refit of each component (centroid, covariance, smallest eigenvector),
-//     reassignment of pixels to the best nearby plane by distance and normal angle (which
-//     also claims boundary pixels without a normal), merging of touching planes whose
-//     parameters agree, a final refit, and dropping of planes under min_plane_pixels /
-//     min_plane_area_m2.
+//     reassignment of pixels to the best nearby plane by distance and normal angle, merging of
+//     touching planes that one plane explains (union fit), a final refit;
+//  7. every full-resolution pixel takes the best plane around its clustering cell
+//     (RefinePlaneLabels: distance within the membership tolerance, normal check by the cell's
+//     normal, or by the pixel's own at edges), so borders are pixel-accurate; planes that meet
+//     at full resolution merge, thin segments lying on a larger plane join it (absorb_*),
+//     statistics come from the full-resolution points, and planes under min_plane_pixels /
+//     min_plane_area_m2 are dropped.
 //
 // Output: a uint16 label image (0 = no plane; label k is planes[k - 1]; planes sorted by inlier
 // count, largest first) and the plane list. Deterministic: the same input gives the same

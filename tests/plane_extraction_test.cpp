@@ -162,6 +162,32 @@ TEST_P(PlaneExtractionTest, DegenerateFrames) {
   EXPECT_TRUE(ExtractPlanes(context(), DepthImageU16(3, 2, 5000), k).planes.empty());
 }
 
+TEST_P(PlaneExtractionTest, ExtractorReusedAcrossFramesMatchesOneShotCalls) {
+  // A PlaneExtractor keeps its buffers between frames; frames of other sizes and a repeated
+  // frame must give exactly what a fresh ExtractPlanes call gives.
+  const PinholeIntrinsics k = TumFreiburg1Intrinsics();
+  const std::vector<std::string> paths = testing::BundledTumDepthFrames();
+  ASSERT_GE(paths.size(), 2u);
+  const DepthImageU16 a = ReadDepthPng(paths[0]), b = ReadDepthPng(paths[1]);
+  DepthImageU16 small(320, 240, 0);  // the top-left quarter of a
+  for (int v = 0; v < 240; ++v) {
+    for (int u = 0; u < 320; ++u) small.data[size_t(v) * 320 + u] = a.data[size_t(v) * 640 + u];
+  }
+  PlaneExtractor extractor(context(), k);
+  PlaneSegmentation out;
+  for (const DepthImageU16* frame : std::vector<const DepthImageU16*>{&a, &b, &small, &a}) {
+    extractor.Extract(*frame, &out);
+    const PlaneSegmentation fresh = ExtractPlanes(context(), *frame, k);
+    ASSERT_EQ(out.labels.width, frame->width);
+    EXPECT_EQ(out.labels.data, fresh.labels.data);
+    ASSERT_EQ(out.planes.size(), fresh.planes.size());
+    for (size_t i = 0; i < out.planes.size(); ++i) {
+      EXPECT_EQ(out.planes[i].inliers, fresh.planes[i].inliers);
+      EXPECT_EQ(out.planes[i].normal, fresh.planes[i].normal);
+    }
+  }
+}
+
 TEST_P(PlaneExtractionTest, BadInputIsRefused) {
   const PinholeIntrinsics k = TumFreiburg1Intrinsics();
   const DepthImageU16 depth(64, 48, 5000);
@@ -196,7 +222,35 @@ TEST_P(PlaneExtractionTest, BadInputIsRefused) {
   o = {};
   o.tolerance.b = std::nanf("");
   expect_invalid(o, "DepthTolerance");
+  o = {};
+  o.membership.min_m = 0.f;
+  expect_invalid(o, "membership");
+  o = {};
+  o.merge_angle_deg = 91.f;
+  expect_invalid(o, "merge_angle_deg");
+  o = {};
+  o.merge_tolerance_fraction = -1.f;
+  expect_invalid(o, "merge_tolerance_fraction");
+  o = {};
+  o.absorb_distance_m = std::nan("");
+  expect_invalid(o, "absorb_distance_m");
+  o = {};
+  o.absorb_max_fraction = 2.0;
+  expect_invalid(o, "absorb_max_fraction");
+  o = {};
+  o.edge_angle_deg = 0.f;
+  expect_invalid(o, "edge_angle_deg");
+  o = {};
+  o.edge_min_curvature = -0.1f;
+  expect_invalid(o, "edge_min_curvature");
+  o = {};
+  o.normals.depth_scale = 0.f;
+  expect_invalid(o, "depth_scale");
   EXPECT_THROW(ExtractPlanes(context(), DepthImageU16(), k), Error);
+  // The per-frame extractor refuses the same options at construction.
+  o = {};
+  o.kappa = 0;
+  EXPECT_THROW(PlaneExtractor(context(), k, o), Error);
   PinholeIntrinsics bad = k;
   bad.fx = 0;
   EXPECT_THROW(ExtractPlanes(context(), depth, bad), Error);
