@@ -691,7 +691,9 @@ void PlaneExtractor::Extract(const DepthImageU16& depth, PlaneSegmentation* out)
   depth_m_.height = depth.height;
   depth_m_.data.resize(depth.data.size());
   const float inv_scale = 1.f / options_.normals.depth_scale;
-  for (size_t i = 0; i < depth.data.size(); ++i) depth_m_.data[i] = float(depth.data[i]) * inv_scale;
+  const int64_t n = int64_t(depth.data.size());
+#pragma omp parallel for num_threads(context_.cpu_threads()) schedule(static)
+  for (int64_t i = 0; i < n; ++i) depth_m_.data[size_t(i)] = float(depth.data[size_t(i)]) * inv_scale;
   Extract(depth_m_, out);
 }
 

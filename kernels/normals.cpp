@@ -1,5 +1,6 @@
 // Validates ComputeNormals' inputs once and dispatches to the chosen backend.
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "vkslam/engine/error.h"
@@ -27,6 +28,15 @@ void CheckImage(const Image<T>& depth, const char* what) {
 }
 
 void CheckFloatDepth(const DepthImageF32& depth, NonFiniteDepth non_finite) {
+  // A branch-free count first (vectorised; the common case is a clean image), the scan for the
+  // first offending pixel only when there is one.
+  const bool error_on_non_finite = non_finite == NonFiniteDepth::kError;
+  size_t bad = 0;
+  for (const float z : depth.data) {
+    const bool finite = std::abs(z) <= std::numeric_limits<float>::max();  // false for NaN, inf
+    bad += (finite & (z < 0.f)) | (!finite & error_on_non_finite);
+  }
+  if (bad == 0) return;
   for (size_t i = 0; i < depth.data.size(); ++i) {
     const float z = depth.data[i];
     const bool finite = std::isfinite(z);

@@ -41,7 +41,9 @@ void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
     w = CoarserSize(w);
     h = CoarserSize(h);
   }
-  for (size_t i = 0; i < depth_m.data.size(); ++i) {
+  size_t negative = 0;  // a vectorised count first; the scan below names the first one
+  for (const float z : depth_m.data) negative += z < 0.f;
+  for (size_t i = 0; negative != 0 && i < depth_m.data.size(); ++i) {
     if (depth_m.data[i] < 0.f) {  // NaN compares false: it is "no measurement", as documented
       std::ostringstream s;
       s << "pyramid input depth at pixel (u=" << i % size_t(depth_m.width)
