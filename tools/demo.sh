@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on bundled data: installs what vkslam needs (and the PCL / Open3D peers for the
-# comparison), builds, estimates normals on a bundled TUM frame with both methods, writes the
-# pictures to demo-out/, then runs a short benchmark against the peers.
+# comparison), builds, estimates normals on a bundled TUM frame with both methods, extracts its
+# planes (label image, colour overlay on the RGB frame, JSON plane list), writes the pictures
+# to demo-out/, then runs a short benchmark against the peers.
 # Usage: tools/demo.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,5 +20,9 @@ for method in cross pca; do
     --depth-scale 5000 --method "$method" --window 5 --repeat 20 \
     --out "demo-out/normals_$method.png" --ply "demo-out/points_$method.ply"
 done
-echo "vkslam demo: normal maps in demo-out/normals_cross.png and demo-out/normals_pca.png"
+./build/demo/tools/vkslam planes --depth "$frame" --rgb tests/data/tum_fr1_xyz/rgb/1305031102.275326.png \
+  --intrinsics 517.3,516.5,318.6,255.3 --depth-scale 5000 --labels demo-out/plane_labels.png \
+  --overlay demo-out/planes_overlay.png --json demo-out/planes.json
+echo "vkslam demo: normal maps in demo-out/normals_cross.png and demo-out/normals_pca.png," \
+  "planes in demo-out/planes_overlay.png (labels: plane_labels.png, list: planes.json)"
 ./build/demo/bench/vkslam-bench --quick --json demo-out/bench.json
