@@ -370,6 +370,43 @@ void ExpectInvalid(const std::function<void()>& call, const std::string& fragmen
   }
 }
 
+TEST_P(PlaneStagesTest, MomentsEqualABruteForceSum) {
+  // Labels in runs, gaps (0) and pixels without a point, which must not count; the sums are
+  // compared with a plain double loop (the stage adds runs first, so only rounding differs).
+  const TwoPlanes s = MakeTwoPlanes(37, 23);
+  Image<uint16_t> labels(37, 23, 0);
+  for (size_t i = 0; i < labels.data.size(); ++i) labels.data[i] = uint16_t((i / 5) % 4);  // 0..3
+  const std::vector<SegmentMoments> m = AccumulateSegmentMoments(context(), s.map, labels, 3);
+  ASSERT_EQ(m.size(), 4u);
+  EXPECT_EQ(m[0].count, 0) << "label 0 is ignored";
+  for (int k = 1; k <= 3; ++k) {
+    SegmentMoments e;
+    for (int v = 0; v < 23; ++v) {
+      for (int u = 0; u < 37; ++u) {
+        const size_t i = size_t(v) * 37 + u;
+        if (labels.data[i] != k || s.map.points[i].w() == 0.f) continue;
+        const Eigen::Vector3d p = s.map.points[i].head<3>().cast<double>();
+        if (e.count == 0) e.u_min = e.u_max = u, e.v_min = e.v_max = v;
+        e.u_min = std::min(e.u_min, u), e.u_max = std::max(e.u_max, u);
+        e.v_min = std::min(e.v_min, v), e.v_max = std::max(e.v_max, v);
+        ++e.count;
+        e.sum += p;
+        e.sum_outer += p * p.transpose();
+        e.sum_z_cubed += p.z() * p.z() * p.z();
+      }
+    }
+    EXPECT_EQ(m[k].count, e.count) << k;
+    EXPECT_LT((m[k].sum - e.sum).norm(), 1e-9 * e.sum.norm()) << k;
+    EXPECT_LT((m[k].sum_outer - e.sum_outer).norm(), 1e-9 * e.sum_outer.norm()) << k;
+    EXPECT_NEAR(m[k].sum_z_cubed, e.sum_z_cubed, 1e-9 * e.sum_z_cubed) << k;
+    EXPECT_EQ(m[k].u_min, e.u_min);
+    EXPECT_EQ(m[k].u_max, e.u_max);
+    EXPECT_EQ(m[k].v_min, e.v_min);
+    EXPECT_EQ(m[k].v_max, e.v_max);
+  }
+  EXPECT_THROW(AccumulateSegmentMoments(context(), s.map, labels, 2), Error) << "label 3 > count";
+}
+
 TEST_P(PlaneStagesTest, BadInputIsRejectedWithAClearMessage) {
   Context& c = context();
   const TwoPlanes s = MakeTwoPlanes(8, 6);
