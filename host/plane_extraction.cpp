@@ -306,7 +306,7 @@ class StageClock {
 std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts,
                                              const SphereGrid& grid, float kappa,
                                              float merge_angle_rad, int64_t min_support,
-                                             float support_angle_rad) {
+                                             float support_angle_rad, int threads) {
   if (counts.size() != size_t(grid.bins())) {
     Invalid("FindSphereModes: " + std::to_string(counts.size()) + " counts for a grid of " +
             std::to_string(grid.bins()) + " bins");
@@ -386,62 +386,70 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     Eigen::Vector3d direction;
     double density;
   };
-  std::vector<Mode> converged;
-  std::vector<Bin> near;  // the bins within window + margin of the climb's anchor
-  // A climb that comes within the merge angle of a mode already found would end as its
-  // duplicate: it stops there (seeds go strongest first, so most flank seeds stop early).
-  const double cos_capture = merge_angle_rad > 0.f ? std::cos(double(merge_angle_rad)) : 2.0;
-  for (int seed : seeds) {
-    Eigen::Vector3d m = SphereBinCentre(grid, seed).cast<double>();
-    Eigen::Vector3d anchor = m;
-    // Gathers the bins near the anchor and returns the support (votes within
-    // support_angle) there.
-    auto collect = [&] {
-      near.clear();
-      const double c = std::cos(std::min(M_PI, window + margin));
-      const double c_support = std::cos(double(support_angle_rad));
-      double support = 0.0;
-      for (const Bin& b : bins) {
-        const double d = b.centre.dot(anchor);
-        if (d >= c) near.push_back(b);
-        if (d >= c_support) support += b.weight;
-      }
-      return support;
-    };
-    auto captured = [&] {
-      for (const Mode& c : converged) {
-        if (c.direction.dot(m) >= cos_capture) return true;
-      }
-      return false;
-    };
-    if (captured()) continue;
-    // A seed without min_support votes around it lies in sparse territory: the mode it could
-    // climb to has a denser seed of its own, tried earlier.
-    if (collect() < double(min_support)) continue;
+  // Every seed climbs on its own (in parallel: the climbs share nothing); then, in seed order
+  // (strongest first), a climb that ended within the merge angle of an earlier one is its
+  // duplicate. The result does not depend on the thread count.
+  struct Climb {
+    Eigen::Vector3d direction = Eigen::Vector3d::Zero();
     double density = 0.0;
-    bool absorbed = false;
-    for (int it = 0; it < 50 && !absorbed; ++it) {
-      if (std::acos(std::clamp(m.dot(anchor), -1.0, 1.0)) > margin) {
-        anchor = m;
-        collect();
+    bool done = false;  // false: the seed lies in sparse territory (see below)
+  };
+  std::vector<Climb> climbs(seeds.size());
+#pragma omp parallel num_threads(std::max(1, threads))
+  {
+    std::vector<Bin> near;  // the bins within window + margin of the climb's anchor
+#pragma omp for schedule(dynamic, 1)
+    for (int s = 0; s < int(seeds.size()); ++s) {
+      Eigen::Vector3d m = SphereBinCentre(grid, seeds[size_t(s)]).cast<double>();
+      Eigen::Vector3d anchor = m;
+      // Gathers the bins near the anchor and returns the support (votes within
+      // support_angle) there.
+      auto collect = [&] {
+        near.clear();
+        const double c = std::cos(std::min(M_PI, window + margin));
+        const double c_support = std::cos(double(support_angle_rad));
+        double support = 0.0;
+        for (const Bin& b : bins) {
+          const double d = b.centre.dot(anchor);
+          if (d >= c) near.push_back(b);
+          if (d >= c_support) support += b.weight;
+        }
+        return support;
+      };
+      // A seed without min_support votes around it lies in sparse territory: the mode it
+      // could climb to has a denser seed of its own.
+      if (collect() < double(min_support)) continue;
+      double density = 0.0;
+      for (int it = 0; it < 50; ++it) {
+        if (std::acos(std::clamp(m.dot(anchor), -1.0, 1.0)) > margin) {
+          anchor = m;
+          collect();
+        }
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        density = 0.0;
+        for (const Bin& b : near) {
+          const double c = m.dot(b.centre);
+          if (c < c_window) continue;
+          const double k = b.weight * vmf(c);
+          sum += k * b.centre;
+          density += k;
+        }
+        if (!(sum.norm() > 0.0)) break;
+        const Eigen::Vector3d next = sum.normalized();
+        const double step = std::acos(std::clamp(next.dot(m), -1.0, 1.0));
+        m = next;
+        if (step < 1e-5) break;
       }
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      density = 0.0;
-      for (const Bin& b : near) {
-        const double c = m.dot(b.centre);
-        if (c < c_window) continue;
-        const double k = b.weight * vmf(c);
-        sum += k * b.centre;
-        density += k;
-      }
-      if (!(sum.norm() > 0.0)) break;
-      const Eigen::Vector3d next = sum.normalized();
-      const double step = std::acos(std::clamp(next.dot(m), -1.0, 1.0));
-      m = next;
-      if (step < 1e-5) break;
-      absorbed = captured();
+      climbs[size_t(s)] = {m, density, true};
     }
-    if (!absorbed) converged.push_back({m, density});
+  }
+  std::vector<Mode> converged;
+  const double cos_capture = merge_angle_rad > 0.f ? std::cos(double(merge_angle_rad)) : 2.0;
+  for (const Climb& c : climbs) {
+    if (!c.done) continue;
+    bool duplicate = false;
+    for (const Mode& earlier : converged) duplicate |= earlier.direction.dot(c.direction) >= cos_capture;
+    if (!duplicate) converged.push_back({c.direction, c.density});
   }
   std::stable_sort(converged.begin(), converged.end(),
                    [](const Mode& a, const Mode& b) { return a.density > b.density; });
@@ -521,7 +529,7 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   const std::vector<uint32_t> votes = VoteNormalSphere(context, coarse, o.grid);
   const float mode_angle = float(o.mode_angle_deg * kDegToRad);
   out.normal_modes = FindSphereModes(votes, o.grid, o.kappa, float(o.mode_merge_angle_deg * kDegToRad),
-                                     min_coarse, mode_angle);
+                                     min_coarse, mode_angle, context.cpu_threads());
   clock.Lap("sphere modes");
   if (out.normal_modes.empty()) return;
 

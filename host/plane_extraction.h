@@ -174,11 +174,12 @@ class PlaneExtractor {
   Image<uint16_t> refined_;
 };
 
-// Step 2 alone: the modes of a spherical histogram, strongest first.
+// Step 2 alone: the modes of a spherical histogram, strongest first. The seeds climb on
+// `threads` OpenMP threads; the result does not depend on their number.
 std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts,
                                              const SphereGrid& grid, float kappa,
                                              float merge_angle_rad, int64_t min_support,
-                                             float support_angle_rad);
+                                             float support_angle_rad, int threads = 1);
 
 // Step 4's peak search for one mode's offset histogram (counts and depth sums in cm, as
 // ModeAssignment): bins in decreasing count become peaks unless they lie within twice the
