@@ -188,6 +188,36 @@ TEST_P(PlaneExtractionTest, ExtractorReusedAcrossFramesMatchesOneShotCalls) {
   }
 }
 
+TEST(PlaneSphereModes, FindsTheClustersAndIgnoresTheThreadCount) {
+  // Three clusters of normals (two strong, one below the support bar) voted into the grid: the
+  // two strong ones come back, strongest first, within a bin of their true direction, and the
+  // answer is the same on 1 and 2 threads.
+  const SphereGrid grid;
+  std::vector<uint32_t> counts(size_t(grid.bins()), 0u);
+  const Eigen::Vector3f a = Eigen::Vector3f(0.f, -1.f, -0.3f).normalized();  // a floor
+  const Eigen::Vector3f b = Eigen::Vector3f(0.7f, 0.f, -1.f).normalized();   // a wall
+  const Eigen::Vector3f c = Eigen::Vector3f(-0.5f, 0.5f, -1.f).normalized(); // too few votes
+  uint32_t state = 12345;
+  auto jitter = [&] {  // a small deterministic perturbation (LCG), about +-2 degrees
+    state = state * 1664525u + 1013904223u;
+    return (float(state >> 8) / float(1u << 24) - 0.5f) * 0.07f;
+  };
+  for (const auto& [n, votes] : {std::pair<Eigen::Vector3f, int>{a, 6000}, {b, 3000}, {c, 20}}) {
+    for (int i = 0; i < votes; ++i) {
+      const Eigen::Vector3f v = (n + Eigen::Vector3f(jitter(), jitter(), jitter())).normalized();
+      ++counts[size_t(SphereBinOf(grid, v))];
+    }
+  }
+  const float deg = float(M_PI / 180.0);
+  const std::vector<Eigen::Vector3f> one = FindSphereModes(counts, grid, 300.f, 4 * deg, 100, 15 * deg, 1);
+  const std::vector<Eigen::Vector3f> two = FindSphereModes(counts, grid, 300.f, 4 * deg, 100, 15 * deg, 2);
+  ASSERT_EQ(one.size(), 2u);
+  EXPECT_EQ(one, two);
+  EXPECT_GT(one[0].dot(a), std::cos(2.5f * deg));
+  EXPECT_GT(one[1].dot(b), std::cos(2.5f * deg));
+  EXPECT_THROW(FindSphereModes(std::vector<uint32_t>(10, 0u), grid, 300.f, 0.1f, 10, 0.2f), Error);
+}
+
 TEST_P(PlaneExtractionTest, BadInputIsRefused) {
   const PinholeIntrinsics k = TumFreiburg1Intrinsics();
   const DepthImageU16 depth(64, 48, 5000);
