@@ -170,8 +170,9 @@ double RmsToPlane(const SegmentMoments& m, const Eigen::Vector3d& n, double d) {
 // rms_own^2) at most merge_tolerance_fraction of the depth tolerance at the part's centroid.
 // Parallel surfaces farther apart than about that tolerance, steps and bends stay apart; the
 // test does not loosen for parts that are rough (or hold absorbed things), as a ratio would.
-bool OnePlane(const SegmentMoments& a, const SegmentMoments& b, const PlaneExtractionOptions& o) {
-  const Fit fa = FitPlane(a), fb = FitPlane(b);
+// fa and fb are FitPlane(a) and FitPlane(b), which the caller keeps between tests.
+bool OnePlane(const SegmentMoments& a, const Fit& fa, const SegmentMoments& b, const Fit& fb,
+              const PlaneExtractionOptions& o) {
   if (fa.count == 0 || fb.count == 0) return false;
   if (fa.normal.dot(fb.normal) < std::cos(o.merge_angle_deg * kDegToRad)) return false;
   SegmentMoments both = a;
@@ -192,11 +193,11 @@ bool OnePlane(const SegmentMoments& a, const SegmentMoments& b, const PlaneExtra
 // Whether `small` lies on `large`: at most absorb_max_fraction of its pixels, its normal within
 // the merge angle and its points within absorb_distance_m of the large plane (RMS): papers,
 // mats and other thin things lying on a desk or floor, which would otherwise split it.
-bool LiesOn(const SegmentMoments& small, const SegmentMoments& large, const PlaneExtractionOptions& o) {
+bool LiesOn(const SegmentMoments& small, const Fit& fs, const SegmentMoments& large, const Fit& fl,
+            const PlaneExtractionOptions& o) {
   if (o.absorb_distance_m <= 0.0 || double(small.count) > o.absorb_max_fraction * double(large.count)) {
     return false;
   }
-  const Fit fs = FitPlane(small), fl = FitPlane(large);
   if (fs.count == 0 || fl.count == 0) return false;
   if (fs.normal.dot(fl.normal) < std::cos(o.merge_angle_deg * kDegToRad)) return false;
   return RmsToPlane(small, fl.normal, fl.offset) <= o.absorb_distance_m;
@@ -263,6 +264,13 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
     while (parent[i] != i) i = parent[i] = parent[parent[i]];
     return i;
   };
+  // Each root's fit, computed when first needed and again after a union.
+  std::vector<Fit> fits(moments->size());
+  std::vector<uint8_t> fitted(moments->size(), 0);
+  auto fit_of = [&](uint16_t r) -> const Fit& {
+    if (!fitted[r]) fits[r] = FitPlane((*moments)[r]), fitted[r] = 1;
+    return fits[r];
+  };
   // Two sweeps: a union formed late in the first can still meet its other neighbours.
   for (int sweep = 0; sweep < 2; ++sweep) {
     for (const auto& [count, pair] : pairs) {
@@ -270,11 +278,17 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
       if (ra == rb) continue;
       const SegmentMoments& a = (*moments)[ra];
       const SegmentMoments& b = (*moments)[rb];
-      if (!OnePlane(a, b, o) && !(absorb && (LiesOn(a, b, o) || LiesOn(b, a, o)))) continue;
+      const Fit& fa = fit_of(ra);
+      const Fit& fb = fit_of(rb);
+      if (!OnePlane(a, fa, b, fb, o) &&
+          !(absorb && (LiesOn(a, fa, b, fb, o) || LiesOn(b, fb, a, fa, o)))) {
+        continue;
+      }
       const uint16_t keep = std::min(ra, rb), drop = std::max(ra, rb);
       parent[drop] = keep;
       (*moments)[keep].Add((*moments)[drop]);
       (*moments)[drop] = SegmentMoments();
+      fitted[keep] = 0;
     }
   }
   std::vector<uint16_t> map(moments->size(), 0);
@@ -332,8 +346,12 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     }
   }
   std::vector<int> seeds;
+  // bins holds the non-empty bins in index order, so row by row: row_begin[r] is where row r
+  // starts, and a query within some angle of a direction scans only the rows it can reach.
+  std::vector<size_t> row_begin(size_t(rows) + 1, 0);
   for (int b = 0; b < grid.bins(); ++b) {
     if (counts[b] == 0) continue;
+    row_begin[size_t(b / cols) + 1] = bins.size() + 1;
     bins.push_back({SphereBinCentre(grid, b).cast<double>(), double(counts[b])});
     // Equal smoothed values are broken by the raw count, then by bin index, so a plateau gives
     // one seed (a lone bin's neighbours all share its smoothed value).
@@ -354,6 +372,21 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     }
     if (is_max) seeds.push_back(b);
   }
+  for (int r = 1; r <= rows; ++r) row_begin[size_t(r)] = std::max(row_begin[size_t(r)], row_begin[size_t(r) - 1]);
+  // The bins whose centres can lie within angle acos(cos_min) of unit vector a: a bin centre's
+  // pole coordinate t is its row's centre, and t of a point within angle alpha of a lies within
+  // [cos(theta_a + alpha), cos(theta_a - alpha)] (theta: polar angle). One row of slack on each
+  // side absorbs rounding; the callers test every returned bin exactly.
+  const Eigen::Vector3d pole = SphereGridPole().cast<double>();
+  auto rows_near = [&](const Eigen::Vector3d& a, double cos_min) {
+    const double theta = std::acos(std::clamp(a.dot(pole), -1.0, 1.0));
+    const double alpha = std::acos(std::clamp(cos_min, -1.0, 1.0));
+    const double t_lo = std::cos(std::min(M_PI, theta + alpha));
+    const double t_hi = std::cos(std::max(0.0, theta - alpha));
+    const int r_lo = std::max(0, int(std::floor((t_lo + 1.0) * 0.5 * rows - 0.5)) - 1);
+    const int r_hi = std::min(rows - 1, int(std::ceil((t_hi + 1.0) * 0.5 * rows - 0.5)) + 1);
+    return std::pair<size_t, size_t>(row_begin[size_t(r_lo)], row_begin[size_t(r_hi) + 1]);
+  };
   std::sort(seeds.begin(), seeds.end(), [&](int a, int b) {
     return smooth[a] != smooth[b] ? smooth[a] > smooth[b] : a < b;
   });
@@ -409,7 +442,9 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
         const double c = std::cos(std::min(M_PI, window + margin));
         const double c_support = std::cos(double(support_angle_rad));
         double support = 0.0;
-        for (const Bin& b : bins) {
+        const auto [first, last] = rows_near(anchor, std::min(c, c_support));
+        for (size_t i = first; i < last; ++i) {
+          const Bin& b = bins[i];
           const double d = b.centre.dot(anchor);
           if (d >= c) near.push_back(b);
           if (d >= c_support) support += b.weight;
@@ -461,8 +496,9 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     for (const Eigen::Vector3f& m : modes) duplicate |= m.cast<double>().dot(c.direction) >= cos_merge;
     if (duplicate) continue;
     double support = 0.0;
-    for (const Bin& b : bins) {
-      if (b.centre.dot(c.direction) >= cos_support) support += b.weight;
+    const auto [first, last] = rows_near(c.direction, cos_support);
+    for (size_t i = first; i < last; ++i) {
+      if (bins[i].centre.dot(c.direction) >= cos_support) support += bins[i].weight;
     }
     if (support < double(min_support)) continue;
     modes.push_back(c.direction.normalized().cast<float>());
@@ -592,6 +628,7 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   // fits agree better than their coarse ones, merge here; the unions' moments are sums.
   std::vector<SegmentMoments> moments =
       AccumulateSegmentMoments(context, full, full_labels, int(fits.size()));
+  clock.Lap("moments");
   const std::vector<uint16_t> full_merge = MergePlanes(full_labels, 2, true, o, context.cpu_threads(), &moments);
   std::vector<Fit> final_fits(fits.size() + 1);
   for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = FitPlane(moments[k]);

@@ -136,6 +136,11 @@ Eigen::Vector3f SphereBinCentre(const SphereGrid& grid, int bin) {
   return v.normalized().cast<float>();
 }
 
+Eigen::Vector3f SphereGridPole() {
+  const shader::vec3 p = shader::SpherePole();
+  return Eigen::Vector3f(p.x, p.y, p.z);
+}
+
 int SphereBinOf(const SphereGrid& grid, const Eigen::Vector3f& n) {
   CheckGrid(grid);
   return shader::SphereBin(shader::vec3(n.x(), n.y(), n.z()), grid.rows, grid.cols);

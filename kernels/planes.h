@@ -41,6 +41,8 @@ struct SphereGrid {
 // Unit vector at the centre of a bin (row-major bin index), and the bin of a unit vector.
 Eigen::Vector3f SphereBinCentre(const SphereGrid& grid, int bin);
 int SphereBinOf(const SphereGrid& grid, const Eigen::Vector3f& unit_normal);
+// The grid's pole: a bin's row is set by t = n . pole alone (rows uniform in t).
+Eigen::Vector3f SphereGridPole();
 
 // Stage 1. counts[bin] = number of pixels with a valid normal in the bin (size grid.bins()).
 std::vector<uint32_t> VoteNormalSphere(Context& context, const NormalMap& normals,

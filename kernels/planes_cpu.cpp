@@ -154,6 +154,9 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
   // The smallest and largest non-zero label of each pixel's (clipped) window, by separable
   // min / max filters: where they agree the window holds one candidate (interior pixels, and
   // pixels beside unlabelled ones) and acceptance alone decides, as the full loop would.
+  // The minimum runs over label - 1 (wrapping, so an unlabelled 0 becomes the largest value)
+  // and lo holds it: lo + 1 is the smallest label, or 0 for none. The loops run along rows,
+  // a shift at a time, so the compiler vectorises them.
   const size_t n = labels.data.size();
   std::vector<uint16_t>& row_lo = Scratch<uint16_t, 4>(n);
   std::vector<uint16_t>& row_hi = Scratch<uint16_t, 5>(n);
@@ -162,28 +165,33 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int v = 0; v < h; ++v) {
     const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
-    for (int u = 0; u < w; ++u) {
-      uint16_t l = 0xffff, g = 0;
-      for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
-        const uint16_t label = row[x];
-        l = std::min<uint16_t>(l, label == 0 ? uint16_t(0xffff) : label);
-        g = std::max<uint16_t>(g, label);
+    uint16_t* rl = row_lo.data() + size_t(v) * size_t(w);
+    uint16_t* rh = row_hi.data() + size_t(v) * size_t(w);
+    for (int u = 0; u < w; ++u) rl[u] = uint16_t(row[u] - 1u), rh[u] = row[u];
+    for (int d = 1; d <= radius && d < w; ++d) {
+      for (int u = 0; u + d < w; ++u) {
+        rl[u] = std::min(rl[u], uint16_t(row[u + d] - 1u));
+        rh[u] = std::max(rh[u], row[u + d]);
       }
-      row_lo[size_t(v) * size_t(w) + size_t(u)] = l;
-      row_hi[size_t(v) * size_t(w) + size_t(u)] = g;
+      for (int u = w - 1; u >= d; --u) {
+        rl[u] = std::min(rl[u], uint16_t(row[u - d] - 1u));
+        rh[u] = std::max(rh[u], row[u - d]);
+      }
     }
   }
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
-      uint16_t l = 0xffff, g = 0;
-      for (int y = std::max(0, v - radius); y <= std::min(h - 1, v + radius); ++y) {
-        l = std::min(l, row_lo[size_t(y) * size_t(w) + size_t(u)]);
-        g = std::max(g, row_hi[size_t(y) * size_t(w) + size_t(u)]);
-      }
-      lo[size_t(v) * size_t(w) + size_t(u)] = l;
-      hi[size_t(v) * size_t(w) + size_t(u)] = g;
+    uint16_t* l = lo.data() + size_t(v) * size_t(w);
+    uint16_t* g = hi.data() + size_t(v) * size_t(w);
+    const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+    std::copy_n(row_lo.data() + size_t(y0) * size_t(w), w, l);
+    std::copy_n(row_hi.data() + size_t(y0) * size_t(w), w, g);
+    for (int y = y0 + 1; y <= y1; ++y) {
+      const uint16_t* rl = row_lo.data() + size_t(y) * size_t(w);
+      const uint16_t* rh = row_hi.data() + size_t(y) * size_t(w);
+      for (int u = 0; u < w; ++u) l[u] = std::min(l[u], rl[u]), g[u] = std::max(g[u], rh[u]);
     }
+    for (int u = 0; u < w; ++u) l[u] = uint16_t(l[u] + 1u);
   }
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int v = 0; v < h; ++v) {
@@ -201,22 +209,25 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
         out->data[i] = ok ? only : uint16_t(0);
         continue;
       }
+      // The distinct labels of the window (a window holds two or three, the shader scores
+      // all its pixels): the winner does not depend on the order or repetition of candidates
+      // (best score, then lowest label).
+      uint16_t list[(2 * 8 + 1) * (2 * 8 + 1)];
+      int count = 0;
+      for (int y = std::max(0, v - radius); y <= std::min(h - 1, v + radius); ++y) {
+        const uint16_t* row = labels.data.data() + size_t(y) * size_t(w);
+        for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
+          const uint16_t label = row[x];
+          if (label == 0 || (count > 0 && list[count - 1] == label)) continue;
+          if (std::find(list, list + count, label) == list + count) list[count++] = label;
+        }
+      }
       float best = -1.0f;
       int best_label = 0;
-      // The neighbourhood in row-major order, as the shader: the first best label wins ties
-      // only if it is also the lower index (the comparison below), so order does not matter.
-      for (int dv = -radius; dv <= radius; ++dv) {
-        const int y = v + dv;
-        if (y < 0 || y >= h) continue;
-        for (int du = -radius; du <= radius; ++du) {
-          const int x = u + du;
-          if (x < 0 || x >= w) continue;
-          const int label = labels.data[size_t(y) * size_t(w) + size_t(x)];
-          if (label == 0 || label == best_label) continue;
-          const float s = shader::PlaneScore(normal, has_normal, point, planes[label - 1],
-                                             tolerance, cos_max);
-          KeepBest(s, label, &best, &best_label);
-        }
+      for (int k = 0; k < count; ++k) {
+        const float s = shader::PlaneScore(normal, has_normal, point, planes[list[k] - 1u],
+                                           tolerance, cos_max);
+        KeepBest(s, list[k], &best, &best_label);
       }
       out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
     }
