@@ -332,6 +332,28 @@ struct MomentRun {
   }
 };
 
+// Adds a row slot (planes.glsl, MomentSlot*: float sums about the row's first point p0 of the
+// label) to m in double, moved to the origin: with q = p - p0 and n points,
+//   sum p = sum q + n p0,  sum p p^T = sum q q^T + sum q p0^T + p0 sum q^T + n p0 p0^T,
+//   sum z^3 = sum qz^3 + 3 z0 sum qz^2 + 3 z0^2 sum qz + n z0^3.
+void AddRowSlot(const MomentRowSlot& r, SegmentMoments* m) {
+  const shader::vec4* s = r.s;
+  const double n = double(s[0].w);
+  const Eigen::Vector3d p0(s[0].x, s[0].y, s[0].z);
+  const Eigen::Vector3d q(s[1].x, s[1].y, s[1].z);
+  Eigen::Matrix3d qq;
+  qq << s[2].x, s[2].y, s[2].z, s[2].y, s[2].w, s[3].x, s[2].z, s[3].x, s[3].y;
+  const int u_first = int(s[3].z), u_last = int(s[3].w);
+  if (m->count == 0) m->u_min = u_first, m->u_max = u_last, m->v_min = m->v_max = r.v;
+  m->u_min = std::min(m->u_min, u_first), m->u_max = std::max(m->u_max, u_last);
+  m->v_min = std::min(m->v_min, r.v), m->v_max = std::max(m->v_max, r.v);
+  m->count += int64_t(s[0].w);
+  m->sum += q + n * p0;
+  m->sum_outer += qq + q * p0.transpose() + p0 * q.transpose() + n * p0 * p0.transpose();
+  const double z0 = p0.z();
+  m->sum_z_cubed += double(s[1].w) + 3.0 * z0 * qq(2, 2) + 3.0 * z0 * z0 * q.z() + n * z0 * z0 * z0;
+}
+
 }  // namespace
 
 template <typename Label>
@@ -341,6 +363,17 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
   CheckNormalMap(normals, stage);
   CheckSameSize(normals, labels, "label image", stage);
   if (count < 0) Invalid(std::string(stage) + ": negative label count");
+  std::vector<SegmentMoments> out(size_t(count) + 1);
+  if (OnVulkan(context)) {
+    // The device sums (row, label) slots in float (planes.glsl, MomentSlot*); here each
+    // label's slots are added in row order in double.
+    std::vector<MomentRowSlot> slots;
+    bool bad_label = false;
+    AccumulateMomentRowsVulkan(*context.vulkan(), normals, labels, count, &slots, &bad_label);
+    if (bad_label) Invalid(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
+    for (const MomentRowSlot& r : slots) AddRowSlot(r, &out[size_t(r.label)]);
+    return out;
+  }
   const int w = normals.width, h = normals.height;
   // Per-thread partial moments, summed in thread order (double sums: the order matters in the
   // last bits, so it is fixed). Above 64k labels one thread does it, to bound the memory.
@@ -384,7 +417,6 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
     }
   }
   if (bad_label) Invalid(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
-  std::vector<SegmentMoments> out(size_t(count) + 1);
   for (const auto& part : partial) {
     for (size_t k = 0; k < out.size(); ++k) out[k].Add(part[k]);
   }

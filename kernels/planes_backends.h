@@ -29,6 +29,12 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
                           const Image<uint16_t>& coarse_labels,
                           const std::vector<shader::vec4>& planes, const shader::RefinePush& push,
                           int threads, Image<uint16_t>* out);
+// One (row, label) slot of AccumulateSegmentMoments: s as planes.glsl's MomentSlot* lay out.
+struct MomentRowSlot {
+  int v = 0;
+  int label = 0;
+  shader::vec4 s[4];
+};
 
 void VoteNormalSphereVulkan(engine::VulkanDevice& device, const NormalMap& normals,
                             const shader::SphereGridPush& push, std::vector<uint32_t>* counts);
@@ -48,6 +54,13 @@ void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full
                              const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                              const std::vector<shader::vec4>& planes,
                              const shader::RefinePush& push, Image<uint16_t>* out);
+// Row slots of AccumulateSegmentMoments in label chunks, each chunk's in row order (so each
+// label's in row order); only slots with points. *bad_label: a pixel with a point has a label
+// above count.
+template <typename Label>
+void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& normals,
+                                const Image<Label>& labels, int count,
+                                std::vector<MomentRowSlot>* slots, bool* bad_label);
 // Components as kernels/planes.h specifies them (numbered on the host from the device's forest).
 void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<uint16_t>& classes,
                                     ComponentLabels* out);
@@ -57,6 +70,7 @@ void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<ui
 namespace vkslam::shader {
 static_assert(sizeof(SphereGridPush) == 16);
 static_assert(sizeof(ComponentsPush) == 16);
+static_assert(sizeof(MomentsPush) == 32);
 static_assert(sizeof(ClusterPush) == 32 && offsetof(ClusterPush, cluster_range) == 16);
 static_assert(sizeof(OffsetClassPush) == 48 && offsetof(OffsetClassPush, tolerance_min) == 32);
 static_assert(sizeof(ReassignPush) == 48 && offsetof(ReassignPush, limits) == 32);

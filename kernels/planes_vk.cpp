@@ -216,6 +216,70 @@ void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full
   stream.Submit();
 }
 
+template <typename Label>
+void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& normals,
+                                const Image<Label>& labels, int count,
+                                std::vector<MomentRowSlot>* slots, bool* bad_label) {
+  static_assert(sizeof(MomentRowSlot::s) == 64, "a slot is 4 packed vec4");
+  const size_t n = normals.valid.size();
+  const int h = normals.height;
+  // Slots of one dispatch: h x chunk x 64 bytes, at most 32 MiB (a quarter of the storage
+  // buffer limit lavapipe has); more labels take more dispatches.
+  constexpr size_t kMaxSlotBytes = size_t(32) << 20;
+  const int chunk = int(std::clamp<size_t>(kMaxSlotBytes / (size_t(h) * 64), 1,
+                                           size_t(std::max(count, 1))));
+  const engine::Workgroup wg = LinearWorkgroup(device);
+  const engine::ComputeKernel& kernel =
+      device.Kernel("planes_moments", 4, sizeof(shader::MomentsPush), wg);
+  const LinearGroups g = GroupsForItems(size_t(h), wg);
+  DeviceBuffer& points = device.Workspace("planes.points", n * 16);
+  DeviceBuffer& label_image = device.Workspace("planes.moment_labels", WordBytes(n * sizeof(Label)));
+  DeviceBuffer& slot_buffer =
+      device.Workspace("planes.moment_slots", size_t(h) * size_t(chunk) * 64);
+  DeviceBuffer& error_word = device.Workspace("planes.moment_error", 16);
+  slots->clear();
+  uint32_t error = 0;
+  for (int first = 0; first < std::max(count, 1); first += chunk) {
+    engine::CommandStream stream(device);
+    if (first == 0) {
+      stream.Upload(points, normals.points.data(), n * 16);
+      stream.Upload(label_image, labels.data.data(), n * sizeof(Label));
+      stream.Upload(error_word, &error, 4);
+    }
+    shader::MomentsPush push{};
+    const int labels_here = std::min(chunk, std::max(count - first, 0));
+    push.size = shader::ivec4(normals.width, h, chunk, first);
+    push.shape = shader::ivec4(sizeof(Label) == 4 ? 1 : 0, count, 0, 0);
+    stream.Dispatch(kernel, {{&points, Access::kRead}, {&label_image, Access::kRead},
+                             {&slot_buffer, Access::kReadWrite}, {&error_word, Access::kReadWrite}},
+                    push, g.x, g.y);
+    stream.Download(slot_buffer, size_t(h) * size_t(chunk) * 64, [&](const void* data) {
+      const shader::vec4* all = static_cast<const shader::vec4*>(data);
+      for (int v = 0; v < h; ++v) {
+        for (int k = 0; k < labels_here; ++k) {
+          const shader::vec4* s = all + (size_t(v) * size_t(chunk) + size_t(k)) * 4;
+          if (s[0].w == 0.0f) continue;
+          MomentRowSlot slot;
+          slot.v = v;
+          slot.label = first + k + 1;
+          std::copy(s, s + 4, slot.s);
+          slots->push_back(slot);
+        }
+      }
+    });
+    if (first + chunk >= count) stream.Download(error_word, &error, 4);
+    stream.Submit();
+  }
+  *bad_label = error != 0;
+}
+
+template void AccumulateMomentRowsVulkan(engine::VulkanDevice&, const NormalMap&,
+                                         const Image<uint16_t>&, int, std::vector<MomentRowSlot>*,
+                                         bool*);
+template void AccumulateMomentRowsVulkan(engine::VulkanDevice&, const NormalMap&,
+                                         const Image<uint32_t>&, int, std::vector<MomentRowSlot>*,
+                                         bool*);
+
 void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<uint16_t>& classes,
                                     ComponentLabels* out) {
   const size_t n = classes.data.size();

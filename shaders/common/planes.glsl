@@ -101,4 +101,20 @@ vec4 RefineNormalCheck(vec3 n_full, float valid_full, vec4 coarse, float valid_c
   return vec4(n_full.x, n_full.y, n_full.z, coarse.w >= edge_min_curvature ? cos_edge : -2.0f);
 }
 
+// Segment moments (AccumulateSegmentMoments) are summed per image row and label in float, about
+// p0, the first point of that label in the row: q = p - p0 stays within the row's extent, so
+// float keeps the spread of a plane's points (summed about the camera, the small normal-
+// direction spread would drown in the rounding of p p^T). A row slot is 4 vec4:
+//   s0 = (p0, count), s1 = (sum q, sum qz^3), s2 = (sum qx qx, qx qy, qx qz, qy qy),
+//   s3 = (sum qy qz, qz qz, first u, last u).
+// A pixel at column u adds count += 1 and, with q = p - p0, the three updates below. The host
+// moves each slot's sums to the origin and adds the rows in double.
+vec4 MomentSlotLinear(vec4 s1, vec3 q) { return s1 + vec4(q.x, q.y, q.z, q.z * q.z * q.z); }
+vec4 MomentSlotOuter(vec4 s2, vec3 q) {
+  return s2 + vec4(q.x, q.x, q.x, q.y) * vec4(q.x, q.y, q.z, q.y);
+}
+vec4 MomentSlotRest(vec4 s3, vec3 q, float u) {
+  return vec4(s3.x + q.y * q.z, s3.y + q.z * q.z, s3.z, u);
+}
+
 #endif

@@ -45,4 +45,10 @@ struct ComponentsPush {
                // pass (0 init, 1 merge)
 };
 
+// Row slots of segment moments (AccumulateSegmentMoments, planes_moments.comp).
+struct MomentsPush {
+  ivec4 size;   // width, height, labels per dispatch (chunk), labels before the chunk (first)
+  ivec4 shape;  // 1 for 32-bit labels (0: 16-bit, 2 per word), label count, unused x2
+};
+
 #endif
