@@ -874,6 +874,30 @@ TEST_P(PlaneStagesTest, ComponentsMatchAFloodFill) {
 
 class PlaneStagesParityTest : public ParityTest {
  protected:
+  // A bundled frame's normal map at pyramid `level` and its offset classes (stages 1-3 on the
+  // CPU), as the plane pipeline clusters.
+  struct LevelClasses {
+    NormalMap map;
+    Image<uint16_t> classes;
+  };
+  LevelClasses ClassesAtLevel(const std::string& path, int level) {
+    const SphereGrid grid;
+    const OffsetHistogramRange range;
+    const DepthImageU16 raw = ReadDepthPng(path);
+    DepthImageF32 depth_m(raw.width, raw.height, 0.f);
+    for (size_t i = 0; i < raw.data.size(); ++i) depth_m.data[i] = raw.data[i] / 5000.f;
+    const std::vector<DepthImageF32> pyramid = BuildDepthPyramid(cpu(), depth_m, {3, 0.05f});
+    LevelClasses out;
+    out.map = ComputeNormals(cpu(), pyramid[size_t(level)], kK.AtLevel(level), Covariance5());
+    std::vector<Eigen::Vector3f> modes = ModesFrom(VoteNormalSphere(cpu(), out.map, grid), grid, 8);
+    EXPECT_FALSE(modes.empty()) << path;
+    if (modes.empty()) modes.push_back(Eigen::Vector3f(0, 0, -1));
+    const ModeAssignment a = AssignNormalModes(cpu(), out.map, modes, Rad(15), range);
+    out.classes =
+        AssignOffsetClasses(cpu(), out.map, a.mode, modes, PeaksFrom(a, range), DepthTolerance{});
+    return out;
+  }
+
   // All four stages on `map`, CPU vs Vulkan, each from the same (CPU-derived) inputs.
   void CompareStages(const NormalMap& map, const std::string& what) {
     const SphereGrid grid;
@@ -1039,22 +1063,9 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
 // pyramid level 2 as the plane pipeline clusters): integer labels, so no tolerance: labels
 // and counts must be equal element by element.
 TEST_F(PlaneStagesParityTest, ComponentsOnRealTumFrames) {
-  const SphereGrid grid;
-  const OffsetHistogramRange range;
   for (const std::string& path : BundledTumDepthFrames()) {
-    const DepthImageU16 raw = ReadDepthPng(path);
-    DepthImageF32 depth_m(raw.width, raw.height, 0.f);
-    for (size_t i = 0; i < raw.data.size(); ++i) depth_m.data[i] = raw.data[i] / 5000.f;
-    const std::vector<DepthImageF32> pyramid = BuildDepthPyramid(cpu(), depth_m, {3, 0.05f});
     for (int level : {0, 2}) {
-      const NormalMap map = ComputeNormals(cpu(), pyramid[size_t(level)], kK.AtLevel(level),
-                                           Covariance5());
-      const std::vector<Eigen::Vector3f> modes =
-          ModesFrom(VoteNormalSphere(cpu(), map, grid), grid, 8);
-      ASSERT_FALSE(modes.empty()) << path;
-      const ModeAssignment a = AssignNormalModes(cpu(), map, modes, Rad(15), range);
-      const Image<uint16_t> classes =
-          AssignOffsetClasses(cpu(), map, a.mode, modes, PeaksFrom(a, range), DepthTolerance{});
+      const Image<uint16_t> classes = ClassesAtLevel(path, level).classes;
       const std::string what = path.substr(path.rfind('/') + 1) + " level " + std::to_string(level);
       const ComponentLabels c = LabelConnectedComponents(cpu(), classes);
       const ComponentLabels g = LabelConnectedComponents(gpu(), classes);
@@ -1076,8 +1087,6 @@ TEST_F(PlaneStagesParityTest, ComponentsOnRealTumFrames) {
 // Counts and bounding boxes are integers and must be equal; sums agree to 1e-6 relative; the
 // fitted normal of every segment of >= 100 pixels to 1e-3 rad and its RMS to 1 %.
 TEST_F(PlaneStagesParityTest, MomentsOnRealTumFrames) {
-  const SphereGrid grid;
-  const OffsetHistogramRange range;
   auto compare = [](const std::vector<SegmentMoments>& c, const std::vector<SegmentMoments>& g,
                     const std::string& what) {
     ASSERT_EQ(c.size(), g.size()) << what;
@@ -1118,20 +1127,11 @@ TEST_F(PlaneStagesParityTest, MomentsOnRealTumFrames) {
               << "\n";
   };
   for (const std::string& path : BundledTumDepthFrames()) {
-    const DepthImageU16 raw = ReadDepthPng(path);
-    DepthImageF32 depth_m(raw.width, raw.height, 0.f);
-    for (size_t i = 0; i < raw.data.size(); ++i) depth_m.data[i] = raw.data[i] / 5000.f;
-    const std::vector<DepthImageF32> pyramid = BuildDepthPyramid(cpu(), depth_m, {3, 0.05f});
     const std::string name = path.substr(path.rfind('/') + 1);
     for (int level : {0, 2}) {
-      const NormalMap map = ComputeNormals(cpu(), pyramid[size_t(level)], kK.AtLevel(level),
-                                           Covariance5());
-      const std::vector<Eigen::Vector3f> modes =
-          ModesFrom(VoteNormalSphere(cpu(), map, grid), grid, 8);
-      ASSERT_FALSE(modes.empty()) << path;
-      const ModeAssignment a = AssignNormalModes(cpu(), map, modes, Rad(15), range);
-      const ComponentLabels comps = LabelConnectedComponents(
-          cpu(), AssignOffsetClasses(cpu(), map, a.mode, modes, PeaksFrom(a, range), DepthTolerance{}));
+      const LevelClasses at = ClassesAtLevel(path, level);
+      const NormalMap& map = at.map;
+      const ComponentLabels comps = LabelConnectedComponents(cpu(), at.classes);
       compare(AccumulateSegmentMoments(cpu(), map, comps.labels, comps.count),
               AccumulateSegmentMoments(gpu(), map, comps.labels, comps.count),
               name + " components level " + std::to_string(level));
