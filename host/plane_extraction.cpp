@@ -3,8 +3,10 @@
 #include "vkslam/host/plane_extraction.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <sstream>
 
@@ -23,6 +25,8 @@ namespace {
 }
 
 constexpr double kDegToRad = M_PI / 180.0;
+// Step 7 picks each full-resolution pixel's plane among those of the 3x3 coarse cells around it.
+constexpr int kRefineRadius = 1;
 
 void CheckOptions(const PlaneExtractionOptions& o) {
   std::ostringstream s;
@@ -213,14 +217,25 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
                                   const PlaneExtractionOptions& o, int threads,
                                   std::vector<SegmentMoments>* moments) {
   const int w = labels.width, h = labels.height;
-  // Contacts (low label << 16 | high label), one per touching pixel pair, gathered per row band
-  // by each thread and concatenated in thread order (the sort below makes the order moot).
-  std::vector<uint32_t> contacts;
+  // Contacts between labels a < b, one per touching pixel pair, counted per row band by each
+  // thread: in a dense per-thread a x b table where the labels are few (the usual case: a sort
+  // of the ~1e4 contacts of a VGA frame would cost more than finding them), else as a list of
+  // (a << 16 | b) that is sorted. Either gives the same counts.
+  const size_t labels_n = moments->size();
+  const bool dense = labels_n <= 256;
+  std::vector<std::vector<uint32_t>> per_thread(size_t(std::max(threads, 1)));
 #pragma omp parallel num_threads(threads)
   {
-    std::vector<uint32_t> mine;
+    std::vector<uint32_t>& mine = per_thread[size_t(omp_get_thread_num())];
+    mine.assign(dense ? labels_n * labels_n : 0, 0u);
     auto touch = [&](uint16_t a, uint16_t b) {
-      if (a != b) mine.push_back(uint32_t(std::min(a, b)) << 16 | std::max(a, b));
+      if (a == b) return;
+      const uint16_t lo = std::min(a, b), hi = std::max(a, b);
+      if (dense) {
+        ++mine[size_t(lo) * labels_n + hi];
+      } else {
+        mine.push_back(uint32_t(lo) << 16 | hi);
+      }
     };
 #pragma omp for schedule(static)
     for (int v = 0; v < h; ++v) {
@@ -243,19 +258,26 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
         }
       }
     }
-#pragma omp for ordered schedule(static, 1)
-    for (int t = 0; t < omp_get_num_threads(); ++t) {
-#pragma omp ordered
-      contacts.insert(contacts.end(), mine.begin(), mine.end());
-    }
   }
-  std::sort(contacts.begin(), contacts.end());
-  std::vector<std::pair<int64_t, uint32_t>> pairs;  // (-contacts, pair)
-  for (size_t i = 0; i < contacts.size();) {
-    size_t j = i;
-    while (j < contacts.size() && contacts[j] == contacts[i]) ++j;
-    pairs.emplace_back(-int64_t(j - i), contacts[i]);
-    i = j;
+  std::vector<std::pair<int64_t, uint32_t>> pairs;  // (-contacts, a << 16 | b)
+  if (dense) {
+    for (size_t a = 1; a < labels_n; ++a) {
+      for (size_t b = a + 1; b < labels_n; ++b) {
+        int64_t count = 0;
+        for (const auto& mine : per_thread) count += mine.empty() ? 0 : mine[a * labels_n + b];
+        if (count > 0) pairs.emplace_back(-count, uint32_t(a) << 16 | uint32_t(b));
+      }
+    }
+  } else {
+    std::vector<uint32_t> contacts;
+    for (const auto& mine : per_thread) contacts.insert(contacts.end(), mine.begin(), mine.end());
+    std::sort(contacts.begin(), contacts.end());
+    for (size_t i = 0; i < contacts.size();) {
+      size_t j = i;
+      while (j < contacts.size() && contacts[j] == contacts[i]) ++j;
+      pairs.emplace_back(-int64_t(j - i), contacts[i]);
+      i = j;
+    }
   }
   std::sort(pairs.begin(), pairs.end());
   std::vector<uint16_t> parent(moments->size());
@@ -271,17 +293,26 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
     if (!fitted[r]) fits[r] = FitPlane((*moments)[r]), fitted[r] = 1;
     return fits[r];
   };
-  // Two sweeps: a union formed late in the first can still meet its other neighbours.
+  // Two sweeps: a union formed late in the first can still meet its other neighbours. A pair
+  // whose two roots are unchanged since it was refused is refused again without a test.
+  std::vector<uint32_t> version(moments->size(), 0);
+  std::vector<std::array<uint32_t, 4>> refused(pairs.size(), {0, 0, 0, 0});  // roots, versions
+  std::vector<uint8_t> was_refused(pairs.size(), 0);
   for (int sweep = 0; sweep < 2; ++sweep) {
-    for (const auto& [count, pair] : pairs) {
+    for (size_t p = 0; p < pairs.size(); ++p) {
+      const uint32_t pair = pairs[p].second;
       const uint16_t ra = find(uint16_t(pair >> 16)), rb = find(uint16_t(pair & 0xffffu));
       if (ra == rb) continue;
+      const std::array<uint32_t, 4> state = {ra, rb, version[ra], version[rb]};
+      if (was_refused[p] && refused[p] == state) continue;
       const SegmentMoments& a = (*moments)[ra];
       const SegmentMoments& b = (*moments)[rb];
       const Fit& fa = fit_of(ra);
       const Fit& fb = fit_of(rb);
       if (!OnePlane(a, fa, b, fb, o) &&
           !(absorb && (LiesOn(a, fa, b, fb, o) || LiesOn(b, fb, a, fa, o)))) {
+        was_refused[p] = 1;
+        refused[p] = state;
         continue;
       }
       const uint16_t keep = std::min(ra, rb), drop = std::max(ra, rb);
@@ -289,6 +320,7 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
       (*moments)[keep].Add((*moments)[drop]);
       (*moments)[drop] = SegmentMoments();
       fitted[keep] = 0;
+      ++version[keep];
     }
   }
   std::vector<uint16_t> map(moments->size(), 0);
@@ -540,24 +572,29 @@ std::vector<float> FindOffsetPeaks(const uint32_t* counts, const uint32_t* depth
 
 namespace {
 
-// The pipeline after step 1. Steps 2-6 run on `coarse`, the points and normals of pyramid
-// level `level` (16x fewer pixels at level 2, and normals averaged over a wider support); step
-// 7 labels the full-resolution pixels of `full` from them, and the statistics come from the
-// full-resolution points. With level 0, coarse and full are the same map.
-// Buffers of image size kept between frames by a PlaneExtractor.
+// The full-resolution map of step 7 and the statistics, asked for once the coarse labels and
+// their planes are known, so that its normals need only be computed where step 7 uses them.
+using FullMap = std::function<const NormalMap&(const Image<uint16_t>& coarse_labels,
+                                               const std::vector<Eigen::Vector4f>& planes)>;
+
+// The pipeline after step 1, for a width x height frame. Steps 2-6 run on `coarse`, the points
+// and normals of pyramid level `level` (16x fewer pixels at level 2, and normals averaged over a
+// wider support); step 7 labels the full-resolution pixels of full_map's map from them, and the
+// statistics come from the full-resolution points. With level 0, coarse and full are the same
+// map. Buffers of image size kept between frames by a PlaneExtractor:
 struct FrameScratch {
   ModeAssignment* assigned;
   Image<uint16_t>* refined;
 };
 
-void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, int level,
-             const PinholeIntrinsics& intrinsics, const PlaneExtractionOptions& o,
-             FrameScratch scratch, PlaneSegmentation* result) {
+void Extract(Context& context, int width, int height, const FullMap& full_map,
+             const NormalMap& coarse, int level, const PinholeIntrinsics& intrinsics,
+             const PlaneExtractionOptions& o, FrameScratch scratch, PlaneSegmentation* result) {
   PlaneSegmentation& out = *result;
   StageClock clock(&out);
-  out.labels.width = full.width;
-  out.labels.height = full.height;
-  out.labels.data.assign(full.valid.size(), 0);
+  out.labels.width = width;
+  out.labels.height = height;
+  out.labels.data.assign(size_t(width) * size_t(height), 0);
   // Pixel counts at the clustering level: a coarse pixel stands for 4^level full ones.
   const int64_t per_coarse = int64_t(1) << (2 * level);
   const int64_t min_coarse = std::max<int64_t>(3, o.min_plane_pixels / per_coarse);
@@ -616,9 +653,13 @@ void Extract(Context& context, const NormalMap& full, const NormalMap& coarse, i
   clock.Lap("merge");
 
   // Step 7: every full-resolution pixel picks among the planes around its coarse cell.
-  RefinePlaneLabels(context, full, coarse, labels, level, PlaneVectors(fits), o.membership,
+  const std::vector<Eigen::Vector4f> planes = PlaneVectors(fits);
+  const NormalMap& full = full_map(labels, planes);
+  clock.Lap("normals");
+  RefinePlaneLabels(context, full, coarse, labels, level, planes, o.membership,
                     reassign_angle, float(o.normal_agreement_deg * kDegToRad),
-                    float(o.edge_angle_deg * kDegToRad), o.edge_min_curvature, 1, scratch.refined);
+                    float(o.edge_angle_deg * kDegToRad), o.edge_min_curvature, kRefineRadius,
+                    scratch.refined);
   const Image<uint16_t>& full_labels = *scratch.refined;
   clock.Lap("refine");
 
@@ -681,7 +722,10 @@ PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
   PlaneSegmentation out;
   ModeAssignment assigned;
   Image<uint16_t> refined;
-  Extract(context, normals, normals, 0, intrinsics, options, {&assigned, &refined}, &out);
+  const FullMap same = [&](const Image<uint16_t>&, const std::vector<Eigen::Vector4f>&)
+      -> const NormalMap& { return normals; };
+  Extract(context, normals.width, normals.height, same, normals, 0, intrinsics, options,
+          {&assigned, &refined}, &out);
   return out;
 }
 
@@ -701,14 +745,18 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
   out->planes.clear();
   out->normal_modes.clear();
   out->stage_ms.clear();
+  CheckDepthImage(depth_m, options_.normals.non_finite_depth);
   StageClock clock(out);
-  ComputeNormals(context_, depth_m, intrinsics_, options_.normals, &full_);
-  clock.Lap("normals");
   // Tiny images get fewer levels (a level is at least 2x2 pixels here).
   int level = options_.cluster_level;
   while (level > 0 && std::min(depth_m.width, depth_m.height) < (2 << level)) --level;
   if (level == 0) {
-    vkslam::Extract(context_, full_, full_, 0, intrinsics_, options_, {&assigned_, &refined_}, out);
+    ComputeNormals(context_, depth_m, intrinsics_, options_.normals, &full_);
+    clock.Lap("normals");
+    const FullMap same = [&](const Image<uint16_t>&, const std::vector<Eigen::Vector4f>&)
+        -> const NormalMap& { return full_; };
+    vkslam::Extract(context_, depth_m.width, depth_m.height, same, full_, 0, intrinsics_,
+                    options_, {&assigned_, &refined_}, out);
     return;
   }
   NormalOptions coarse_options = options_.cluster_normals;
@@ -721,8 +769,19 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
                     &pyramid_);
   ComputeNormals(context_, pyramid_.back(), intrinsics_.AtLevel(level), coarse_options, &coarse_);
   clock.Lap("cluster normals");
-  vkslam::Extract(context_, full_, coarse_, level, intrinsics_, options_, {&assigned_, &refined_},
-                  out);
+  // Full-resolution normals only in the coarse cells where step 7 reads them (about a fifth of
+  // a TUM frame's); the other pixels get their points. The labels are the same as with
+  // normals everywhere (kernels/planes.h, RefineNormalCells).
+  const FullMap masked = [&](const Image<uint16_t>& coarse_labels,
+                             const std::vector<Eigen::Vector4f>& planes) -> const NormalMap& {
+    full_mask_.level = level;
+    RefineNormalCells(coarse_, coarse_labels, planes, float(options_.reassign_angle_deg * kDegToRad),
+                      options_.edge_min_curvature, kRefineRadius, &full_mask_.cells);
+    ComputeNormals(context_, depth_m, intrinsics_, options_.normals, full_mask_, &full_);
+    return full_;
+  };
+  vkslam::Extract(context_, depth_m.width, depth_m.height, masked, coarse_, level, intrinsics_,
+                  options_, {&assigned_, &refined_}, out);
 }
 
 void PlaneExtractor::Extract(const DepthImageU16& depth, PlaneSegmentation* out) {

@@ -170,6 +170,7 @@ class PlaneExtractor {
   DepthImageF32 depth_m_;
   std::vector<DepthImageF32> pyramid_;
   NormalMap full_, coarse_;
+  NormalCellMask full_mask_;  // the coarse cells that get full-resolution normals
   ModeAssignment assigned_;
   Image<uint16_t> refined_;
 };

@@ -75,7 +75,7 @@ void CheckOptions(const NormalOptions& o) {
 }
 
 void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
-         const NormalOptions& o, NormalMap* out) {
+         const NormalOptions& o, const NormalCellMask* cell_mask, NormalMap* out) {
   if (out == nullptr) Invalid("ComputeNormals: output NormalMap pointer is null");
   k.Validate();
   CheckOptions(o);
@@ -89,6 +89,26 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   push.depth_format =
       shader::vec4(o.max_depth_jump_ratio, 1.0f / o.depth_scale, raw.is_float ? 1.f : 0.f, 0.f);
 
+  shader::NormalsCellPush mask{};
+  const uint8_t* cells = nullptr;
+  if (cell_mask != nullptr) {
+    const Image<uint8_t>& c = cell_mask->cells;
+    const int level = cell_mask->level;
+    if (level < 0 || level > 8) {
+      Invalid("NormalCellMask::level = " + std::to_string(level) + " must be in [0, 8]");
+    }
+    // Every cell must hold a pixel: ((cells - 1) << level) inside the image on both axes.
+    if (c.width <= 0 || c.height <= 0 || c.data.size() != size_t(c.width) * size_t(c.height) ||
+        (int64_t(c.width - 1) << level) >= raw.width ||
+        (int64_t(c.height - 1) << level) >= raw.height) {
+      Invalid("NormalCellMask: " + std::to_string(c.width) + "x" + std::to_string(c.height) +
+              " cells (" + std::to_string(c.data.size()) + " values) at level " +
+              std::to_string(level) + " do not tile a " + std::to_string(raw.width) + "x" +
+              std::to_string(raw.height) + " image");
+    }
+    mask.cells = shader::ivec4(1, level, c.width, c.height);
+    cells = c.data.data();
+  }
   const size_t n = size_t(raw.width) * size_t(raw.height);
   out->width = raw.width;
   out->height = raw.height;
@@ -96,9 +116,9 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   out->normals.resize(n);
   out->valid.resize(n);
   if (context.backend() == Backend::kVulkan) {
-    ComputeNormalsVulkan(*context.vulkan(), raw, push, o.method, out);
+    ComputeNormalsVulkan(*context.vulkan(), raw, push, mask, cells, o.method, out);
   } else {
-    ComputeNormalsCpu(raw, push, o.method, context.cpu_threads(), out);
+    ComputeNormalsCpu(raw, push, mask, cells, o.method, context.cpu_threads(), out);
   }
 }
 
@@ -108,7 +128,8 @@ void ComputeNormals(Context& context, const DepthImageU16& depth,
                     const PinholeIntrinsics& intrinsics, const NormalOptions& options,
                     NormalMap* out) {
   CheckImage(depth, "depth image");
-  Run(context, {depth.data.data(), false, depth.width, depth.height}, intrinsics, options, out);
+  Run(context, {depth.data.data(), false, depth.width, depth.height}, intrinsics, options,
+      nullptr, out);
 }
 
 void ComputeNormals(Context& context, const DepthImageF32& depth_m,
@@ -117,7 +138,21 @@ void ComputeNormals(Context& context, const DepthImageF32& depth_m,
   CheckImage(depth_m, "depth image (metres)");
   CheckFloatDepth(depth_m, options.non_finite_depth);
   Run(context, {depth_m.data.data(), true, depth_m.width, depth_m.height}, intrinsics, options,
-      out);
+      nullptr, out);
+}
+
+void CheckDepthImage(const DepthImageF32& depth_m, NonFiniteDepth non_finite) {
+  CheckImage(depth_m, "depth image (metres)");
+  CheckFloatDepth(depth_m, non_finite);
+}
+
+void ComputeNormals(Context& context, const DepthImageF32& depth_m,
+                    const PinholeIntrinsics& intrinsics, const NormalOptions& options,
+                    const NormalCellMask& mask, NormalMap* out) {
+  CheckImage(depth_m, "depth image (metres)");
+  CheckFloatDepth(depth_m, options.non_finite_depth);
+  Run(context, {depth_m.data.data(), true, depth_m.width, depth_m.height}, intrinsics, options,
+      &mask, out);
 }
 
 NormalMap ComputeNormals(Context& context, const DepthImageU16& depth,

@@ -94,4 +94,23 @@ void ComputeNormals(Context& context, const DepthImageF32& depth_m,
                     const PinholeIntrinsics& intrinsics, const NormalOptions& options,
                     NormalMap* out);
 
+// Throws kInvalidArgument as ComputeNormals(context, depth_m, ...) would for this image (empty,
+// wrong size, negative depth, or non-finite depth under NonFiniteDepth::kError), for callers
+// that check up front and compute later.
+void CheckDepthImage(const DepthImageF32& depth_m, NonFiniteDepth non_finite);
+
+// Normals only where a coarse cell mask asks for them, points everywhere: pixel (u, v) lies in
+// cell (min(u >> level, cells.width - 1), min(v >> level, cells.height - 1)) (the last cells
+// take the pixels past cells << level, as pyramid level `level` rounds down); pixels of cells
+// that are 0 get their point, a zero normal and valid = 0; the others exactly what the unmasked
+// call gives them. For pipelines that need full-resolution normals only in some places (plane
+// extraction needs them near edges). Every cell must hold at least one pixel.
+struct NormalCellMask {
+  int level = 0;          // a cell is 2^level x 2^level pixels, [0, 8]
+  Image<uint8_t> cells;   // raster order, non-zero = compute normals there
+};
+void ComputeNormals(Context& context, const DepthImageF32& depth_m,
+                    const PinholeIntrinsics& intrinsics, const NormalOptions& options,
+                    const NormalCellMask& mask, NormalMap* out);
+
 }  // namespace vkslam

@@ -22,10 +22,13 @@ struct RawDepth {
   int height = 0;
 };
 
+// cells: the NormalCellMask's cells (uint8, raster order) when mask.cells.x = 1, else unused.
 void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
+                       const shader::NormalsCellPush& mask, const uint8_t* cells,
                        NormalMethod method, int threads, NormalMap* out);
 void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
-                          const shader::NormalsPush& push, NormalMethod method, NormalMap* out);
+                          const shader::NormalsPush& push, const shader::NormalsCellPush& mask,
+                          const uint8_t* cells, NormalMethod method, NormalMap* out);
 
 }  // namespace vkslam
 
@@ -33,6 +36,7 @@ namespace vkslam::shader {
 // The C++ view of the push constants must match the std430 layout the shaders see.
 static_assert(sizeof(NormalsPush) == 64 && offsetof(NormalsPush, size_window) == 32 &&
               offsetof(NormalsPush, depth_format) == 48);
+static_assert(sizeof(NormalsCellPush) == 16);
 static_assert(sizeof(DepthConvertPush) == 32 && offsetof(DepthConvertPush, depth_range) == 8 &&
               offsetof(DepthConvertPush, inv_depth_scale) == 16);
 static_assert(sizeof(DownsamplePush) == 32 && offsetof(DownsamplePush, out_size) == 8 &&

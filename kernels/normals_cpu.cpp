@@ -21,6 +21,7 @@ namespace {  // each twin gets its own copy, as each shader does
 namespace {
 
 using shader::NormalResult;
+using shader::NormalsCellPush;
 using shader::NormalsPush;
 using shader::vec2;
 using shader::vec3;
@@ -195,9 +196,10 @@ inline void StoreNormalRow(ResultRow& row, int w, size_t base, float* __restrict
 // Normals of row v for every pixel, into the four component arrays of a ResultRow (separate
 // restrict pointers, so the compiler knows the stores do not touch the point rows).
 template <NormalMethod kMethod, int kRadius>
-inline void PixelRow(const PointRow* rows, int w, const NormalsPush& p, float* __restrict nx,
-                     float* __restrict ny, float* __restrict nz, float* __restrict curvature) {
-  for (int u = 0; u < w; ++u) {
+inline void PixelRow(const PointRow* rows, int u_begin, int u_end, const NormalsPush& p,
+                     float* __restrict nx, float* __restrict ny, float* __restrict nz,
+                     float* __restrict curvature) {
+  for (int u = u_begin; u < u_end; ++u) {
     NormalResult r;
     const vec3 centre = PointAt(rows[kRadius], u);
     if constexpr (kMethod == NormalMethod::kCrossProduct) {
@@ -222,21 +224,62 @@ inline void PixelRow(const PointRow* rows, int w, const NormalsPush& p, float* _
   }
 }
 
+// Normals of the wanted pixels of row v under a cell mask (wanted[u] != 0), zero elsewhere.
+// The row is computed in whole aligned blocks of 16 pixels (a vector of the widest clone): a
+// block with any wanted pixel is computed whole, consecutive ones as one span (short or
+// unaligned spans fall to the scalar remainder loop, measured 5x slower per pixel), then the
+// pixels not wanted are cleared.
+template <NormalMethod kMethod, int kRadius>
+inline void MaskedPixelRow(const PointRow* rows, const uint8_t* wanted, int w,
+                           const NormalsPush& p, ResultRow& results) {
+  constexpr int kBlock = 16;
+  float* c[4] = {results.Component(0), results.Component(1), results.Component(2),
+                 results.Component(3)};
+  auto block_wanted = [&](int b) {
+    uint8_t any = 0;
+    for (int u = b * kBlock; u < std::min(w, (b + 1) * kBlock); ++u) any |= wanted[u];
+    return any != 0;
+  };
+  const int blocks = (w + kBlock - 1) / kBlock;
+  for (int b = 0; b < blocks;) {
+    if (!block_wanted(b)) {
+      ++b;
+      continue;
+    }
+    const int first = b;
+    while (b < blocks && block_wanted(b)) ++b;
+    PixelRow<kMethod, kRadius>(rows, first * kBlock, std::min(w, b * kBlock), p, c[0], c[1],
+                               c[2], c[3]);
+  }
+  for (int k = 0; k < 4; ++k) {
+    for (int x = 0; x < w; ++x) c[k][x] = wanted[x] ? c[k][x] : 0.0f;
+  }
+}
+
 template <NormalMethod kMethod, int kRadius, typename T>
-inline void NormalsBand(const T* raw, const NormalsPush& push, int v_begin, int v_end,
-                        float* __restrict points, float* __restrict normals,
-                        uint8_t* __restrict valid) {
+inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCellPush& mask,
+                        const uint8_t* cells, int v_begin, int v_end, float* __restrict points,
+                        float* __restrict normals, uint8_t* __restrict valid) {
   // A local copy the compiler can keep in registers: the shared functions take the push
   // constants by value, and copying them from memory in every iteration blocks vectorization.
   const NormalsPush p = push;
   const int w = p.size_window.x;
   PointRowRing<T> ring(raw, p, kRadius);
   ResultRow results(w);
+  const bool masked = mask.cells.x != 0;
+  const int level = mask.cells.y, cells_w = mask.cells.z, cells_h = mask.cells.w;
+  std::vector<uint8_t> wanted(masked ? size_t(w) : 0);
   for (int v = v_begin; v < v_end; ++v) {
     PointRow rows[2 * kRadius + 1];
     for (int dv = -kRadius; dv <= kRadius; ++dv) rows[dv + kRadius] = ring.Row(v + dv);
-    PixelRow<kMethod, kRadius>(rows, w, p, results.Component(0), results.Component(1),
-                               results.Component(2), results.Component(3));
+    if (masked) {
+      const uint8_t* cell_row = cells + size_t(std::min(v >> level, cells_h - 1)) * size_t(cells_w);
+      for (int u = 0; u < w; ++u) wanted[size_t(u)] = cell_row[std::min(u >> level, cells_w - 1)];
+      MaskedPixelRow<kMethod, kRadius>(rows, wanted.data(), w, p, results);
+    } else {
+      PixelRow<kMethod, kRadius>(rows, 0, w, p, results.Component(0), results.Component(1),
+                                 results.Component(2), results.Component(3));
+    }
     const size_t base = size_t(v) * size_t(w);
     StorePointRow(rows[kRadius], w, points + 4 * base);
     StoreNormalRow(results, w, base, normals, valid);
@@ -253,10 +296,12 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, int v_begin, int 
 #define VKSLAM_VECTOR_CLONES __attribute__((flatten))
 #endif
 
-#define VKSLAM_BAND(name, method, radius, type)                                               \
-  VKSLAM_VECTOR_CLONES void name(const type* raw, const NormalsPush& p, int v_begin,         \
-                                 int v_end, float* points, float* normals, uint8_t* valid) {  \
-    NormalsBand<method, radius>(raw, p, v_begin, v_end, points, normals, valid);              \
+#define VKSLAM_BAND(name, method, radius, type)                                             \
+  VKSLAM_VECTOR_CLONES void name(const type* raw, const NormalsPush& p,                     \
+                                 const NormalsCellPush& mask, const uint8_t* cells,          \
+                                 int v_begin, int v_end, float* points, float* normals,      \
+                                 uint8_t* valid) {                                           \
+    NormalsBand<method, radius>(raw, p, mask, cells, v_begin, v_end, points, normals, valid); \
   }
 VKSLAM_BAND(CrossBandU16, NormalMethod::kCrossProduct, 1, uint16_t)
 VKSLAM_BAND(CrossBandF32, NormalMethod::kCrossProduct, 1, float)
@@ -269,10 +314,12 @@ VKSLAM_BAND(Covariance7BandF32, NormalMethod::kCovariance, 3, float)
 #undef VKSLAM_BAND
 
 template <typename T>
-using BandFunction = void (*)(const T*, const NormalsPush&, int, int, float*, float*, uint8_t*);
+using BandFunction = void (*)(const T*, const NormalsPush&, const NormalsCellPush&,
+                              const uint8_t*, int, int, float*, float*, uint8_t*);
 
 template <typename T>
-void RunBands(BandFunction<T> band, const T* raw, const NormalsPush& p, int threads, NormalMap* out) {
+void RunBands(BandFunction<T> band, const T* raw, const NormalsPush& p,
+              const NormalsCellPush& mask, const uint8_t* cells, int threads, NormalMap* out) {
   const int h = p.size_window.y;
   float* points = out->points.data()->data();
   float* normals = out->normals.data()->data();
@@ -281,7 +328,7 @@ void RunBands(BandFunction<T> band, const T* raw, const NormalsPush& p, int thre
   {
     const int t = omp_get_thread_num(), n = omp_get_num_threads();
     const int v_begin = int(int64_t(h) * t / n), v_end = int(int64_t(h) * (t + 1) / n);
-    band(raw, p, v_begin, v_end, points, normals, valid);
+    band(raw, p, mask, cells, v_begin, v_end, points, normals, valid);
   }
 }
 
@@ -295,19 +342,20 @@ BandFunction<float> PickBand(NormalMethod method, int radius, const float*) {
 }
 
 template <typename T>
-void Dispatch(const T* raw, const NormalsPush& p,
-              NormalMethod method, int threads, NormalMap* out) {
-  RunBands(PickBand(method, p.size_window.z, raw), raw, p, threads, out);
+void Dispatch(const T* raw, const NormalsPush& p, const NormalsCellPush& mask,
+              const uint8_t* cells, NormalMethod method, int threads, NormalMap* out) {
+  RunBands(PickBand(method, p.size_window.z, raw), raw, p, mask, cells, threads, out);
 }
 
 }  // namespace
 
 void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
+                       const shader::NormalsCellPush& mask, const uint8_t* cells,
                        NormalMethod method, int threads, NormalMap* out) {
   if (depth.is_float) {
-    Dispatch(static_cast<const float*>(depth.data), push, method, threads, out);
+    Dispatch(static_cast<const float*>(depth.data), push, mask, cells, method, threads, out);
   } else {
-    Dispatch(static_cast<const uint16_t*>(depth.data), push, method, threads, out);
+    Dispatch(static_cast<const uint16_t*>(depth.data), push, mask, cells, method, threads, out);
   }
 }
 

@@ -43,10 +43,18 @@ void CopyResults(const float* points, const float* normals, size_t n, NormalMap*
   }
 }
 
+// The shaders' push block: NormalsPush, then NormalsCellPush (std430, 16-byte members).
+struct PushBlock {
+  shader::NormalsPush normals;
+  shader::NormalsCellPush mask;
+};
+static_assert(sizeof(PushBlock) == 80, "push block layout");
+
 }  // namespace
 
 void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
-                          const shader::NormalsPush& push, NormalMethod method, NormalMap* out) {
+                          const shader::NormalsPush& push, const shader::NormalsCellPush& mask,
+                          const uint8_t* cells, NormalMethod method, NormalMap* out) {
   using engine::Access;
   static_assert(sizeof(Eigen::Vector4f) == 16, "NormalMap elements must be 4 packed floats");
   const size_t n = size_t(depth.width) * size_t(depth.height);
@@ -54,22 +62,30 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
   engine::DeviceBuffer& raw = device.Workspace("normals.raw_depth", raw_bytes);
   engine::DeviceBuffer& points = device.Workspace("normals.points", n * 16);
   engine::DeviceBuffer& normals = device.Workspace("normals.normals", n * 16);
+  // Binding 3 always needs a buffer; without a mask a word of zeros stands in.
+  const size_t cell_bytes =
+      mask.cells.x != 0 ? size_t(mask.cells.z) * size_t(mask.cells.w) : size_t(0);
+  engine::DeviceBuffer& cell_mask =
+      device.Workspace("normals.cell_mask", std::max<size_t>(16, (cell_bytes + 3) / 4 * 4));
   const bool cross = method == NormalMethod::kCrossProduct;
   const CovarianceShape shape =
       cross ? CovarianceShape{device.ImageWorkgroup(), 1} : CovarianceShapeFor(device);
   const engine::Workgroup wg = shape.workgroup;
   const engine::ComputeKernel& estimate =
-      cross ? device.Kernel("normals_cross", 3, sizeof(shader::NormalsPush), wg)
-            : device.Kernel("normals_covariance", 3, sizeof(shader::NormalsPush), wg,
+      cross ? device.Kernel("normals_cross", 4, sizeof(PushBlock), wg)
+            : device.Kernel("normals_covariance", 4, sizeof(PushBlock), wg,
                             {uint32_t(push.size_window.z), shape.rows});
   const uint32_t gx = engine::GroupsFor(depth.width, wg.x);
   const uint32_t gy = engine::GroupsFor(depth.height, wg.y * shape.rows);
 
   engine::CommandStream stream(device);
   stream.Upload(raw, depth.data, raw_bytes);
+  if (cell_bytes > 0) stream.Upload(cell_mask, cells, cell_bytes);
+  const PushBlock block{push, mask};
   stream.Dispatch(estimate,
-                  {{&raw, Access::kRead}, {&points, Access::kWrite}, {&normals, Access::kWrite}},
-                  push, gx, gy);
+                  {{&raw, Access::kRead}, {&points, Access::kWrite}, {&normals, Access::kWrite},
+                   {&cell_mask, Access::kRead}},
+                  block, gx, gy);
   // Both consumers run in order inside Submit(): the first only keeps its pointer.
   const void* points_host = nullptr;
   stream.Download(points, n * 16, [&points_host](const void* data) { points_host = data; });

@@ -453,6 +453,44 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
   return out;
 }
 
+void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                       const std::vector<Eigen::Vector4f>& planes, float max_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint8_t>* cells) {
+  const char* stage = "RefineNormalCells";
+  CheckNormalMap(coarse, stage);
+  CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
+  CheckAngle(max_angle_rad, "RefineNormalCells: max_angle_rad");
+  if (!(edge_min_curvature >= 0.f) || std::isnan(edge_min_curvature)) {
+    Invalid(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
+            " must be >= 0");
+  }
+  if (radius < 0 || radius > 4) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
+  const std::vector<shader::vec4> p = PlaneTable(planes, coarse_labels, stage);
+  const float cos_max = std::cos(max_angle_rad);  // as RefinePlaneLabels pushes it
+  const int cw = coarse.width, ch = coarse.height;
+  cells->width = cw;
+  cells->height = ch;
+  cells->data.assign(size_t(cw) * size_t(ch), 0);
+  for (int cv = 0; cv < ch; ++cv) {
+    for (int cu = 0; cu < cw; ++cu) {
+      const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      if (!coarse.valid[c]) continue;
+      const Eigen::Vector4f& n = coarse.normals[c];
+      const shader::vec3 normal(n.x(), n.y(), n.z());
+      bool any = false, all_facing = true;
+      for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+        for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+          const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+          if (label == 0) continue;
+          any = true;
+          all_facing &= shader::PlaneFacing(normal, 1.0f, p[size_t(label) - 1], cos_max);
+        }
+      }
+      cells->data[c] = any && (!all_facing || n.w() >= edge_min_curvature);
+    }
+  }
+}
+
 Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                                   const Image<uint16_t>& coarse_labels, int level,
                                   const std::vector<Eigen::Vector4f>& planes,

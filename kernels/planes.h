@@ -172,4 +172,16 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
                        float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
                        float edge_min_curvature, int radius, Image<uint16_t>* out);
 
+// The coarse cells where stage 7 (same coarse map, labels, planes, max_angle_rad,
+// edge_min_curvature and radius) can need a full-resolution pixel's own normal: cells with a
+// valid normal, some candidate label, and either a curvature of at least edge_min_curvature or
+// a candidate plane that the cell's normal does not face within max_angle_rad. Elsewhere a
+// pixel's normal cannot change its label (RefineNormalCheck: either no check, or the cell's
+// normal, which faces every candidate, so distance alone decides both ways), so normals
+// computed only in these cells (ComputeNormals with this as the NormalCellMask) give stage 7
+// the same labels for a fraction of the cost. *cells: 1 = needed, coarse size.
+void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                       const std::vector<Eigen::Vector4f>& planes, float max_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint8_t>* cells);
+
 }  // namespace vkslam

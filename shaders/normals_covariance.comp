@@ -2,15 +2,22 @@
 // Windowed-covariance normals (normals.h, method b), k x k window, k = 2 r + 1, r = spec constant
 // 3 (= the push radius). The group fills a shared tile with its block's sanitized depths + halo;
 // each invocation then computes a column of kRows (spec constant 4) pixels from registers.
-// Binding 0: depth words (uint16 pairs or float bits); 1: points (vec4); 2: normals (vec4).
-// Push: NormalsPush. Dispatch: ceil(width / wg.x) x ceil(height / (wg.y * kRows)).
+// Binding 0: depth words (uint16 pairs or float bits); 1: points (vec4); 2: normals (vec4);
+// 3: cell mask (uint8 per cell, 4 per word; read only when mask.cells.x = 1, then pixels of
+// unset cells get their point and a zero normal). Push: NormalsPush, NormalsCellPush.
+// Dispatch: ceil(width / wg.x) x ceil(height / (wg.y * kRows)).
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 #include "common/normals.glsl"
 layout(std430, binding = 0) readonly buffer Depth { uint depth_words[]; };
 layout(std430, binding = 1) writeonly buffer Points { vec4 points[]; };
 layout(std430, binding = 2) writeonly buffer Normals { vec4 normals[]; };
-layout(push_constant) uniform Push { NormalsPush p; };
+layout(std430, binding = 3) readonly buffer CellMask { uint mask_words[]; };
+layout(push_constant) uniform Push {
+  NormalsPush p;
+  NormalsCellPush mask;
+};
+#include "common/normals_cell_mask.glsl"
 layout(constant_id = 3) const int kWindowRadius = 2;
 layout(constant_id = 4) const int kRows = 1;
 const int kSpan = 2 * kWindowRadius + 1;
@@ -52,6 +59,12 @@ void main() {
     if (px.x >= p.size_window.x || px.y >= p.size_window.y) continue;
     float zc = z[(k + r) * kSpan + r];
     vec3 centre = Unproject(vec2(px), zc, p.intrinsics, inv_focal);
+    int i = px.y * p.size_window.x + px.x;
+    if (!CellWanted(px)) {
+      points[i] = zc > 0.0f ? vec4(centre, 1.0f) : vec4(0.0f);
+      normals[i] = vec4(0.0f);
+      continue;
+    }
     WindowMoments m = EmptyMoments();
     for (int dv = -r; dv <= r; ++dv) {
       for (int du = -r; du <= r; ++du) {
@@ -61,7 +74,6 @@ void main() {
       }
     }
     NormalResult result = CovarianceNormal(m, centre, zc, p);
-    int i = px.y * p.size_window.x + px.x;
     points[i] = result.point;
     normals[i] = result.normal;
   }

@@ -97,8 +97,8 @@ TEST(ShaderRegistry, EveryShaderIsEmbeddedAndReflects) {
   }
   const engine::EmbeddedShader& s = engine::FindShader("normals_cross");
   const engine::ShaderInterface i = engine::ReflectShader(s.words, s.word_count);
-  EXPECT_EQ(i.storage_buffer_bindings, (std::vector<uint32_t>{0, 1, 2}));
-  EXPECT_EQ(i.push_constant_bytes, 64u);
+  EXPECT_EQ(i.storage_buffer_bindings, (std::vector<uint32_t>{0, 1, 2, 3}));
+  EXPECT_EQ(i.push_constant_bytes, 80u);  // NormalsPush and NormalsCellPush
   EXPECT_THROW(engine::FindShader("no_such_shader"), Error);
   const uint32_t garbage[6] = {1, 2, 3, 4, 5, 6};
   EXPECT_THROW(engine::ReflectShader(garbage, 6), Error);
@@ -112,9 +112,9 @@ TEST_F(EngineTest, KernelInterfaceMismatchFailsLoudly) {
     d.Kernel("normals_cross", 2, 64, d.ImageWorkgroup());
     FAIL();
   } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("host declares 2 buffers and 64 push-constant bytes, SPIR-V has 3 buffers"));
+    EXPECT_THAT(e.what(), HasSubstr("host declares 2 buffers and 64 push-constant bytes, SPIR-V has 4 buffers"));
   }
-  EXPECT_THROW(d.Kernel("normals_cross", 3, 60, d.ImageWorkgroup()), Error);
+  EXPECT_THROW(d.Kernel("normals_cross", 4, 76, d.ImageWorkgroup()), Error);
 }
 
 TEST_F(EngineTest, OversizedBufferIsRefusedClearly) {

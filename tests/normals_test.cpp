@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "test_support.h"
 
@@ -257,6 +258,80 @@ TEST_P(NormalsTest, BadInputIsRejectedWithAClearMessage) {
   ExpectInvalid([&] { ComputeNormals(c, ok, kK, {}, nullptr); }, "null");
 }
 
+// A depth image in metres cut (and tiled) from a bundled frame, from (200, 150) on so that
+// small crops hold measured desk and wall.
+DepthImageF32 MetresCrop(int w, int h) {
+  const DepthImageU16 frame = ReadDepthPng(BundledTumDepthFrames()[1]);
+  DepthImageF32 out(w, h, 0.f);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      out.at(u, v) = frame.at((u + 200) % frame.width, (v + 150) % frame.height) / 5000.f;
+    }
+  }
+  return out;
+}
+
+// A cell mask of the pyramid size at `level` (rounded down) with a scattered pattern.
+NormalCellMask PatternMask(int w, int h, int level) {
+  NormalCellMask m;
+  m.level = level;
+  m.cells = Image<uint8_t>(std::max(1, w >> level), std::max(1, h >> level), 0);
+  for (int v = 0; v < m.cells.height; ++v) {
+    for (int u = 0; u < m.cells.width; ++u) m.cells.at(u, v) = (u * 7 + v * 3) % 5 < 2;
+  }
+  return m;
+}
+
+// With a cell mask, pixels of wanted cells get exactly the unmasked call's normal; the others a
+// zero normal and valid = 0; every pixel its point (the last cell column and row take the
+// pixels past cells << level).
+TEST_P(NormalsTest, MaskedNormalsAreTheUnmaskedOnesInWantedCells) {
+  for (auto [w, h, level] : {std::tuple{640, 480, 2}, {641, 479, 2}, {37, 23, 0}, {9, 70, 3}}) {
+    const DepthImageF32 depth = MetresCrop(w, h);
+    const NormalCellMask mask = PatternMask(w, h, level);
+    for (const NormalOptions& o : {Cross(), Covariance(5)}) {
+      const std::string what = std::to_string(w) + "x" + std::to_string(h) + " level " +
+                               std::to_string(level) +
+                               (o.method == NormalMethod::kCrossProduct ? " cross" : " pca5");
+      const NormalMap all = ComputeNormals(context(), depth, kK, o);
+      NormalMap some;
+      ComputeNormals(context(), depth, kK, o, mask, &some);
+      size_t wanted_valid = 0;
+      for (int v = 0; v < h; ++v) {
+        for (int u = 0; u < w; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          ASSERT_EQ(some.points[i], all.points[i]) << what << " (" << u << ", " << v << ")";
+          const bool wanted = mask.cells.at(std::min(u >> level, mask.cells.width - 1),
+                                            std::min(v >> level, mask.cells.height - 1)) != 0;
+          if (wanted) {
+            ASSERT_EQ(some.valid[i], all.valid[i]) << what << " (" << u << ", " << v << ")";
+            ASSERT_EQ(some.normals[i], all.normals[i]) << what << " (" << u << ", " << v << ")";
+            wanted_valid += all.valid[i];
+          } else {
+            ASSERT_EQ(some.valid[i], 0) << what << " (" << u << ", " << v << ")";
+            ASSERT_EQ(some.normals[i], Eigen::Vector4f::Zero()) << what << " (" << u << ", " << v << ")";
+          }
+        }
+      }
+      EXPECT_GT(wanted_valid, size_t(w) * size_t(h) / 10) << what << ": a test of few normals tests little";
+    }
+  }
+  // Bad masks name the problem.
+  const DepthImageF32 depth = MetresCrop(16, 8);
+  NormalMap out;
+  NormalCellMask m = PatternMask(16, 8, 2);
+  m.level = 9;
+  ExpectInvalid([&] { ComputeNormals(context(), depth, kK, {}, m, &out); }, "level = 9");
+  m = PatternMask(16, 8, 2);
+  m.cells = Image<uint8_t>(5, 2, 1);  // a fifth column would start at u = 16
+  ExpectInvalid([&] { ComputeNormals(context(), depth, kK, {}, m, &out); }, "do not tile a 16x8 image");
+  m.cells = Image<uint8_t>();
+  ExpectInvalid([&] { ComputeNormals(context(), depth, kK, {}, m, &out); }, "NormalCellMask: 0x0");
+  m.cells = Image<uint8_t>(4, 2, 1);
+  m.cells.data.pop_back();
+  ExpectInvalid([&] { ComputeNormals(context(), depth, kK, {}, m, &out); }, "(7 values)");
+}
+
 VKSLAM_INSTANTIATE_BACKENDS(NormalsTest);
 
 // ---- CPU vs Vulkan parity -------------------------------------------------------------
@@ -307,6 +382,20 @@ TEST_F(NormalsParityTest, RealTumFramesAllMethods) {
       const std::string what = path.substr(path.rfind('/') + 1) + " " +
                                (o.method == NormalMethod::kCrossProduct ? "cross" : "pca" + std::to_string(o.window));
       ExpectParity(Compare(ComputeNormals(cpu(), depth, kK, o), ComputeNormals(gpu(), depth, kK, o)), what);
+    }
+  }
+}
+
+TEST_F(NormalsParityTest, MaskedRealFrames) {
+  for (auto [w, h, level] : {std::tuple{640, 480, 2}, {641, 479, 2}, {65, 63, 1}}) {
+    const DepthImageF32 depth = MetresCrop(w, h);
+    const NormalCellMask mask = PatternMask(w, h, level);
+    for (const NormalOptions& o : {Cross(), Covariance(5)}) {
+      NormalMap a, b;
+      ComputeNormals(cpu(), depth, kK, o, mask, &a);
+      ComputeNormals(gpu(), depth, kK, o, mask, &b);
+      ExpectParity(Compare(a, b), std::to_string(w) + "x" + std::to_string(h) + " masked " +
+                                      (o.method == NormalMethod::kCrossProduct ? "cross" : "pca5"));
     }
   }
 }

@@ -1051,9 +1051,27 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
                                     Rad(30), Rad(60), 0.03f, radius).data,
                   ref_cpu.data)
             << what << ": value-returning overload (CPU)";
+        // Full-resolution normals only in the cells RefineNormalCells names (each backend
+        // computing its own): the same labels, exactly.
+        NormalCellMask mask;
+        mask.level = level;
+        RefineNormalCells(coarse, labels, planes, Rad(45), 0.03f, radius, &mask.cells);
+        const size_t needed = size_t(std::count(mask.cells.data.begin(), mask.cells.data.end(), 1));
+        EXPECT_GT(needed, 0u) << what;
+        EXPECT_LT(needed, mask.cells.data.size() / 2) << what << ": most cells need no normal";
+        for (Context* c : {&cpu(), &gpu()}) {
+          NormalMap masked;
+          ComputeNormals(*c, depth_m, kK, Covariance5(), mask, &masked);
+          Image<uint16_t> from_masked;
+          RefinePlaneLabels(*c, masked, coarse, labels, level, planes, tol, Rad(45), Rad(30),
+                            Rad(60), 0.03f, radius, &from_masked);
+          EXPECT_EQ(from_masked.data, (c == &cpu() ? ref_cpu : ref_gpu).data)
+              << what << ": refine from masked normals on " << (c == &cpu() ? "cpu" : "vulkan");
+        }
         std::cout << "[parity] " << what << ": " << planes.size() << " planes, " << labelled
                   << " of " << ref_cpu.data.size() << " px labelled, refine mismatches "
-                  << mismatch << "\n";
+                  << mismatch << "; normals needed in " << needed << " of "
+                  << mask.cells.data.size() << " cells\n";
       }
     }
   }

@@ -11,4 +11,10 @@ struct NormalsPush {
                          // packed uint16 pairs (0), unused
 };
 
+// Follows NormalsPush in the push block: ComputeNormals with a NormalCellMask (normals.h).
+struct NormalsCellPush {
+  ivec4 cells;  // 1 = normals only in the cells set in the mask (binding 3), 0 = everywhere;
+                // cell level (a cell is 2^level x 2^level pixels); cells wide; cells high
+};
+
 #endif
