@@ -151,85 +151,66 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y;
   *out = Image<uint16_t>(w, h, 0);
-  // The smallest and largest non-zero label of each pixel's (clipped) window, by separable
-  // min / max filters: where they agree the window holds one candidate (interior pixels, and
-  // pixels beside unlabelled ones) and acceptance alone decides, as the full loop would.
-  // The minimum runs over label - 1 (wrapping, so an unlabelled 0 becomes the largest value)
-  // and lo holds it: lo + 1 is the smallest label, or 0 for none. The loops run along rows,
-  // a shift at a time, so the compiler vectorises them.
-  const size_t n = labels.data.size();
-  std::vector<uint16_t>& row_lo = Scratch<uint16_t, 4>(n);
-  std::vector<uint16_t>& row_hi = Scratch<uint16_t, 5>(n);
-  std::vector<uint16_t>& lo = Scratch<uint16_t, 6>(n);
-  std::vector<uint16_t>& hi = Scratch<uint16_t, 7>(n);
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int v = 0; v < h; ++v) {
-    const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
-    uint16_t* rl = row_lo.data() + size_t(v) * size_t(w);
-    uint16_t* rh = row_hi.data() + size_t(v) * size_t(w);
-    for (int u = 0; u < w; ++u) rl[u] = uint16_t(row[u] - 1u), rh[u] = row[u];
-    for (int d = 1; d <= radius && d < w; ++d) {
-      for (int u = 0; u + d < w; ++u) {
-        rl[u] = std::min(rl[u], uint16_t(row[u + d] - 1u));
-        rh[u] = std::max(rh[u], row[u + d]);
-      }
-      for (int u = w - 1; u >= d; --u) {
-        rl[u] = std::min(rl[u], uint16_t(row[u - d] - 1u));
-        rh[u] = std::max(rh[u], row[u - d]);
-      }
-    }
-  }
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int v = 0; v < h; ++v) {
-    uint16_t* l = lo.data() + size_t(v) * size_t(w);
-    uint16_t* g = hi.data() + size_t(v) * size_t(w);
-    const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
-    std::copy_n(row_lo.data() + size_t(y0) * size_t(w), w, l);
-    std::copy_n(row_hi.data() + size_t(y0) * size_t(w), w, g);
-    for (int y = y0 + 1; y <= y1; ++y) {
-      const uint16_t* rl = row_lo.data() + size_t(y) * size_t(w);
-      const uint16_t* rh = row_hi.data() + size_t(y) * size_t(w);
-      for (int u = 0; u < w; ++u) l[u] = std::min(l[u], rl[u]), g[u] = std::max(g[u], rh[u]);
-    }
-    for (int u = 0; u < w; ++u) l[u] = uint16_t(l[u] + 1u);
-  }
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
-      const size_t i = size_t(v) * size_t(w) + size_t(u);
-      if (normals.points[i].w() == 0.f || hi[i] == 0) continue;  // no point, or no candidate
-      const vec3 point = Xyz(normals.points[i]);
-      const vec3 normal = Xyz(normals.normals[i]);
-      const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
-      const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-      if (lo[i] == hi[i]) {
-        const uint16_t only = hi[i];
-        const bool ok = shader::PlaneAccepts(normal, has_normal, point, planes[only - 1],
-                                             tolerance, cos_max);
-        out->data[i] = ok ? only : uint16_t(0);
-        continue;
-      }
-      // The distinct labels of the window (a window holds two or three, the shader scores
-      // all its pixels): the winner does not depend on the order or repetition of candidates
-      // (best score, then lowest label).
-      uint16_t list[(2 * 8 + 1) * (2 * 8 + 1)];
-      int count = 0;
-      for (int y = std::max(0, v - radius); y <= std::min(h - 1, v + radius); ++y) {
-        const uint16_t* row = labels.data.data() + size_t(y) * size_t(w);
-        for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
-          const uint16_t label = row[x];
-          if (label == 0 || (count > 0 && list[count - 1] == label)) continue;
-          if (std::find(list, list + count, label) == list + count) list[count++] = label;
+  const size_t labels_n = planes.size() + 1;
+#pragma omp parallel num_threads(threads)
+  {
+    // The distinct labels of the (clipped) window as it slides along a row: how often each
+    // label occurs in it, and the list of those that do (in no particular order: the winner
+    // is the best score, then the lowest label, whatever order candidates are scored in, and
+    // the shader scores every window pixel). A column enters and one leaves per pixel.
+    std::vector<int> occurs(labels_n, 0), position(labels_n, 0);
+    std::vector<uint16_t> present;
+    present.reserve(labels_n);
+    auto column = [&](int x, int y0, int y1, int delta) {
+      for (int y = y0; y <= y1; ++y) {
+        const uint16_t label = labels.data[size_t(y) * size_t(w) + size_t(x)];
+        if (label == 0) continue;
+        int& n = occurs[label];
+        if (delta > 0 && n++ == 0) {
+          position[label] = int(present.size());
+          present.push_back(label);
+        } else if (delta < 0 && --n == 0) {
+          const uint16_t last = present.back();
+          present[size_t(position[label])] = last;
+          position[last] = position[label];
+          present.pop_back();
         }
       }
-      float best = -1.0f;
-      int best_label = 0;
-      for (int k = 0; k < count; ++k) {
-        const float s = shader::PlaneScore(normal, has_normal, point, planes[list[k] - 1u],
-                                           tolerance, cos_max);
-        KeepBest(s, list[k], &best, &best_label);
+    };
+#pragma omp for schedule(static)
+    for (int v = 0; v < h; ++v) {
+      const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+      for (int x = 0; x <= std::min(w - 1, radius); ++x) column(x, y0, y1, +1);
+      for (int u = 0; u < w; ++u) {
+        if (u > 0) {
+          if (u - radius - 1 >= 0) column(u - radius - 1, y0, y1, -1);
+          if (u + radius < w) column(u + radius, y0, y1, +1);
+        }
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (normals.points[i].w() == 0.f || present.empty()) continue;
+        const vec3 point = Xyz(normals.points[i]);
+        const vec3 normal = Xyz(normals.normals[i]);
+        const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        if (present.size() == 1) {
+          // One candidate (interior pixels, and pixels beside unlabelled ones): acceptance
+          // alone decides, as the full loop would.
+          const uint16_t only = present[0];
+          const bool ok = shader::PlaneAccepts(normal, has_normal, point, planes[only - 1u],
+                                               tolerance, cos_max);
+          out->data[i] = ok ? only : uint16_t(0);
+          continue;
+        }
+        float best = -1.0f;
+        int best_label = 0;
+        for (const uint16_t label : present) {
+          const float s = shader::PlaneScore(normal, has_normal, point, planes[label - 1u],
+                                             tolerance, cos_max);
+          KeepBest(s, label, &best, &best_label);
+        }
+        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
       }
-      out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+      for (int x = std::max(0, w - radius - 1); x < w; ++x) column(x, y0, y1, -1);
     }
   }
 }
