@@ -230,6 +230,12 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
   const size_t stride = size_t(span) * size_t(span);
   std::vector<uint16_t>& candidates = Scratch<uint16_t, 2>(size_t(cw) * size_t(ch) * stride);
   std::vector<uint8_t>& candidate_count = Scratch<uint8_t, 3>(size_t(cw) * size_t(ch));
+  // Per cell: whether the cell's normal faces every candidate, and whether distance alone
+  // decides there: the cell's normal is invalid, or the cell is flat and faces every candidate,
+  // so no pixel's own normal can change the outcome (RefineNormalCheck gives either no check or
+  // the cell's normal, which passes) and it is not read (RefineNormalCells names the others).
+  std::vector<uint8_t>& facing_all = Scratch<uint8_t, 8>(size_t(cw) * size_t(ch));
+  std::vector<uint8_t>& distance_only = Scratch<uint8_t, 9>(size_t(cw) * size_t(ch));
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int cv = 0; cv < ch; ++cv) {
     for (int cu = 0; cu < cw; ++cu) {
@@ -243,6 +249,13 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
         }
       }
       candidate_count[c] = uint8_t(count);
+      const Eigen::Vector4f& n = coarse.normals[c];
+      bool all = true;
+      for (int k = 0; k < count; ++k) {
+        all &= shader::PlaneFacing(vec3(n.x(), n.y(), n.z()), 1.0f, planes[size_t(list[k]) - 1], cos_max);
+      }
+      facing_all[c] = all;
+      distance_only[c] = !coarse.valid[c] || (all && n.w() < edge_min_curvature);
     }
   }
   Reshape<uint16_t>(out, w, h, 0);
@@ -250,23 +263,60 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
   for (int v = 0; v < h; ++v) {
     const int cv = std::min(v >> level, ch - 1);
     for (int cu = 0; cu < cw; ++cu) {
-      const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      size_t c = size_t(cv) * size_t(cw) + size_t(cu);
       const int count = candidate_count[c];
       if (count == 0) continue;
       // The last cell also takes the columns past cw << level (a rounded-down coarse width).
       const int u_begin = cu << level;
-      const int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      const uint16_t* list = candidates.data() + c * stride;
+      if (count == 1 && distance_only[c]) {
+        // Most pixels: one plane and distance alone, over the run of cells that share both.
+        const uint16_t label = list[0];
+        while (cu + 1 < cw && candidate_count[c + 1] == 1 && distance_only[c + 1] &&
+               candidates[(c + 1) * stride] == label) {
+          ++cu, ++c;
+          u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+        }
+        const vec4 plane = planes[size_t(label) - 1];
+        for (int u = u_begin; u < u_end; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          const Eigen::Vector4f& p4 = full.points[i];
+          const vec3 point = Xyz(p4);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          const bool ok = p4.w() != 0.f && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
+          out->data[i] = ok ? label : uint16_t(0);
+        }
+        continue;
+      }
       const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
                          coarse.normals[c].w());
       const vec3 coarse_normal = Xyz(coarse4);
       const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
-      const uint16_t* list = candidates.data() + c * stride;
+      const bool all_facing = facing_all[c];
+      if (distance_only[c]) {
+        for (int u = u_begin; u < u_end; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          const Eigen::Vector4f& p4 = full.points[i];
+          if (p4.w() == 0.f) continue;
+          const vec3 point = Xyz(p4);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          float best = -1.0f;
+          int best_label = 0;
+          for (int k = 0; k < count; ++k) {
+            const float d = shader::PlaneDistance(planes[size_t(list[k]) - 1], point);
+            KeepBest(shader::DistanceScore(d, tolerance), list[k], &best, &best_label);
+          }
+          out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+        }
+        continue;
+      }
       if (count == 1) {
-        // Most pixels: one candidate, and acceptance decides (the shader's loop gives the
-        // same). Where the pixel's normal agrees with its cell's, the normal test is the cell's.
+        // One candidate, and acceptance decides (the shader's loop gives the same). Where the
+        // pixel's normal agrees with its cell's, the normal test is the cell's.
         const int label = list[0];
         const vec4 plane = planes[size_t(label) - 1];
-        const bool cell_facing = shader::PlaneFacing(coarse_normal, 1.0f, plane, cos_max);
+        const bool cell_facing = all_facing;
         for (int u = u_begin; u < u_end; ++u) {
           const size_t i = size_t(v) * size_t(w) + size_t(u);
           const Eigen::Vector4f& p4 = full.points[i];
