@@ -294,23 +294,6 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
       const vec3 coarse_normal = Xyz(coarse4);
       const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
       const bool all_facing = facing_all[c];
-      if (distance_only[c]) {
-        for (int u = u_begin; u < u_end; ++u) {
-          const size_t i = size_t(v) * size_t(w) + size_t(u);
-          const Eigen::Vector4f& p4 = full.points[i];
-          if (p4.w() == 0.f) continue;
-          const vec3 point = Xyz(p4);
-          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-          float best = -1.0f;
-          int best_label = 0;
-          for (int k = 0; k < count; ++k) {
-            const float d = shader::PlaneDistance(planes[size_t(list[k]) - 1], point);
-            KeepBest(shader::DistanceScore(d, tolerance), list[k], &best, &best_label);
-          }
-          out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
-        }
-        continue;
-      }
       if (count == 1) {
         // One candidate, and acceptance decides (the shader's loop gives the same). Where the
         // pixel's normal agrees with its cell's, the normal test is the cell's.
