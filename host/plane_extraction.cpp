@@ -656,10 +656,11 @@ void Extract(Context& context, int width, int height, const FullMap& full_map,
   const std::vector<Eigen::Vector4f> planes = PlaneVectors(fits);
   const NormalMap& full = full_map(labels, planes);
   clock.Lap("normals");
-  RefinePlaneLabels(context, full, coarse, labels, level, planes, o.membership,
-                    reassign_angle, float(o.normal_agreement_deg * kDegToRad),
-                    float(o.edge_angle_deg * kDegToRad), o.edge_min_curvature, kRefineRadius,
-                    scratch.refined);
+  // The full-resolution moments come from the same pass (and, on the device, the same submit).
+  std::vector<SegmentMoments> moments;
+  RefinePlaneLabels(context, full, coarse, labels, level, planes, o.membership, reassign_angle,
+                    float(o.normal_agreement_deg * kDegToRad), float(o.edge_angle_deg * kDegToRad),
+                    o.edge_min_curvature, kRefineRadius, scratch.refined, &moments);
   const Image<uint16_t>& full_labels = *scratch.refined;
   clock.Lap("refine");
 
@@ -667,9 +668,6 @@ void Extract(Context& context, int width, int height, const FullMap& full_map,
   // largest first.
   // Planes that only meet at full resolution (across a coarse cell), or whose full-resolution
   // fits agree better than their coarse ones, merge here; the unions' moments are sums.
-  std::vector<SegmentMoments> moments =
-      AccumulateSegmentMoments(context, full, full_labels, int(fits.size()));
-  clock.Lap("moments");
   const std::vector<uint16_t> full_merge = MergePlanes(full_labels, 2, true, o, context.cpu_threads(), &moments);
   std::vector<Fit> final_fits(fits.size() + 1);
   for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = FitPlane(moments[k]);

@@ -313,25 +313,6 @@ void SegmentMoments::Add(const SegmentMoments& o) {
 
 namespace {
 
-// One label's sums while a row stays on it (a run): registers instead of memory per pixel.
-struct MomentRun {
-  int64_t count = 0;
-  double x = 0, y = 0, z = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0, z3 = 0;
-  int u_first = 0, u_last = 0;
-  void Flush(SegmentMoments* m, int v) const {
-    if (count == 0) return;
-    if (m->count == 0) m->u_min = u_first, m->u_max = u_last, m->v_min = m->v_max = v;
-    m->u_min = std::min(m->u_min, u_first), m->u_max = std::max(m->u_max, u_last);
-    m->v_min = std::min(m->v_min, v), m->v_max = std::max(m->v_max, v);
-    m->count += count;
-    m->sum += Eigen::Vector3d(x, y, z);
-    Eigen::Matrix3d outer;
-    outer << xx, xy, xz, xy, yy, yz, xz, yz, zz;
-    m->sum_outer += outer;
-    m->sum_z_cubed += z3;
-  }
-};
-
 // Adds a row slot (planes.glsl, MomentSlot*: float sums about the row's first point p0 of the
 // label) to m in double, moved to the origin: with q = p - p0 and n points,
 //   sum p = sum q + n p0,  sum p p^T = sum q q^T + sum q p0^T + p0 sum q^T + n p0 p0^T,
@@ -386,12 +367,7 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
     std::vector<SegmentMoments>& mine = partial[size_t(omp_get_thread_num())];
 #pragma omp for schedule(static)
     for (int v = 0; v < h; ++v) {
-      int64_t run_label = 0;
-      MomentRun run;
-      auto flush = [&] {
-        if (run_label != 0) run.Flush(&mine[size_t(run_label)], v);
-        run = MomentRun();
-      };
+      RowMoments row(&mine, v);
       for (int u = 0; u < w; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
         const int64_t label = int64_t(labels.data[i]);
@@ -400,20 +376,8 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
           bad_label = true;
           continue;
         }
-        if (label != run_label) {
-          flush();
-          run_label = label;
-          run.u_first = u;
-        }
-        const double x = normals.points[i].x(), y = normals.points[i].y(), z = normals.points[i].z();
-        ++run.count;
-        run.u_last = u;
-        run.x += x, run.y += y, run.z += z;
-        run.xx += x * x, run.xy += x * y, run.xz += x * z;
-        run.yy += y * y, run.yz += y * z, run.zz += z * z;
-        run.z3 += z * z * z;
+        row.Add(u, size_t(label), normals.points[i]);
       }
-      flush();
     }
   }
   if (bad_label) Invalid(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
@@ -508,6 +472,17 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
                        const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
                        float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
                        float edge_min_curvature, int radius, Image<uint16_t>* out) {
+  RefinePlaneLabels(context, full, coarse, coarse_labels, level, planes, tolerance, max_angle_rad,
+                    max_disagreement_rad, max_edge_angle_rad, edge_min_curvature, radius, out,
+                    nullptr);
+}
+
+void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                       const Image<uint16_t>& coarse_labels, int level,
+                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
+                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint16_t>* out,
+                       std::vector<SegmentMoments>* moments) {
   const char* stage = "RefinePlaneLabels";
   CheckNormalMap(full, stage);
   CheckNormalMap(coarse, stage);
@@ -541,9 +516,23 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
                              std::cos(max_disagreement_rad), std::cos(max_edge_angle_rad));
   push.edge = shader::vec4(edge_min_curvature, 0.f, 0.f, 0.f);
   if (OnVulkan(context)) {
-    RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out);
+    std::vector<MomentRowSlot> slots;
+    RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out,
+                            moments != nullptr ? &slots : nullptr);
+    if (moments != nullptr) {
+      moments->assign(p.size() + 1, SegmentMoments());
+      for (const MomentRowSlot& r : slots) AddRowSlot(r, &(*moments)[size_t(r.label)]);
+    }
   } else {
-    RefinePlaneLabelsCpu(full, coarse, coarse_labels, p, push, context.cpu_threads(), out);
+    std::vector<std::vector<SegmentMoments>> partial;
+    RefinePlaneLabelsCpu(full, coarse, coarse_labels, p, push, context.cpu_threads(), out,
+                         moments != nullptr ? &partial : nullptr);
+    if (moments != nullptr) {
+      moments->assign(p.size() + 1, SegmentMoments());
+      for (const auto& part : partial) {
+        for (size_t k = 0; k < moments->size(); ++k) (*moments)[k].Add(part[k]);
+      }
+    }
   }
 }
 

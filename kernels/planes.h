@@ -171,6 +171,15 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
                        const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
                        float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
                        float edge_min_curvature, int radius, Image<uint16_t>* out);
+// The same, also giving the moments of the labels it writes (labels 1..planes.size()), equal
+// to AccumulateSegmentMoments(context, full, *out, planes.size()) on the same backend, from the
+// same pass over the pixels (on the device: the same submit, the labels never leave it).
+void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                       const Image<uint16_t>& coarse_labels, int level,
+                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
+                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint16_t>* out,
+                       std::vector<SegmentMoments>* moments);
 
 // The coarse cells where stage 7 (same coarse map, labels, planes, max_angle_rad,
 // edge_min_curvature and radius) can need a full-resolution pixel's own normal: cells with a

@@ -2,6 +2,7 @@
 // validated the inputs. Modes, peaks and planes arrive as the shaders' vec4 arrays.
 #pragma once
 
+#include <algorithm>
 #include <vector>
 
 #include "vkslam/engine/vulkan_device.h"
@@ -25,10 +26,63 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
 void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels,
                          const std::vector<shader::vec4>& planes,
                          const shader::ReassignPush& push, int threads, Image<uint16_t>* out);
+// moments (may be null): per-thread sums of the labels written (RowMoments), one vector of
+// planes.size() + 1 per thread, thread order = row order.
 void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
                           const Image<uint16_t>& coarse_labels,
                           const std::vector<shader::vec4>& planes, const shader::RefinePush& push,
-                          int threads, Image<uint16_t>* out);
+                          int threads, Image<uint16_t>* out,
+                          std::vector<std::vector<SegmentMoments>>* moments);
+// The CPU's segment moments along one image row (AccumulateSegmentMoments, and
+// RefinePlaneLabels when it sums as it labels): pixels arrive in increasing u; a run of one
+// label (unlabelled pixels inside it do not end it) is summed in double in registers and added
+// to the thread's per-label sums when the label changes and at the end of the row, so both
+// callers give the same bits.
+class RowMoments {
+ public:
+  RowMoments(std::vector<SegmentMoments>* sums, int v) : sums_(sums), v_(v) {}
+  ~RowMoments() { Flush(); }
+  void Add(int u, size_t label, const Eigen::Vector4f& point) {
+    if (label != label_) {
+      Flush();
+      label_ = label;
+      u_first_ = u;
+    }
+    const double x = point.x(), y = point.y(), z = point.z();
+    ++count_;
+    u_last_ = u;
+    x_ += x, y_ += y, z_ += z;
+    xx_ += x * x, xy_ += x * y, xz_ += x * z;
+    yy_ += y * y, yz_ += y * z, zz_ += z * z;
+    z3_ += z * z * z;
+  }
+
+ private:
+  void Flush() {
+    if (count_ > 0) {
+      SegmentMoments& m = (*sums_)[label_];
+      if (m.count == 0) m.u_min = u_first_, m.u_max = u_last_, m.v_min = m.v_max = v_;
+      m.u_min = std::min(m.u_min, u_first_), m.u_max = std::max(m.u_max, u_last_);
+      m.v_min = std::min(m.v_min, v_), m.v_max = std::max(m.v_max, v_);
+      m.count += count_;
+      m.sum += Eigen::Vector3d(x_, y_, z_);
+      Eigen::Matrix3d outer;
+      outer << xx_, xy_, xz_, xy_, yy_, yz_, xz_, yz_, zz_;
+      m.sum_outer += outer;
+      m.sum_z_cubed += z3_;
+    }
+    count_ = 0;
+    x_ = y_ = z_ = xx_ = xy_ = xz_ = yy_ = yz_ = zz_ = z3_ = 0.0;
+  }
+
+  std::vector<SegmentMoments>* sums_;
+  int v_;
+  size_t label_ = 0;
+  int64_t count_ = 0;
+  double x_ = 0, y_ = 0, z_ = 0, xx_ = 0, xy_ = 0, xz_ = 0, yy_ = 0, yz_ = 0, zz_ = 0, z3_ = 0;
+  int u_first_ = 0, u_last_ = 0;
+};
+
 // One (row, label) slot of AccumulateSegmentMoments: s as planes.glsl's MomentSlot* lay out.
 struct MomentRowSlot {
   int v = 0;
@@ -50,10 +104,13 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
                             const std::vector<shader::vec4>& planes,
                             const shader::ReassignPush& push, Image<uint16_t>* out);
 
+// slots (may be null): the moments' row slots of the labels written, as
+// AccumulateMomentRowsVulkan gives them, from the same submit where one chunk holds them.
 void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
                              const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                              const std::vector<shader::vec4>& planes,
-                             const shader::RefinePush& push, Image<uint16_t>* out);
+                             const shader::RefinePush& push, Image<uint16_t>* out,
+                             std::vector<MomentRowSlot>* slots);
 // Row slots of AccumulateSegmentMoments in label chunks, each chunk's in row order (so each
 // label's in row order); only slots with points. *bad_label: a pixel with a point has a label
 // above count.

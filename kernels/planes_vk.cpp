@@ -76,6 +76,50 @@ DeviceBuffer& UploadTable(engine::VulkanDevice& device, engine::CommandStream& s
   return buffer;
 }
 
+// Slots of one moments dispatch: h x chunk x 64 bytes, at most 32 MiB (a quarter of the
+// storage buffer limit lavapipe has); more labels take more dispatches.
+int MomentChunk(int h, int count) {
+  constexpr size_t kMaxSlotBytes = size_t(32) << 20;
+  return int(std::clamp<size_t>(kMaxSlotBytes / (size_t(h) * 64), 1, size_t(std::max(count, 1))));
+}
+
+// Records, into `stream`, the moments dispatch for labels first + 1 .. first + chunk over the
+// device's points and labels (uint16 pairs or uint32) and the download that appends its
+// occupied slots to *slots, in row order.
+void RecordMomentChunk(engine::VulkanDevice& device, engine::CommandStream& stream,
+                       DeviceBuffer& points, DeviceBuffer& labels, bool labels32, int w, int h,
+                       int count, int first, int chunk, DeviceBuffer& error_word,
+                       std::vector<MomentRowSlot>* slots) {
+  static_assert(sizeof(MomentRowSlot::s) == 64, "a slot is 4 packed vec4");
+  const engine::Workgroup wg = LinearWorkgroup(device);
+  const engine::ComputeKernel& kernel =
+      device.Kernel("planes_moments", 4, sizeof(shader::MomentsPush), wg);
+  const LinearGroups g = GroupsForItems(size_t(h), wg);
+  DeviceBuffer& slot_buffer =
+      device.Workspace("planes.moment_slots", size_t(h) * size_t(chunk) * 64);
+  shader::MomentsPush push{};
+  push.size = shader::ivec4(w, h, chunk, first);
+  push.shape = shader::ivec4(labels32 ? 1 : 0, count, 0, 0);
+  stream.Dispatch(kernel, {{&points, Access::kRead}, {&labels, Access::kRead},
+                           {&slot_buffer, Access::kReadWrite}, {&error_word, Access::kReadWrite}},
+                  push, g.x, g.y);
+  const int labels_here = std::min(chunk, std::max(count - first, 0));
+  stream.Download(slot_buffer, size_t(h) * size_t(chunk) * 64, [=](const void* data) {
+    const shader::vec4* all = static_cast<const shader::vec4*>(data);
+    for (int v = 0; v < h; ++v) {
+      for (int k = 0; k < labels_here; ++k) {
+        const shader::vec4* s = all + (size_t(v) * size_t(chunk) + size_t(k)) * 4;
+        if (s[0].w == 0.0f) continue;
+        MomentRowSlot slot;
+        slot.v = v;
+        slot.label = first + k + 1;
+        std::copy(s, s + 4, slot.s);
+        slots->push_back(slot);
+      }
+    }
+  });
+}
+
 }  // namespace
 
 void VoteNormalSphereVulkan(engine::VulkanDevice& device, const NormalMap& normals,
@@ -189,7 +233,8 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
 void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
                              const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                              const std::vector<shader::vec4>& planes,
-                             const shader::RefinePush& push, Image<uint16_t>* out) {
+                             const shader::RefinePush& push, Image<uint16_t>* out,
+                             std::vector<MomentRowSlot>* slots) {
   const size_t n = full.valid.size(), nc = coarse.valid.size();
   const engine::Workgroup wg = LinearWorkgroup(device);
   const engine::ComputeKernel& refine =
@@ -213,29 +258,35 @@ void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full
                            {&plane_table, Access::kRead}, {&result, Access::kWrite}},
                   push, g.x, g.y);
   stream.Download(result, out->data.data(), n * 2);
+  // The moments of the labels just written, from the buffers already on the device, where one
+  // chunk holds every plane (always, but for tens of thousands of planes); else afterwards.
+  const int count = push.shape.z;
+  const bool one_chunk = MomentChunk(full.height, count) >= count;
+  DeviceBuffer& error_word = device.Workspace("planes.moment_error", 16);
+  if (slots != nullptr && one_chunk) {
+    slots->clear();
+    const uint32_t zero = 0;
+    stream.Upload(error_word, &zero, 4);
+    RecordMomentChunk(device, stream, *in.points, result, false, full.width, full.height, count,
+                      0, std::max(count, 1), error_word, slots);
+  }
   stream.Submit();
+  if (slots != nullptr && !one_chunk) {
+    bool bad_label = false;
+    AccumulateMomentRowsVulkan(device, full, *out, count, slots, &bad_label);
+  }
 }
+
 
 template <typename Label>
 void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& normals,
                                 const Image<Label>& labels, int count,
                                 std::vector<MomentRowSlot>* slots, bool* bad_label) {
-  static_assert(sizeof(MomentRowSlot::s) == 64, "a slot is 4 packed vec4");
   const size_t n = normals.valid.size();
   const int h = normals.height;
-  // Slots of one dispatch: h x chunk x 64 bytes, at most 32 MiB (a quarter of the storage
-  // buffer limit lavapipe has); more labels take more dispatches.
-  constexpr size_t kMaxSlotBytes = size_t(32) << 20;
-  const int chunk = int(std::clamp<size_t>(kMaxSlotBytes / (size_t(h) * 64), 1,
-                                           size_t(std::max(count, 1))));
-  const engine::Workgroup wg = LinearWorkgroup(device);
-  const engine::ComputeKernel& kernel =
-      device.Kernel("planes_moments", 4, sizeof(shader::MomentsPush), wg);
-  const LinearGroups g = GroupsForItems(size_t(h), wg);
+  const int chunk = MomentChunk(h, count);
   DeviceBuffer& points = device.Workspace("planes.points", n * 16);
   DeviceBuffer& label_image = device.Workspace("planes.moment_labels", WordBytes(n * sizeof(Label)));
-  DeviceBuffer& slot_buffer =
-      device.Workspace("planes.moment_slots", size_t(h) * size_t(chunk) * 64);
   DeviceBuffer& error_word = device.Workspace("planes.moment_error", 16);
   slots->clear();
   uint32_t error = 0;
@@ -246,27 +297,8 @@ void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& n
       stream.Upload(label_image, labels.data.data(), n * sizeof(Label));
       stream.Upload(error_word, &error, 4);
     }
-    shader::MomentsPush push{};
-    const int labels_here = std::min(chunk, std::max(count - first, 0));
-    push.size = shader::ivec4(normals.width, h, chunk, first);
-    push.shape = shader::ivec4(sizeof(Label) == 4 ? 1 : 0, count, 0, 0);
-    stream.Dispatch(kernel, {{&points, Access::kRead}, {&label_image, Access::kRead},
-                             {&slot_buffer, Access::kReadWrite}, {&error_word, Access::kReadWrite}},
-                    push, g.x, g.y);
-    stream.Download(slot_buffer, size_t(h) * size_t(chunk) * 64, [&](const void* data) {
-      const shader::vec4* all = static_cast<const shader::vec4*>(data);
-      for (int v = 0; v < h; ++v) {
-        for (int k = 0; k < labels_here; ++k) {
-          const shader::vec4* s = all + (size_t(v) * size_t(chunk) + size_t(k)) * 4;
-          if (s[0].w == 0.0f) continue;
-          MomentRowSlot slot;
-          slot.v = v;
-          slot.label = first + k + 1;
-          std::copy(s, s + 4, slot.s);
-          slots->push_back(slot);
-        }
-      }
-    });
+    RecordMomentChunk(device, stream, points, label_image, sizeof(Label) == 4, normals.width, h,
+                      count, first, chunk, error_word, slots);
     if (first + chunk >= count) stream.Download(error_word, &error, 4);
     stream.Submit();
   }

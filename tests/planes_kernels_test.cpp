@@ -612,6 +612,21 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
                           0.3f, 0.5f, 1.f, 0.03f, 1);
       },
       "RefinePlaneLabels: DepthTolerance");
+  // RefineNormalCells takes the same coarse inputs.
+  Image<uint8_t> cells(1, 1, 7);
+  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, 0.03f, 5, &cells); },
+                "RefineNormalCells: radius 5 not in [0, 4]");
+  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, s.planes, NAN, 0.03f, 1, &cells); },
+                "RefineNormalCells: max_angle_rad");
+  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, -1.f, 1, &cells); },
+                "edge_min_curvature = -1");
+  const std::vector<Eigen::Vector4f> one_plane(s.planes.begin(), s.planes.begin() + 1);
+  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, one_plane, 0.3f, 0.03f, 1, &cells); },
+                "only 1 planes were given");
+  EXPECT_EQ(cells.data, std::vector<uint8_t>(1, 7)) << "a rejected call wrote *cells";
+  RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, 0.03f, 1, &cells);
+  EXPECT_EQ(cells.width, s.coarse.width);
+  EXPECT_EQ(cells.height, s.coarse.height);
 }
 
 VKSLAM_INSTANTIATE_BACKENDS(PlaneStagesTest);
@@ -1051,6 +1066,28 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
                                     Rad(30), Rad(60), 0.03f, radius).data,
                   ref_cpu.data)
             << what << ": value-returning overload (CPU)";
+        // Labels and their moments from one pass: the labels as before, the moments those of
+        // AccumulateSegmentMoments on the same backend, bit for bit.
+        for (Context* c : {&cpu(), &gpu()}) {
+          const Image<uint16_t>& ref = c == &cpu() ? ref_cpu : ref_gpu;
+          const char* name = c == &cpu() ? "cpu" : "vulkan";
+          Image<uint16_t> fused;
+          std::vector<SegmentMoments> moments;
+          RefinePlaneLabels(*c, full, coarse, labels, level, planes, tol, Rad(45), Rad(30),
+                            Rad(60), 0.03f, radius, &fused, &moments);
+          EXPECT_EQ(fused.data, ref.data) << what << ": labels with moments on " << name;
+          const std::vector<SegmentMoments> separate =
+              AccumulateSegmentMoments(*c, full, ref, int(planes.size()));
+          ASSERT_EQ(moments.size(), separate.size()) << what << " " << name;
+          for (size_t k = 0; k < moments.size(); ++k) {
+            EXPECT_EQ(moments[k].count, separate[k].count) << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].sum, separate[k].sum) << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].sum_outer, separate[k].sum_outer) << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].sum_z_cubed, separate[k].sum_z_cubed) << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].u_min, separate[k].u_min) << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].v_max, separate[k].v_max) << what << " " << name << " label " << k;
+          }
+        }
         // Full-resolution normals only in the cells RefineNormalCells names (each backend
         // computing its own): the same labels, exactly.
         NormalCellMask mask;
