@@ -572,24 +572,24 @@ std::vector<float> FindOffsetPeaks(const uint32_t* counts, const uint32_t* depth
 
 namespace {
 
-// The full-resolution map of step 7 and the statistics, asked for once the coarse labels and
-// their planes are known, so that its normals need only be computed where step 7 uses them.
-using FullMap = std::function<const NormalMap&(const Image<uint16_t>& coarse_labels,
-                                               const std::vector<Eigen::Vector4f>& planes)>;
+// Step 7 and the full-resolution moments, asked for once the coarse labels and their planes are
+// known (so that full-resolution normals need only be computed where step 7 reads them): the
+// full-resolution labels into *labels, their moments into *moments (laps of its own parts on
+// *clock; the caller laps "refine" after it).
+using RefineStep = std::function<void(const Image<uint16_t>& coarse_labels,
+                                      const std::vector<Eigen::Vector4f>& planes,
+                                      Image<uint16_t>* labels, std::vector<SegmentMoments>* moments,
+                                      StageClock* clock)>;
 
 // The pipeline after step 1, for a width x height frame. Steps 2-6 run on `coarse`, the points
 // and normals of pyramid level `level` (16x fewer pixels at level 2, and normals averaged over a
-// wider support); step 7 labels the full-resolution pixels of full_map's map from them, and the
-// statistics come from the full-resolution points. With level 0, coarse and full are the same
-// map. Buffers of image size kept between frames by a PlaneExtractor:
-struct FrameScratch {
-  ModeAssignment* assigned;
-  Image<uint16_t>* refined;
-};
-
-void Extract(Context& context, int width, int height, const FullMap& full_map,
+// wider support); step 7 (`refine`) labels the full-resolution pixels from them, and the
+// statistics come from the full-resolution points. With level 0, coarse is the full map.
+// `assigned` is kept between frames by a PlaneExtractor.
+void Extract(Context& context, int width, int height, const RefineStep& refine,
              const NormalMap& coarse, int level, const PinholeIntrinsics& intrinsics,
-             const PlaneExtractionOptions& o, FrameScratch scratch, PlaneSegmentation* result) {
+             const PlaneExtractionOptions& o, ModeAssignment* assigned_scratch,
+             Image<uint16_t>* refined, PlaneSegmentation* result) {
   PlaneSegmentation& out = *result;
   StageClock clock(&out);
   out.labels.width = width;
@@ -606,8 +606,8 @@ void Extract(Context& context, int width, int height, const FullMap& full_map,
   clock.Lap("sphere modes");
   if (out.normal_modes.empty()) return;
 
-  AssignNormalModes(context, coarse, out.normal_modes, mode_angle, o.offsets, scratch.assigned);
-  const ModeAssignment& assigned = *scratch.assigned;
+  AssignNormalModes(context, coarse, out.normal_modes, mode_angle, o.offsets, assigned_scratch);
+  const ModeAssignment& assigned = *assigned_scratch;
   std::vector<OffsetPeak> peaks;
   for (size_t k = 0; k < out.normal_modes.size(); ++k) {
     const size_t first = k * size_t(o.offsets.bins);
@@ -652,16 +652,11 @@ void Extract(Context& context, int width, int height, const FullMap& full_map,
   reassign(1);
   clock.Lap("merge");
 
-  // Step 7: every full-resolution pixel picks among the planes around its coarse cell.
-  const std::vector<Eigen::Vector4f> planes = PlaneVectors(fits);
-  const NormalMap& full = full_map(labels, planes);
-  clock.Lap("normals");
-  // The full-resolution moments come from the same pass (and, on the device, the same submit).
+  // Step 7: every full-resolution pixel picks among the planes around its coarse cell; the
+  // full-resolution moments come from the same pass (and, on the device, the same submit).
   std::vector<SegmentMoments> moments;
-  RefinePlaneLabels(context, full, coarse, labels, level, planes, o.membership, reassign_angle,
-                    float(o.normal_agreement_deg * kDegToRad), float(o.edge_angle_deg * kDegToRad),
-                    o.edge_min_curvature, kRefineRadius, scratch.refined, &moments);
-  const Image<uint16_t>& full_labels = *scratch.refined;
+  refine(labels, PlaneVectors(fits), refined, &moments, &clock);
+  const Image<uint16_t>& full_labels = *refined;
   clock.Lap("refine");
 
   // Final statistics from the full-resolution points; drop small planes; number by size,
@@ -710,6 +705,18 @@ void Extract(Context& context, int width, int height, const FullMap& full_map,
   clock.Lap("statistics");
 }
 
+// Step 7 on a full-resolution map that is also the clustering map (level 0).
+RefineStep RefineOn(Context& context, const NormalMap& map, const PlaneExtractionOptions& o) {
+  return [&context, &map, &o](const Image<uint16_t>& coarse_labels,
+                              const std::vector<Eigen::Vector4f>& planes, Image<uint16_t>* labels,
+                              std::vector<SegmentMoments>* moments, StageClock*) {
+    RefinePlaneLabels(context, map, map, coarse_labels, 0, planes, o.membership,
+                      float(o.reassign_angle_deg * kDegToRad),
+                      float(o.normal_agreement_deg * kDegToRad), float(o.edge_angle_deg * kDegToRad),
+                      o.edge_min_curvature, kRefineRadius, labels, moments);
+  };
+}
+
 }  // namespace
 
 PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
@@ -720,10 +727,8 @@ PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
   PlaneSegmentation out;
   ModeAssignment assigned;
   Image<uint16_t> refined;
-  const FullMap same = [&](const Image<uint16_t>&, const std::vector<Eigen::Vector4f>&)
-      -> const NormalMap& { return normals; };
-  Extract(context, normals.width, normals.height, same, normals, 0, intrinsics, options,
-          {&assigned, &refined}, &out);
+  Extract(context, normals.width, normals.height, RefineOn(context, normals, options), normals,
+          0, intrinsics, options, &assigned, &refined, &out);
   return out;
 }
 
@@ -751,10 +756,8 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
   if (level == 0) {
     ComputeNormals(context_, depth_m, intrinsics_, options_.normals, &full_);
     clock.Lap("normals");
-    const FullMap same = [&](const Image<uint16_t>&, const std::vector<Eigen::Vector4f>&)
-        -> const NormalMap& { return full_; };
-    vkslam::Extract(context_, depth_m.width, depth_m.height, same, full_, 0, intrinsics_,
-                    options_, {&assigned_, &refined_}, out);
+    vkslam::Extract(context_, depth_m.width, depth_m.height, RefineOn(context_, full_, options_),
+                    full_, 0, intrinsics_, options_, &assigned_, &refined_, out);
     return;
   }
   NormalOptions coarse_options = options_.cluster_normals;
@@ -767,19 +770,34 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
                     &pyramid_);
   ComputeNormals(context_, pyramid_.back(), intrinsics_.AtLevel(level), coarse_options, &coarse_);
   clock.Lap("cluster normals");
-  // Full-resolution normals only in the coarse cells where step 7 reads them (about a fifth of
+  // Full-resolution normals only in the coarse cells where step 7 reads them (about a sixth of
   // a TUM frame's); the other pixels get their points. The labels are the same as with
-  // normals everywhere (kernels/planes.h, RefineNormalCells).
-  const FullMap masked = [&](const Image<uint16_t>& coarse_labels,
-                             const std::vector<Eigen::Vector4f>& planes) -> const NormalMap& {
+  // normals everywhere (kernels/planes.h, RefineNormalCells). On the device the normal map
+  // never leaves it (RefinePlaneLabelsFromDepth: one submit).
+  const RefineStep from_depth = [&](const Image<uint16_t>& coarse_labels,
+                                    const std::vector<Eigen::Vector4f>& planes,
+                                    Image<uint16_t>* labels, std::vector<SegmentMoments>* moments,
+                                    StageClock* clock) {
+    const PlaneExtractionOptions& o = options_;
     full_mask_.level = level;
-    RefineNormalCells(coarse_, coarse_labels, planes, float(options_.reassign_angle_deg * kDegToRad),
-                      options_.edge_min_curvature, kRefineRadius, &full_mask_.cells);
-    ComputeNormals(context_, depth_m, intrinsics_, options_.normals, full_mask_, &full_);
-    return full_;
+    RefineNormalCells(coarse_, coarse_labels, planes, float(o.reassign_angle_deg * kDegToRad),
+                      o.edge_min_curvature, kRefineRadius, &full_mask_.cells);
+    const float agree = float(o.normal_agreement_deg * kDegToRad);
+    const float edge = float(o.edge_angle_deg * kDegToRad);
+    const float reassign = float(o.reassign_angle_deg * kDegToRad);
+    if (context_.backend() == Backend::kVulkan) {
+      RefinePlaneLabelsFromDepth(context_, depth_m, intrinsics_, o.normals, full_mask_, coarse_,
+                                 coarse_labels, level, planes, o.membership, reassign, agree, edge,
+                                 o.edge_min_curvature, kRefineRadius, &full_, labels, moments);
+      return;
+    }
+    ComputeNormals(context_, depth_m, intrinsics_, o.normals, full_mask_, &full_);
+    clock->Lap("normals");
+    RefinePlaneLabels(context_, full_, coarse_, coarse_labels, level, planes, o.membership,
+                      reassign, agree, edge, o.edge_min_curvature, kRefineRadius, labels, moments);
   };
-  vkslam::Extract(context_, depth_m.width, depth_m.height, masked, coarse_, level, intrinsics_,
-                  options_, {&assigned_, &refined_}, out);
+  vkslam::Extract(context_, depth_m.width, depth_m.height, from_depth, coarse_, level,
+                  intrinsics_, options_, &assigned_, &refined_, out);
 }
 
 void PlaneExtractor::Extract(const DepthImageU16& depth, PlaneSegmentation* out) {

@@ -77,9 +77,30 @@ void CheckOptions(const NormalOptions& o) {
 void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
          const NormalOptions& o, const NormalCellMask* cell_mask, NormalMap* out) {
   if (out == nullptr) Invalid("ComputeNormals: output NormalMap pointer is null");
+  const PreparedNormals prepared = PrepareNormals(raw, k, o, cell_mask);
+  const size_t n = size_t(raw.width) * size_t(raw.height);
+  out->width = raw.width;
+  out->height = raw.height;
+  out->points.resize(n);
+  out->normals.resize(n);
+  out->valid.resize(n);
+  if (context.backend() == Backend::kVulkan) {
+    ComputeNormalsVulkan(*context.vulkan(), raw, prepared.push, prepared.mask, prepared.cells,
+                         o.method, out);
+  } else {
+    ComputeNormalsCpu(raw, prepared.push, prepared.mask, prepared.cells, o.method,
+                      context.cpu_threads(), out);
+  }
+}
+
+}  // namespace
+
+PreparedNormals PrepareNormals(const RawDepth& raw, const PinholeIntrinsics& k,
+                               const NormalOptions& o, const NormalCellMask* cell_mask) {
   k.Validate();
   CheckOptions(o);
-  shader::NormalsPush push{};
+  PreparedNormals out;
+  shader::NormalsPush& push = out.push;
   push.intrinsics = shader::vec4(k.fx, k.fy, k.cx, k.cy);
   push.inv_focal_range = shader::vec4(1.0f / k.fx, 1.0f / k.fy, o.min_depth_m, o.max_depth_m);
   const int radius = o.window / 2;
@@ -88,9 +109,6 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   push.size_window = shader::ivec4(raw.width, raw.height, radius, min_neighbours);
   push.depth_format =
       shader::vec4(o.max_depth_jump_ratio, 1.0f / o.depth_scale, raw.is_float ? 1.f : 0.f, 0.f);
-
-  shader::NormalsCellPush mask{};
-  const uint8_t* cells = nullptr;
   if (cell_mask != nullptr) {
     const Image<uint8_t>& c = cell_mask->cells;
     const int level = cell_mask->level;
@@ -106,23 +124,11 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
               std::to_string(level) + " do not tile a " + std::to_string(raw.width) + "x" +
               std::to_string(raw.height) + " image");
     }
-    mask.cells = shader::ivec4(1, level, c.width, c.height);
-    cells = c.data.data();
+    out.mask.cells = shader::ivec4(1, level, c.width, c.height);
+    out.cells = c.data.data();
   }
-  const size_t n = size_t(raw.width) * size_t(raw.height);
-  out->width = raw.width;
-  out->height = raw.height;
-  out->points.resize(n);
-  out->normals.resize(n);
-  out->valid.resize(n);
-  if (context.backend() == Backend::kVulkan) {
-    ComputeNormalsVulkan(*context.vulkan(), raw, push, mask, cells, o.method, out);
-  } else {
-    ComputeNormalsCpu(raw, push, mask, cells, o.method, context.cpu_threads(), out);
-  }
+  return out;
 }
-
-}  // namespace
 
 void ComputeNormals(Context& context, const DepthImageU16& depth,
                     const PinholeIntrinsics& intrinsics, const NormalOptions& options,

@@ -4,6 +4,7 @@
 
 #include <cstddef>
 
+#include "vkslam/engine/command_stream.h"
 #include "vkslam/engine/vulkan_device.h"
 #include "vkslam/kernels/normals.h"
 #include "vkslam/shaders/common/glsl_cpp.h"
@@ -22,6 +23,16 @@ struct RawDepth {
   int height = 0;
 };
 
+// ComputeNormals' inputs, validated (throws kInvalidArgument as ComputeNormals does), as the
+// shaders' push constants; cells points into the mask's image (null without a mask).
+struct PreparedNormals {
+  shader::NormalsPush push{};
+  shader::NormalsCellPush mask{};
+  const uint8_t* cells = nullptr;
+};
+PreparedNormals PrepareNormals(const RawDepth& raw, const PinholeIntrinsics& k,
+                               const NormalOptions& o, const NormalCellMask* cell_mask);
+
 // cells: the NormalCellMask's cells (uint8, raster order) when mask.cells.x = 1, else unused.
 void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
                        const shader::NormalsCellPush& mask, const uint8_t* cells,
@@ -29,6 +40,20 @@ void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
 void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
                           const shader::NormalsPush& push, const shader::NormalsCellPush& mask,
                           const uint8_t* cells, NormalMethod method, NormalMap* out);
+
+// The device buffers of a normal map computed by RecordNormalsVulkan: points and normals
+// (vec4 per pixel) and, with_valid, the valid flags (uint8, 4 per word).
+struct DeviceNormalMap {
+  engine::DeviceBuffer* points = nullptr;
+  engine::DeviceBuffer* normals = nullptr;
+  engine::DeviceBuffer* valid = nullptr;
+};
+// Records into `stream` the upload of the raw depth (and mask) and the dispatches that leave
+// the normal map in device buffers, for later dispatches of the same stream to read.
+DeviceNormalMap RecordNormalsVulkan(engine::VulkanDevice& device, engine::CommandStream& stream,
+                                    const RawDepth& depth, const shader::NormalsPush& push,
+                                    const shader::NormalsCellPush& mask, const uint8_t* cells,
+                                    NormalMethod method, bool with_valid);
 
 }  // namespace vkslam
 

@@ -52,16 +52,17 @@ static_assert(sizeof(PushBlock) == 80, "push block layout");
 
 }  // namespace
 
-void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
-                          const shader::NormalsPush& push, const shader::NormalsCellPush& mask,
-                          const uint8_t* cells, NormalMethod method, NormalMap* out) {
+DeviceNormalMap RecordNormalsVulkan(engine::VulkanDevice& device, engine::CommandStream& stream,
+                                    const RawDepth& depth, const shader::NormalsPush& push,
+                                    const shader::NormalsCellPush& mask, const uint8_t* cells,
+                                    NormalMethod method, bool with_valid) {
   using engine::Access;
-  static_assert(sizeof(Eigen::Vector4f) == 16, "NormalMap elements must be 4 packed floats");
   const size_t n = size_t(depth.width) * size_t(depth.height);
   const size_t raw_bytes = n * (depth.is_float ? sizeof(float) : sizeof(uint16_t));
   engine::DeviceBuffer& raw = device.Workspace("normals.raw_depth", raw_bytes);
-  engine::DeviceBuffer& points = device.Workspace("normals.points", n * 16);
-  engine::DeviceBuffer& normals = device.Workspace("normals.normals", n * 16);
+  DeviceNormalMap out;
+  out.points = &device.Workspace("normals.points", n * 16);
+  out.normals = &device.Workspace("normals.normals", n * 16);
   // Binding 3 always needs a buffer; without a mask a word of zeros stands in.
   const size_t cell_bytes =
       mask.cells.x != 0 ? size_t(mask.cells.z) * size_t(mask.cells.w) : size_t(0);
@@ -77,19 +78,41 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
                             {uint32_t(push.size_window.z), shape.rows});
   const uint32_t gx = engine::GroupsFor(depth.width, wg.x);
   const uint32_t gy = engine::GroupsFor(depth.height, wg.y * shape.rows);
-
-  engine::CommandStream stream(device);
   stream.Upload(raw, depth.data, raw_bytes);
   if (cell_bytes > 0) stream.Upload(cell_mask, cells, cell_bytes);
   const PushBlock block{push, mask};
   stream.Dispatch(estimate,
-                  {{&raw, Access::kRead}, {&points, Access::kWrite}, {&normals, Access::kWrite},
+                  {{&raw, Access::kRead}, {out.points, Access::kWrite}, {out.normals, Access::kWrite},
                    {&cell_mask, Access::kRead}},
                   block, gx, gy);
+  if (with_valid) {
+    const engine::Workgroup image = device.ImageWorkgroup();
+    const engine::Workgroup linear{image.x * image.y, 1, 1};
+    const engine::ComputeKernel& flags = device.Kernel("normals_valid", 2, 16, linear);
+    out.valid = &device.Workspace("normals.valid", std::max<size_t>(16, (n + 3) / 4 * 4));
+    const size_t words = (n + 3) / 4;
+    constexpr size_t kMaxGroupsX = 65535;
+    const size_t groups = std::max<size_t>(1, (words + linear.x - 1) / linear.x);
+    const uint32_t fx = uint32_t(std::min(groups, kMaxGroupsX));
+    const uint32_t fy = uint32_t((groups + fx - 1) / fx);
+    const shader::ivec4 size(int(n), 0, 0, 0);
+    stream.Dispatch(flags, {{out.normals, Access::kRead}, {out.valid, Access::kWrite}}, size, fx, fy);
+  }
+  return out;
+}
+
+void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
+                          const shader::NormalsPush& push, const shader::NormalsCellPush& mask,
+                          const uint8_t* cells, NormalMethod method, NormalMap* out) {
+  static_assert(sizeof(Eigen::Vector4f) == 16, "NormalMap elements must be 4 packed floats");
+  const size_t n = size_t(depth.width) * size_t(depth.height);
+  engine::CommandStream stream(device);
+  const DeviceNormalMap map =
+      RecordNormalsVulkan(device, stream, depth, push, mask, cells, method, false);
   // Both consumers run in order inside Submit(): the first only keeps its pointer.
   const void* points_host = nullptr;
-  stream.Download(points, n * 16, [&points_host](const void* data) { points_host = data; });
-  stream.Download(normals, n * 16, [&points_host, n, out](const void* data) {
+  stream.Download(*map.points, n * 16, [&points_host](const void* data) { points_host = data; });
+  stream.Download(*map.normals, n * 16, [&points_host, n, out](const void* data) {
     CopyResults(static_cast<const float*>(points_host), static_cast<const float*>(data), n, out);
   });
   stream.Submit();

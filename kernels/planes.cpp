@@ -477,14 +477,15 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
                     nullptr);
 }
 
-void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
-                       const Image<uint16_t>& coarse_labels, int level,
-                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint16_t>* out,
-                       std::vector<SegmentMoments>* moments) {
+// Stage 7's checks for a full-resolution map of w x h, and its push constants and plane table.
+shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
+                                 const Image<uint16_t>& coarse_labels, int level,
+                                 const std::vector<Eigen::Vector4f>& planes,
+                                 const DepthTolerance& tolerance, float max_angle_rad,
+                                 float max_disagreement_rad, float max_edge_angle_rad,
+                                 float edge_min_curvature, int radius,
+                                 std::vector<shader::vec4>* table) {
   const char* stage = "RefinePlaneLabels";
-  CheckNormalMap(full, stage);
   CheckNormalMap(coarse, stage);
   CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
   CheckTolerance(tolerance, stage);
@@ -503,18 +504,34 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
     return coarse_size >= std::max(1, full_size >> level) &&
            coarse_size <= std::max(1, (full_size + (1 << level) - 1) >> level);
   };
-  if (!fits_level(full.width, coarse.width) || !fits_level(full.height, coarse.height)) {
+  if (!fits_level(w, coarse.width) || !fits_level(h, coarse.height)) {
     Invalid(std::string(stage) + ": coarse map " + Size(coarse.width, coarse.height) +
-            " is not level " + std::to_string(level) + " of " + Size(full.width, full.height));
+            " is not level " + std::to_string(level) + " of " + Size(w, h));
   }
-  const std::vector<shader::vec4> p = PlaneTable(planes, coarse_labels, stage);
+  *table = PlaneTable(planes, coarse_labels, stage);
+  const std::vector<shader::vec4>& p = *table;
   shader::RefinePush push{};
-  push.size = shader::ivec4(full.width, full.height, coarse.width, coarse.height);
+  push.size = shader::ivec4(w, h, coarse.width, coarse.height);
   push.shape = shader::ivec4(level, radius, int(p.size()), 0);
   push.tolerance = ToleranceModel(tolerance);
   push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad),
                              std::cos(max_disagreement_rad), std::cos(max_edge_angle_rad));
   push.edge = shader::vec4(edge_min_curvature, 0.f, 0.f, 0.f);
+  return push;
+}
+
+void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
+                       const Image<uint16_t>& coarse_labels, int level,
+                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
+                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
+                       float edge_min_curvature, int radius, Image<uint16_t>* out,
+                       std::vector<SegmentMoments>* moments) {
+  CheckNormalMap(full, "RefinePlaneLabels");
+  std::vector<shader::vec4> p;
+  const shader::RefinePush push =
+      PrepareRefine(full.width, full.height, coarse, coarse_labels, level, planes, tolerance,
+                    max_angle_rad, max_disagreement_rad, max_edge_angle_rad, edge_min_curvature,
+                    radius, &p);
   if (OnVulkan(context)) {
     std::vector<MomentRowSlot> slots;
     RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out,
@@ -533,6 +550,41 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
         for (size_t k = 0; k < moments->size(); ++k) (*moments)[k].Add(part[k]);
       }
     }
+  }
+}
+
+void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
+                                const PinholeIntrinsics& intrinsics,
+                                const NormalOptions& normal_options, const NormalCellMask& cells,
+                                const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                                int level, const std::vector<Eigen::Vector4f>& planes,
+                                const DepthTolerance& tolerance, float max_angle_rad,
+                                float max_disagreement_rad, float max_edge_angle_rad,
+                                float edge_min_curvature, int radius, NormalMap* full,
+                                Image<uint16_t>* out, std::vector<SegmentMoments>* moments) {
+  if (!OnVulkan(context)) {
+    if (full == nullptr) Invalid("RefinePlaneLabelsFromDepth: the NormalMap pointer is null");
+    ComputeNormals(context, depth_m, intrinsics, normal_options, cells, full);
+    RefinePlaneLabels(context, *full, coarse, coarse_labels, level, planes, tolerance,
+                      max_angle_rad, max_disagreement_rad, max_edge_angle_rad, edge_min_curvature,
+                      radius, out, moments);
+    return;
+  }
+  CheckDepthImage(depth_m, normal_options.non_finite_depth);
+  const RawDepth raw{depth_m.data.data(), true, depth_m.width, depth_m.height};
+  const PreparedNormals normals = PrepareNormals(raw, intrinsics, normal_options, &cells);
+  std::vector<shader::vec4> p;
+  const shader::RefinePush push =
+      PrepareRefine(depth_m.width, depth_m.height, coarse, coarse_labels, level, planes, tolerance,
+                    max_angle_rad, max_disagreement_rad, max_edge_angle_rad, edge_min_curvature,
+                    radius, &p);
+  std::vector<MomentRowSlot> slots;
+  RefineFromDepthVulkan(*context.vulkan(), raw, normals.push, normals.mask, normals.cells,
+                        normal_options.method, coarse, coarse_labels, p, push, out,
+                        moments != nullptr ? &slots : nullptr);
+  if (moments != nullptr) {
+    moments->assign(p.size() + 1, SegmentMoments());
+    for (const MomentRowSlot& r : slots) AddRowSlot(r, &(*moments)[size_t(r.label)]);
   }
 }
 

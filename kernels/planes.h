@@ -181,6 +181,22 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
                        float edge_min_curvature, int radius, Image<uint16_t>* out,
                        std::vector<SegmentMoments>* moments);
 
+// Stage 7 from the depth image: full-resolution normals (normal_options) only in `cells`, then
+// RefinePlaneLabels with its moments; the same labels and moments as ComputeNormals(...,
+// cells, full) followed by RefinePlaneLabels(..., out, moments) on the same backend. On the CPU
+// it makes exactly those calls (*full holds the map afterwards, its memory kept between
+// frames); on the device it is one submit: the depth goes up, the labels and moments come back,
+// the normal map never leaves the device (*full is left as it was). moments may be null.
+void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
+                                const PinholeIntrinsics& intrinsics,
+                                const NormalOptions& normal_options, const NormalCellMask& cells,
+                                const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                                int level, const std::vector<Eigen::Vector4f>& planes,
+                                const DepthTolerance& tolerance, float max_angle_rad,
+                                float max_disagreement_rad, float max_edge_angle_rad,
+                                float edge_min_curvature, int radius, NormalMap* full,
+                                Image<uint16_t>* out, std::vector<SegmentMoments>* moments);
+
 // The coarse cells where stage 7 (same coarse map, labels, planes, max_angle_rad,
 // edge_min_curvature and radius) can need a full-resolution pixel's own normal: cells with a
 // valid normal, some candidate label, and either a curvature of at least edge_min_curvature or

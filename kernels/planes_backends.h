@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "vkslam/engine/vulkan_device.h"
+#include "vkslam/kernels/normals_backends.h"
 #include "vkslam/kernels/planes.h"
 #include "vkslam/shaders/common/glsl_cpp.h"
 
@@ -105,12 +106,22 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
                             const shader::ReassignPush& push, Image<uint16_t>* out);
 
 // slots (may be null): the moments' row slots of the labels written, as
-// AccumulateMomentRowsVulkan gives them, from the same submit where one chunk holds them.
+// AccumulateMomentRowsVulkan gives them, from the same submit.
 void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
                              const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                              const std::vector<shader::vec4>& planes,
                              const shader::RefinePush& push, Image<uint16_t>* out,
                              std::vector<MomentRowSlot>* slots);
+// Stage 7 from the depth image in one submit: masked normals (normals_backends.h), their valid
+// flags, refinement and moments; only the labels and the slots come back.
+void RefineFromDepthVulkan(engine::VulkanDevice& device, const RawDepth& depth,
+                           const shader::NormalsPush& normals_push,
+                           const shader::NormalsCellPush& mask, const uint8_t* cells,
+                           NormalMethod method, const NormalMap& coarse,
+                           const Image<uint16_t>& coarse_labels,
+                           const std::vector<shader::vec4>& planes,
+                           const shader::RefinePush& push, Image<uint16_t>* out,
+                           std::vector<MomentRowSlot>* slots);
 // Row slots of AccumulateSegmentMoments in label chunks, each chunk's in row order (so each
 // label's in row order); only slots with points. *bad_label: a pixel with a point has a label
 // above count.

@@ -12,6 +12,7 @@
 
 #include "vkslam/engine/command_stream.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/kernels/normals_backends.h"
 #include "vkslam/kernels/planes_backends.h"
 
 namespace vkslam {
@@ -48,11 +49,7 @@ LinearGroups GroupsForItems(size_t items, const engine::Workgroup& wg) {
 }
 
 // The NormalMap's three arrays on the device (only those a stage reads are uploaded).
-struct NormalBuffers {
-  DeviceBuffer* points = nullptr;
-  DeviceBuffer* normals = nullptr;
-  DeviceBuffer* valid = nullptr;
-};
+using NormalBuffers = DeviceNormalMap;
 
 NormalBuffers UploadNormalMap(engine::VulkanDevice& device, engine::CommandStream& stream,
                               const NormalMap& map, bool with_normals) {
@@ -95,8 +92,10 @@ void RecordMomentChunk(engine::VulkanDevice& device, engine::CommandStream& stre
   const engine::ComputeKernel& kernel =
       device.Kernel("planes_moments", 4, sizeof(shader::MomentsPush), wg);
   const LinearGroups g = GroupsForItems(size_t(h), wg);
-  DeviceBuffer& slot_buffer =
-      device.Workspace("planes.moment_slots", size_t(h) * size_t(chunk) * 64);
+  // One buffer per chunk of a stream: a download from a host-visible buffer reads it after the
+  // fence, so a later chunk must not write the same one.
+  DeviceBuffer& slot_buffer = device.Workspace(
+      "planes.moment_slots." + std::to_string(first / chunk), size_t(h) * size_t(chunk) * 64);
   shader::MomentsPush push{};
   push.size = shader::ivec4(w, h, chunk, first);
   push.shape = shader::ivec4(labels32 ? 1 : 0, count, 0, 0);
@@ -230,19 +229,20 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
   stream.Submit();
 }
 
-void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
-                             const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
-                             const std::vector<shader::vec4>& planes,
-                             const shader::RefinePush& push, Image<uint16_t>* out,
-                             std::vector<MomentRowSlot>* slots) {
-  const size_t n = full.valid.size(), nc = coarse.valid.size();
+namespace {
+
+// Records stage 7 over a full-resolution map already in device buffers (w x h), the download
+// of its labels into *out and, if slots, the moments of those labels in every chunk.
+void RecordRefine(engine::VulkanDevice& device, engine::CommandStream& stream,
+                  const NormalBuffers& full, int w, int h, const NormalMap& coarse,
+                  const Image<uint16_t>& coarse_labels, const std::vector<shader::vec4>& planes,
+                  const shader::RefinePush& push, Image<uint16_t>* out,
+                  std::vector<MomentRowSlot>* slots) {
+  const size_t n = size_t(w) * size_t(h), nc = coarse.valid.size();
   const engine::Workgroup wg = LinearWorkgroup(device);
   const engine::ComputeKernel& refine =
       device.Kernel("planes_refine", 8, sizeof(shader::RefinePush), wg);
-
-  *out = Image<uint16_t>(full.width, full.height, 0);
-  engine::CommandStream stream(device);
-  const NormalBuffers in = UploadNormalMap(device, stream, full, true);
+  *out = Image<uint16_t>(w, h, 0);
   DeviceBuffer& coarse_normals = device.Workspace("planes.coarse_normals", nc * 16);
   DeviceBuffer& coarse_valid = device.Workspace("planes.coarse_valid", WordBytes(nc));
   DeviceBuffer& label_image = device.Workspace("planes.coarse_labels", WordBytes(nc * 2));
@@ -252,31 +252,55 @@ void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full
   DeviceBuffer& plane_table = UploadTable(device, stream, "planes.planes", planes);
   DeviceBuffer& result = device.Workspace("planes.refined", WordBytes(n * 2));
   const LinearGroups g = GroupsForItems((n + 1) / 2, wg);
-  stream.Dispatch(refine, {{in.points, Access::kRead}, {in.normals, Access::kRead},
-                           {in.valid, Access::kRead}, {&coarse_normals, Access::kRead},
+  stream.Dispatch(refine, {{full.points, Access::kRead}, {full.normals, Access::kRead},
+                           {full.valid, Access::kRead}, {&coarse_normals, Access::kRead},
                            {&coarse_valid, Access::kRead}, {&label_image, Access::kRead},
                            {&plane_table, Access::kRead}, {&result, Access::kWrite}},
                   push, g.x, g.y);
   stream.Download(result, out->data.data(), n * 2);
-  // The moments of the labels just written, from the buffers already on the device, where one
-  // chunk holds every plane (always, but for tens of thousands of planes); else afterwards.
+  if (slots == nullptr) return;
+  // The moments of the labels just written, from the buffers already on the device.
+  slots->clear();
   const int count = push.shape.z;
-  const bool one_chunk = MomentChunk(full.height, count) >= count;
+  const int chunk = MomentChunk(h, count);
   DeviceBuffer& error_word = device.Workspace("planes.moment_error", 16);
-  if (slots != nullptr && one_chunk) {
-    slots->clear();
-    const uint32_t zero = 0;
-    stream.Upload(error_word, &zero, 4);
-    RecordMomentChunk(device, stream, *in.points, result, false, full.width, full.height, count,
-                      0, std::max(count, 1), error_word, slots);
-  }
-  stream.Submit();
-  if (slots != nullptr && !one_chunk) {
-    bool bad_label = false;
-    AccumulateMomentRowsVulkan(device, full, *out, count, slots, &bad_label);
+  const uint32_t zero = 0;
+  stream.Upload(error_word, &zero, 4);
+  for (int first = 0; first < std::max(count, 1); first += chunk) {
+    RecordMomentChunk(device, stream, *full.points, result, false, w, h, count, first, chunk,
+                      error_word, slots);
   }
 }
 
+}  // namespace
+
+void RefinePlaneLabelsVulkan(engine::VulkanDevice& device, const NormalMap& full,
+                             const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
+                             const std::vector<shader::vec4>& planes,
+                             const shader::RefinePush& push, Image<uint16_t>* out,
+                             std::vector<MomentRowSlot>* slots) {
+  engine::CommandStream stream(device);
+  const NormalBuffers in = UploadNormalMap(device, stream, full, true);
+  RecordRefine(device, stream, in, full.width, full.height, coarse, coarse_labels, planes, push,
+               out, slots);
+  stream.Submit();
+}
+
+void RefineFromDepthVulkan(engine::VulkanDevice& device, const RawDepth& depth,
+                           const shader::NormalsPush& normals_push,
+                           const shader::NormalsCellPush& mask, const uint8_t* cells,
+                           NormalMethod method, const NormalMap& coarse,
+                           const Image<uint16_t>& coarse_labels,
+                           const std::vector<shader::vec4>& planes,
+                           const shader::RefinePush& push, Image<uint16_t>* out,
+                           std::vector<MomentRowSlot>* slots) {
+  engine::CommandStream stream(device);
+  const DeviceNormalMap full =
+      RecordNormalsVulkan(device, stream, depth, normals_push, mask, cells, method, true);
+  RecordRefine(device, stream, full, depth.width, depth.height, coarse, coarse_labels, planes,
+               push, out, slots);
+  stream.Submit();
+}
 
 template <typename Label>
 void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& normals,
@@ -290,18 +314,16 @@ void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& n
   DeviceBuffer& error_word = device.Workspace("planes.moment_error", 16);
   slots->clear();
   uint32_t error = 0;
+  engine::CommandStream stream(device);
+  stream.Upload(points, normals.points.data(), n * 16);
+  stream.Upload(label_image, labels.data.data(), n * sizeof(Label));
+  stream.Upload(error_word, &error, 4);
   for (int first = 0; first < std::max(count, 1); first += chunk) {
-    engine::CommandStream stream(device);
-    if (first == 0) {
-      stream.Upload(points, normals.points.data(), n * 16);
-      stream.Upload(label_image, labels.data.data(), n * sizeof(Label));
-      stream.Upload(error_word, &error, 4);
-    }
     RecordMomentChunk(device, stream, points, label_image, sizeof(Label) == 4, normals.width, h,
                       count, first, chunk, error_word, slots);
-    if (first + chunk >= count) stream.Download(error_word, &error, 4);
-    stream.Submit();
   }
+  stream.Download(error_word, &error, 4);
+  stream.Submit();
   *bad_label = error != 0;
 }
 

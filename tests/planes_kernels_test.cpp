@@ -624,6 +624,30 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
   ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, one_plane, 0.3f, 0.03f, 1, &cells); },
                 "only 1 planes were given");
   EXPECT_EQ(cells.data, std::vector<uint8_t>(1, 7)) << "a rejected call wrote *cells";
+  // RefinePlaneLabelsFromDepth checks its depth, mask and coarse inputs.
+  DepthImageF32 depth(kCreaseW, kCreaseH, 1.5f);
+  NormalCellMask mask;
+  mask.level = kCreaseLevel;
+  mask.cells = Image<uint8_t>(s.coarse.width, s.coarse.height, 1);
+  NormalMap scratch;
+  Image<uint16_t> labels_out;
+  auto from_depth = [&](const DepthImageF32& d, const NormalCellMask& m, NormalMap* full) {
+    RefinePlaneLabelsFromDepth(c, d, kK, NormalOptions{}, m, s.coarse, s.coarse_labels,
+                               kCreaseLevel, s.planes, tol, 0.3f, 0.5f, 1.f, 0.03f, 1, full,
+                               &labels_out, nullptr);
+  };
+  DepthImageF32 nan_depth = depth;
+  nan_depth.at(3, 4) = -1.f;
+  ExpectInvalid([&] { from_depth(nan_depth, mask, &scratch); }, "(u=3, v=4) is -1: negative depth");
+  NormalCellMask bad_mask = mask;
+  bad_mask.cells = Image<uint8_t>(20, 2, 1);
+  ExpectInvalid([&] { from_depth(depth, bad_mask, &scratch); }, "do not tile a 34x16 image");
+  ExpectInvalid([&] { from_depth(DepthImageF32(68, 16, 1.f), mask, &scratch); }, "is not level 2 of 68x16");
+  if (c.backend() == Backend::kCpu) {
+    ExpectInvalid([&] { from_depth(depth, mask, nullptr); }, "NormalMap pointer is null");
+  }
+  from_depth(depth, mask, &scratch);
+  EXPECT_EQ(labels_out.width, kCreaseW);
   RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, 0.03f, 1, &cells);
   EXPECT_EQ(cells.width, s.coarse.width);
   EXPECT_EQ(cells.height, s.coarse.height);
@@ -1104,6 +1128,22 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
                             Rad(60), 0.03f, radius, &from_masked);
           EXPECT_EQ(from_masked.data, (c == &cpu() ? ref_cpu : ref_gpu).data)
               << what << ": refine from masked normals on " << (c == &cpu() ? "cpu" : "vulkan");
+          // From the depth image directly (on the device one submit, no normal map download):
+          // the same labels and moments as the two calls.
+          NormalMap scratch;
+          Image<uint16_t> from_depth;
+          std::vector<SegmentMoments> depth_moments;
+          RefinePlaneLabelsFromDepth(*c, depth_m, kK, Covariance5(), mask, coarse, labels, level,
+                                     planes, tol, Rad(45), Rad(30), Rad(60), 0.03f, radius,
+                                     &scratch, &from_depth, &depth_moments);
+          EXPECT_EQ(from_depth.data, from_masked.data) << what << ": from depth";
+          const std::vector<SegmentMoments> expected =
+              AccumulateSegmentMoments(*c, masked, from_masked, int(planes.size()));
+          ASSERT_EQ(depth_moments.size(), expected.size()) << what;
+          for (size_t k = 0; k < expected.size(); ++k) {
+            EXPECT_EQ(depth_moments[k].count, expected[k].count) << what << " label " << k;
+            EXPECT_EQ(depth_moments[k].sum_outer, expected[k].sum_outer) << what << " label " << k;
+          }
         }
         std::cout << "[parity] " << what << ": " << planes.size() << " planes, " << labelled
                   << " of " << ref_cpu.data.size() << " px labelled, refine mismatches "
