@@ -705,15 +705,25 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   clock.Lap("statistics");
 }
 
+// Step 7's thresholds from the pipeline's options.
+RefineParams RefineParamsOf(const PlaneExtractionOptions& o) {
+  RefineParams p;
+  p.tolerance = o.membership;
+  p.max_angle_rad = float(o.reassign_angle_deg * kDegToRad);
+  p.max_disagreement_rad = float(o.normal_agreement_deg * kDegToRad);
+  p.max_edge_angle_rad = float(o.edge_angle_deg * kDegToRad);
+  p.edge_min_curvature = o.edge_min_curvature;
+  p.radius = kRefineRadius;
+  return p;
+}
+
 // Step 7 on a full-resolution map that is also the clustering map (level 0).
 RefineStep RefineOn(Context& context, const NormalMap& map, const PlaneExtractionOptions& o) {
   return [&context, &map, &o](const Image<uint16_t>& coarse_labels,
                               const std::vector<Eigen::Vector4f>& planes, Image<uint16_t>* labels,
                               std::vector<SegmentMoments>* moments, StageClock*) {
-    RefinePlaneLabels(context, map, map, coarse_labels, 0, planes, o.membership,
-                      float(o.reassign_angle_deg * kDegToRad),
-                      float(o.normal_agreement_deg * kDegToRad), float(o.edge_angle_deg * kDegToRad),
-                      o.edge_min_curvature, kRefineRadius, labels, moments);
+    RefinePlaneLabels(context, map, map, coarse_labels, 0, planes, RefineParamsOf(o), labels,
+                      moments);
   };
 }
 
@@ -778,23 +788,19 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
                                     const std::vector<Eigen::Vector4f>& planes,
                                     Image<uint16_t>* labels, std::vector<SegmentMoments>* moments,
                                     StageClock* clock) {
-    const PlaneExtractionOptions& o = options_;
+    const RefineParams params = RefineParamsOf(options_);
     full_mask_.level = level;
-    RefineNormalCells(coarse_, coarse_labels, planes, float(o.reassign_angle_deg * kDegToRad),
-                      o.edge_min_curvature, kRefineRadius, &full_mask_.cells);
-    const float agree = float(o.normal_agreement_deg * kDegToRad);
-    const float edge = float(o.edge_angle_deg * kDegToRad);
-    const float reassign = float(o.reassign_angle_deg * kDegToRad);
+    RefineNormalCells(coarse_, coarse_labels, planes, params, &full_mask_.cells);
     if (context_.backend() == Backend::kVulkan) {
-      RefinePlaneLabelsFromDepth(context_, depth_m, intrinsics_, o.normals, full_mask_, coarse_,
-                                 coarse_labels, level, planes, o.membership, reassign, agree, edge,
-                                 o.edge_min_curvature, kRefineRadius, &full_, labels, moments);
+      RefinePlaneLabelsFromDepth(context_, depth_m, intrinsics_, options_.normals, full_mask_,
+                                 coarse_, coarse_labels, level, planes, params, &full_, labels,
+                                 moments);
       return;
     }
-    ComputeNormals(context_, depth_m, intrinsics_, o.normals, full_mask_, &full_);
+    ComputeNormals(context_, depth_m, intrinsics_, options_.normals, full_mask_, &full_);
     clock->Lap("normals");
-    RefinePlaneLabels(context_, full_, coarse_, coarse_labels, level, planes, o.membership,
-                      reassign, agree, edge, o.edge_min_curvature, kRefineRadius, labels, moments);
+    RefinePlaneLabels(context_, full_, coarse_, coarse_labels, level, planes, params, labels,
+                      moments);
   };
   vkslam::Extract(context_, depth_m.width, depth_m.height, from_depth, coarse_, level,
                   intrinsics_, options_, &assigned_, &refined_, out);

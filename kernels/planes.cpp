@@ -418,9 +418,12 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
 }
 
 void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
-                       const std::vector<Eigen::Vector4f>& planes, float max_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint8_t>* cells) {
+                       const std::vector<Eigen::Vector4f>& planes, const RefineParams& params,
+                       Image<uint8_t>* cells) {
   const char* stage = "RefineNormalCells";
+  const float max_angle_rad = params.max_angle_rad;
+  const float edge_min_curvature = params.edge_min_curvature;
+  const int radius = params.radius;
   CheckNormalMap(coarse, stage);
   CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
   CheckAngle(max_angle_rad, "RefineNormalCells: max_angle_rad");
@@ -458,33 +461,23 @@ void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_la
 Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                                   const Image<uint16_t>& coarse_labels, int level,
                                   const std::vector<Eigen::Vector4f>& planes,
-                                  const DepthTolerance& tolerance, float max_angle_rad,
-                                  float max_disagreement_rad, float max_edge_angle_rad,
-                                  float edge_min_curvature, int radius) {
+                                  const RefineParams& params) {
   Image<uint16_t> out;
-  RefinePlaneLabels(context, full, coarse, coarse_labels, level, planes, tolerance, max_angle_rad,
-                    max_disagreement_rad, max_edge_angle_rad, edge_min_curvature, radius, &out);
+  RefinePlaneLabels(context, full, coarse, coarse_labels, level, planes, params, &out);
   return out;
-}
-
-void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
-                       const Image<uint16_t>& coarse_labels, int level,
-                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint16_t>* out) {
-  RefinePlaneLabels(context, full, coarse, coarse_labels, level, planes, tolerance, max_angle_rad,
-                    max_disagreement_rad, max_edge_angle_rad, edge_min_curvature, radius, out,
-                    nullptr);
 }
 
 // Stage 7's checks for a full-resolution map of w x h, and its push constants and plane table.
 shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
                                  const Image<uint16_t>& coarse_labels, int level,
                                  const std::vector<Eigen::Vector4f>& planes,
-                                 const DepthTolerance& tolerance, float max_angle_rad,
-                                 float max_disagreement_rad, float max_edge_angle_rad,
-                                 float edge_min_curvature, int radius,
-                                 std::vector<shader::vec4>* table) {
+                                 const RefineParams& params, std::vector<shader::vec4>* table) {
+  const DepthTolerance& tolerance = params.tolerance;
+  const float max_angle_rad = params.max_angle_rad;
+  const float max_disagreement_rad = params.max_disagreement_rad;
+  const float max_edge_angle_rad = params.max_edge_angle_rad;
+  const float edge_min_curvature = params.edge_min_curvature;
+  const int radius = params.radius;
   const char* stage = "RefinePlaneLabels";
   CheckNormalMap(coarse, stage);
   CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
@@ -522,16 +515,12 @@ shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
 
 void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                        const Image<uint16_t>& coarse_labels, int level,
-                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint16_t>* out,
-                       std::vector<SegmentMoments>* moments) {
+                       const std::vector<Eigen::Vector4f>& planes, const RefineParams& params,
+                       Image<uint16_t>* out, std::vector<SegmentMoments>* moments) {
   CheckNormalMap(full, "RefinePlaneLabels");
   std::vector<shader::vec4> p;
   const shader::RefinePush push =
-      PrepareRefine(full.width, full.height, coarse, coarse_labels, level, planes, tolerance,
-                    max_angle_rad, max_disagreement_rad, max_edge_angle_rad, edge_min_curvature,
-                    radius, &p);
+      PrepareRefine(full.width, full.height, coarse, coarse_labels, level, planes, params, &p);
   if (OnVulkan(context)) {
     std::vector<MomentRowSlot> slots;
     RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out,
@@ -558,16 +547,12 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
                                 const NormalOptions& normal_options, const NormalCellMask& cells,
                                 const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                                 int level, const std::vector<Eigen::Vector4f>& planes,
-                                const DepthTolerance& tolerance, float max_angle_rad,
-                                float max_disagreement_rad, float max_edge_angle_rad,
-                                float edge_min_curvature, int radius, NormalMap* full,
-                                Image<uint16_t>* out, std::vector<SegmentMoments>* moments) {
+                                const RefineParams& params, NormalMap* full, Image<uint16_t>* out,
+                                std::vector<SegmentMoments>* moments) {
   if (!OnVulkan(context)) {
     if (full == nullptr) Invalid("RefinePlaneLabelsFromDepth: the NormalMap pointer is null");
     ComputeNormals(context, depth_m, intrinsics, normal_options, cells, full);
-    RefinePlaneLabels(context, *full, coarse, coarse_labels, level, planes, tolerance,
-                      max_angle_rad, max_disagreement_rad, max_edge_angle_rad, edge_min_curvature,
-                      radius, out, moments);
+    RefinePlaneLabels(context, *full, coarse, coarse_labels, level, planes, params, out, moments);
     return;
   }
   CheckDepthImage(depth_m, normal_options.non_finite_depth);
@@ -575,9 +560,7 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
   const PreparedNormals normals = PrepareNormals(raw, intrinsics, normal_options, &cells);
   std::vector<shader::vec4> p;
   const shader::RefinePush push =
-      PrepareRefine(depth_m.width, depth_m.height, coarse, coarse_labels, level, planes, tolerance,
-                    max_angle_rad, max_disagreement_rad, max_edge_angle_rad, edge_min_curvature,
-                    radius, &p);
+      PrepareRefine(depth_m.width, depth_m.height, coarse, coarse_labels, level, planes, params, &p);
   std::vector<MomentRowSlot> slots;
   RefineFromDepthVulkan(*context.vulkan(), raw, normals.push, normals.mask, normals.cells,
                         normal_options.method, coarse, coarse_labels, p, push, out,

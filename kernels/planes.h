@@ -158,28 +158,29 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
 // (edges, thin faces) and the coarse cell's curvature (normal w) is at least
 // edge_min_curvature; none elsewhere (shaders/common/planes.glsl, RefineNormalCheck).
 // Pixel-accurate borders for the cost of one full-resolution pass. level in [0, 4], radius in
-// [0, 4], angles in [0, pi], edge_min_curvature >= 0.
+// [0, 4], angles in [0, pi], edge_min_curvature >= 0: the fields of RefineParams, whose
+// defaults are host/plane_extraction.h's.
+struct RefineParams {
+  DepthTolerance tolerance;             // a pixel's distance to a candidate plane
+  float max_angle_rad = 0.7853982f;     // the checked normal vs a candidate plane (45 deg)
+  float max_disagreement_rad = 0.5235988f;  // pixel vs cell normal beyond which it is its own (30)
+  float max_edge_angle_rad = 1.0471976f;    // the pixel's own normal vs a plane at edges (60)
+  float edge_min_curvature = 0.03f;     // a cell at least this curved straddles an edge
+  int radius = 1;                       // coarse cells around a pixel's own that give candidates
+};
+
 Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                                   const Image<uint16_t>& coarse_labels, int level,
                                   const std::vector<Eigen::Vector4f>& planes,
-                                  const DepthTolerance& tolerance, float max_angle_rad,
-                                  float max_disagreement_rad, float max_edge_angle_rad,
-                                  float edge_min_curvature, int radius);
-// The same into *out, reusing its memory (per-frame use).
+                                  const RefineParams& params);
+// The same into *out, reusing its memory (per-frame use); with moments, also the moments of
+// the labels it writes (labels 1..planes.size()), equal to AccumulateSegmentMoments(context,
+// full, *out, planes.size()) on the same backend, from the same pass over the pixels (on the
+// device: the same submit, the labels never leave it).
 void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
                        const Image<uint16_t>& coarse_labels, int level,
-                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint16_t>* out);
-// The same, also giving the moments of the labels it writes (labels 1..planes.size()), equal
-// to AccumulateSegmentMoments(context, full, *out, planes.size()) on the same backend, from the
-// same pass over the pixels (on the device: the same submit, the labels never leave it).
-void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,
-                       const Image<uint16_t>& coarse_labels, int level,
-                       const std::vector<Eigen::Vector4f>& planes, const DepthTolerance& tolerance,
-                       float max_angle_rad, float max_disagreement_rad, float max_edge_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint16_t>* out,
-                       std::vector<SegmentMoments>* moments);
+                       const std::vector<Eigen::Vector4f>& planes, const RefineParams& params,
+                       Image<uint16_t>* out, std::vector<SegmentMoments>* moments = nullptr);
 
 // Stage 7 from the depth image: full-resolution normals (normal_options) only in `cells`, then
 // RefinePlaneLabels with its moments; the same labels and moments as ComputeNormals(...,
@@ -192,21 +193,19 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
                                 const NormalOptions& normal_options, const NormalCellMask& cells,
                                 const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                                 int level, const std::vector<Eigen::Vector4f>& planes,
-                                const DepthTolerance& tolerance, float max_angle_rad,
-                                float max_disagreement_rad, float max_edge_angle_rad,
-                                float edge_min_curvature, int radius, NormalMap* full,
-                                Image<uint16_t>* out, std::vector<SegmentMoments>* moments);
+                                const RefineParams& params, NormalMap* full, Image<uint16_t>* out,
+                                std::vector<SegmentMoments>* moments);
 
-// The coarse cells where stage 7 (same coarse map, labels, planes, max_angle_rad,
-// edge_min_curvature and radius) can need a full-resolution pixel's own normal: cells with a
-// valid normal, some candidate label, and either a curvature of at least edge_min_curvature or
-// a candidate plane that the cell's normal does not face within max_angle_rad. Elsewhere a
+// The coarse cells where stage 7 (same coarse map, labels, planes and params) can need a
+// full-resolution pixel's own normal: cells with a valid normal, some candidate label, and
+// either a curvature of at least edge_min_curvature or a candidate plane that the cell's
+// normal does not face within max_angle_rad. Elsewhere a
 // pixel's normal cannot change its label (RefineNormalCheck: either no check, or the cell's
 // normal, which faces every candidate, so distance alone decides both ways), so normals
 // computed only in these cells (ComputeNormals with this as the NormalCellMask) give stage 7
 // the same labels for a fraction of the cost. *cells: 1 = needed, coarse size.
 void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
-                       const std::vector<Eigen::Vector4f>& planes, float max_angle_rad,
-                       float edge_min_curvature, int radius, Image<uint8_t>* cells);
+                       const std::vector<Eigen::Vector4f>& planes, const RefineParams& params,
+                       Image<uint8_t>* cells);
 
 }  // namespace vkslam

@@ -278,8 +278,9 @@ TEST_P(PlaneStagesTest, RefineGivesCreasePixelsToTheNearerPlane) {
   const float a20 = Rad(20);
   // edge_min_curvature = 1 (above any cell's): a pixel whose normal disagrees with its cell's
   // is placed by distance alone.
-  const Image<uint16_t> out = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
-                                                kCreaseLevel, s.planes, tol, a20, a20, a20, 1.f, 1);
+  const Image<uint16_t> out =
+      RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                        RefineParams{tol, a20, a20, a20, 1.f, 1});
   ASSERT_EQ(out.width, w);
   ASSERT_EQ(out.height, kCreaseH);
   auto expected_at = [](int u, int v) {
@@ -300,8 +301,8 @@ TEST_P(PlaneStagesTest, RefineGivesCreasePixelsToTheNearerPlane) {
   }
   // The same into a kept output image of another size and content.
   Image<uint16_t> kept(3, 2, 7);
-  RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes, tol,
-                    a20, a20, a20, 1.f, 1, &kept);
+  RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                    RefineParams{tol, a20, a20, a20, 1.f, 1}, &kept);
   EXPECT_EQ(kept.width, w);
   EXPECT_EQ(kept.height, kCreaseH);
   EXPECT_EQ(kept.data, out.data);
@@ -310,15 +311,15 @@ TEST_P(PlaneStagesTest, RefineGivesCreasePixelsToTheNearerPlane) {
   // within the tolerance; the other disagreeing pixels lie on B and keep it. A looser edge
   // angle (50 degrees > 45) lets A back in, nearer; a threshold above the cell's curvature
   // (0.1 > 0.05) leaves it to distance alone.
-  const Image<uint16_t> edge = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
-                                                 kCreaseLevel, s.planes, tol, a20, a20, a20,
-                                                 0.01f, 1);
-  const Image<uint16_t> loose = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
-                                                  kCreaseLevel, s.planes, tol, a20, a20, Rad(50),
-                                                  0.01f, 1);
-  const Image<uint16_t> flat = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
-                                                 kCreaseLevel, s.planes, tol, a20, a20, a20,
-                                                 0.1f, 1);
+  const Image<uint16_t> edge =
+      RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                        RefineParams{tol, a20, a20, a20, 0.01f, 1});
+  const Image<uint16_t> loose =
+      RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                        RefineParams{tol, a20, a20, Rad(50), 0.01f, 1});
+  const Image<uint16_t> flat =
+      RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                        RefineParams{tol, a20, a20, a20, 0.1f, 1});
   for (int v = 0; v < kCreaseH; ++v) {
     for (int u = 0; u < w; ++u) {
       const int expected = (u == 15 && v == 11) ? 2 : expected_at(u, v);
@@ -330,11 +331,12 @@ TEST_P(PlaneStagesTest, RefineGivesCreasePixelsToTheNearerPlane) {
   // Radius 0: a pixel sees only its own cell's label, so cell 3's B pixels stay with A (within
   // the tolerance, normal unchecked). With max_disagreement pi every valid normal agrees, the
   // coarse normal (A's) is checked in all of cell 3, and its valid pixels get A as well.
-  const Image<uint16_t> r0 = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
-                                               kCreaseLevel, s.planes, tol, a20, a20, a20, 1.f, 0);
-  const Image<uint16_t> agree = RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels,
-                                                  kCreaseLevel, s.planes, tol, a20, float(M_PI),
-                                                  a20, 0.01f, 1);
+  const Image<uint16_t> r0 =
+      RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                        RefineParams{tol, a20, a20, a20, 1.f, 0});
+  const Image<uint16_t> agree =
+      RefinePlaneLabels(context(), s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                        RefineParams{tol, a20, float(M_PI), a20, 0.01f, 1});
   for (int v : {0, 9, 15}) {
     for (int u : {14, 15}) {
       EXPECT_EQ(int(r0.at(u, v)), 1) << "radius 0, pixel (u=" << u << ", v=" << v << ")";
@@ -580,15 +582,17 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
     SCOPED_TRACE(k.what);
     ExpectInvalid(
         [&] {
-          RefinePlaneLabels(c, s.full, k.coarse, k.labels, k.level, k.planes, tol, k.max_angle,
-                            k.max_disagreement, k.max_edge_angle, k.edge_min_curvature, k.radius);
+          RefinePlaneLabels(c, s.full, k.coarse, k.labels, k.level, k.planes,
+                            RefineParams{tol, k.max_angle, k.max_disagreement, k.max_edge_angle,
+                                         k.edge_min_curvature, k.radius});
         },
         k.fragment);
     Image<uint16_t> kept(2, 3, 5);
     ExpectInvalid(
         [&] {
-          RefinePlaneLabels(c, s.full, k.coarse, k.labels, k.level, k.planes, tol, k.max_angle,
-                            k.max_disagreement, k.max_edge_angle, k.edge_min_curvature, k.radius,
+          RefinePlaneLabels(c, s.full, k.coarse, k.labels, k.level, k.planes,
+                            RefineParams{tol, k.max_angle, k.max_disagreement, k.max_edge_angle,
+                                         k.edge_min_curvature, k.radius},
                             &kept);
         },
         k.fragment);
@@ -600,29 +604,45 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
   short_full.valid.resize(3);
   ExpectInvalid(
       [&] {
-        RefinePlaneLabels(c, short_full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes, tol,
-                          0.3f, 0.5f, 1.f, 0.03f, 1);
+        RefinePlaneLabels(c, short_full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                          RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 1});
       },
       "holds 544 points, 544 normals, 3 valid flags");
   DepthTolerance zero_min;
   zero_min.min_m = 0.f;
   ExpectInvalid(
       [&] {
-        RefinePlaneLabels(c, s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes, zero_min,
-                          0.3f, 0.5f, 1.f, 0.03f, 1);
+        RefinePlaneLabels(c, s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
+                          RefineParams{zero_min, 0.3f, 0.5f, 1.f, 0.03f, 1});
       },
       "RefinePlaneLabels: DepthTolerance");
   // RefineNormalCells takes the same coarse inputs.
   Image<uint8_t> cells(1, 1, 7);
-  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, 0.03f, 5, &cells); },
-                "RefineNormalCells: radius 5 not in [0, 4]");
-  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, s.planes, NAN, 0.03f, 1, &cells); },
-                "RefineNormalCells: max_angle_rad");
-  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, -1.f, 1, &cells); },
-                "edge_min_curvature = -1");
+  ExpectInvalid(
+      [&] {
+        RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
+                          RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 5}, &cells);
+      },
+      "RefineNormalCells: radius 5 not in [0, 4]");
+  ExpectInvalid(
+      [&] {
+        RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
+                          RefineParams{tol, NAN, 0.5f, 1.f, 0.03f, 1}, &cells);
+      },
+      "RefineNormalCells: max_angle_rad");
+  ExpectInvalid(
+      [&] {
+        RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
+                          RefineParams{tol, 0.3f, 0.5f, 1.f, -1.f, 1}, &cells);
+      },
+      "edge_min_curvature = -1");
   const std::vector<Eigen::Vector4f> one_plane(s.planes.begin(), s.planes.begin() + 1);
-  ExpectInvalid([&] { RefineNormalCells(s.coarse, s.coarse_labels, one_plane, 0.3f, 0.03f, 1, &cells); },
-                "only 1 planes were given");
+  ExpectInvalid(
+      [&] {
+        RefineNormalCells(s.coarse, s.coarse_labels, one_plane,
+                          RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 1}, &cells);
+      },
+      "only 1 planes were given");
   EXPECT_EQ(cells.data, std::vector<uint8_t>(1, 7)) << "a rejected call wrote *cells";
   // RefinePlaneLabelsFromDepth checks its depth, mask and coarse inputs.
   DepthImageF32 depth(kCreaseW, kCreaseH, 1.5f);
@@ -633,8 +653,8 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
   Image<uint16_t> labels_out;
   auto from_depth = [&](const DepthImageF32& d, const NormalCellMask& m, NormalMap* full) {
     RefinePlaneLabelsFromDepth(c, d, kK, NormalOptions{}, m, s.coarse, s.coarse_labels,
-                               kCreaseLevel, s.planes, tol, 0.3f, 0.5f, 1.f, 0.03f, 1, full,
-                               &labels_out, nullptr);
+                               kCreaseLevel, s.planes, RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 1},
+                               full, &labels_out, nullptr);
   };
   DepthImageF32 nan_depth = depth;
   nan_depth.at(3, 4) = -1.f;
@@ -642,13 +662,15 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
   NormalCellMask bad_mask = mask;
   bad_mask.cells = Image<uint8_t>(20, 2, 1);
   ExpectInvalid([&] { from_depth(depth, bad_mask, &scratch); }, "do not tile a 34x16 image");
-  ExpectInvalid([&] { from_depth(DepthImageF32(68, 16, 1.f), mask, &scratch); }, "is not level 2 of 68x16");
+  ExpectInvalid([&] { from_depth(DepthImageF32(68, 16, 1.f), mask, &scratch); },
+                "is not level 2 of 68x16");
   if (c.backend() == Backend::kCpu) {
     ExpectInvalid([&] { from_depth(depth, mask, nullptr); }, "NormalMap pointer is null");
   }
   from_depth(depth, mask, &scratch);
   EXPECT_EQ(labels_out.width, kCreaseW);
-  RefineNormalCells(s.coarse, s.coarse_labels, s.planes, 0.3f, 0.03f, 1, &cells);
+  RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
+                    RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 1}, &cells);
   EXPECT_EQ(cells.width, s.coarse.width);
   EXPECT_EQ(cells.height, s.coarse.height);
 }
@@ -1067,8 +1089,8 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
         // host/plane_extraction.h's defaults (45, 30, 60 degrees, edge cells from curvature
         // 0.03): all three normal checks of RefineNormalCheck occur on these frames.
         auto refine = [&](Context& c, Image<uint16_t>* out) {
-          RefinePlaneLabels(c, full, coarse, labels, level, planes, tol, Rad(45), Rad(30),
-                            Rad(60), 0.03f, radius, out);
+          RefinePlaneLabels(c, full, coarse, labels, level, planes,
+                            RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius}, out);
         };
         // The reusing overload, the Vulkan one from an image of the wrong size.
         Image<uint16_t> ref_cpu, ref_gpu(1, 1, 9);
@@ -1082,12 +1104,14 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
         EXPECT_GT(labelled, ref_cpu.data.size() / 4)
             << what << ": a test that labels little tests little";
         EXPECT_LE(double(mismatch), kLabelMismatchFraction * double(ref_cpu.data.size())) << what;
-        EXPECT_EQ(RefinePlaneLabels(gpu(), full, coarse, labels, level, planes, tol, Rad(45),
-                                    Rad(30), Rad(60), 0.03f, radius).data,
+        EXPECT_EQ(RefinePlaneLabels(gpu(), full, coarse, labels, level, planes,
+                                    RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius})
+                      .data,
                   ref_gpu.data)
             << what << ": value-returning overload (Vulkan)";
-        EXPECT_EQ(RefinePlaneLabels(cpu(), full, coarse, labels, level, planes, tol, Rad(45),
-                                    Rad(30), Rad(60), 0.03f, radius).data,
+        EXPECT_EQ(RefinePlaneLabels(cpu(), full, coarse, labels, level, planes,
+                                    RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius})
+                      .data,
                   ref_cpu.data)
             << what << ": value-returning overload (CPU)";
         // Labels and their moments from one pass: the labels as before, the moments those of
@@ -1097,8 +1121,9 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
           const char* name = c == &cpu() ? "cpu" : "vulkan";
           Image<uint16_t> fused;
           std::vector<SegmentMoments> moments;
-          RefinePlaneLabels(*c, full, coarse, labels, level, planes, tol, Rad(45), Rad(30),
-                            Rad(60), 0.03f, radius, &fused, &moments);
+          RefinePlaneLabels(*c, full, coarse, labels, level, planes,
+                            RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius}, &fused,
+                            &moments);
           EXPECT_EQ(fused.data, ref.data) << what << ": labels with moments on " << name;
           const std::vector<SegmentMoments> separate =
               AccumulateSegmentMoments(*c, full, ref, int(planes.size()));
@@ -1106,8 +1131,10 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
           for (size_t k = 0; k < moments.size(); ++k) {
             EXPECT_EQ(moments[k].count, separate[k].count) << what << " " << name << " label " << k;
             EXPECT_EQ(moments[k].sum, separate[k].sum) << what << " " << name << " label " << k;
-            EXPECT_EQ(moments[k].sum_outer, separate[k].sum_outer) << what << " " << name << " label " << k;
-            EXPECT_EQ(moments[k].sum_z_cubed, separate[k].sum_z_cubed) << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].sum_outer, separate[k].sum_outer)
+                << what << " " << name << " label " << k;
+            EXPECT_EQ(moments[k].sum_z_cubed, separate[k].sum_z_cubed)
+                << what << " " << name << " label " << k;
             EXPECT_EQ(moments[k].u_min, separate[k].u_min) << what << " " << name << " label " << k;
             EXPECT_EQ(moments[k].v_max, separate[k].v_max) << what << " " << name << " label " << k;
           }
@@ -1116,7 +1143,8 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
         // computing its own): the same labels, exactly.
         NormalCellMask mask;
         mask.level = level;
-        RefineNormalCells(coarse, labels, planes, Rad(45), 0.03f, radius, &mask.cells);
+        RefineNormalCells(coarse, labels, planes,
+                          RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius}, &mask.cells);
         const size_t needed = size_t(std::count(mask.cells.data.begin(), mask.cells.data.end(), 1));
         EXPECT_GT(needed, 0u) << what;
         EXPECT_LT(needed, mask.cells.data.size() / 2) << what << ": most cells need no normal";
@@ -1124,8 +1152,9 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
           NormalMap masked;
           ComputeNormals(*c, depth_m, kK, Covariance5(), mask, &masked);
           Image<uint16_t> from_masked;
-          RefinePlaneLabels(*c, masked, coarse, labels, level, planes, tol, Rad(45), Rad(30),
-                            Rad(60), 0.03f, radius, &from_masked);
+          RefinePlaneLabels(*c, masked, coarse, labels, level, planes,
+                            RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius},
+                            &from_masked);
           EXPECT_EQ(from_masked.data, (c == &cpu() ? ref_cpu : ref_gpu).data)
               << what << ": refine from masked normals on " << (c == &cpu() ? "cpu" : "vulkan");
           // From the depth image directly (on the device one submit, no normal map download):
@@ -1134,7 +1163,8 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
           Image<uint16_t> from_depth;
           std::vector<SegmentMoments> depth_moments;
           RefinePlaneLabelsFromDepth(*c, depth_m, kK, Covariance5(), mask, coarse, labels, level,
-                                     planes, tol, Rad(45), Rad(30), Rad(60), 0.03f, radius,
+                                     planes,
+                                     RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius},
                                      &scratch, &from_depth, &depth_moments);
           EXPECT_EQ(from_depth.data, from_masked.data) << what << ": from depth";
           const std::vector<SegmentMoments> expected =
@@ -1195,8 +1225,10 @@ TEST_F(PlaneStagesParityTest, MomentsOnRealTumFrames) {
       EXPECT_EQ(g[k].v_min, c[k].v_min) << what << " label " << k;
       EXPECT_EQ(g[k].v_max, c[k].v_max) << what << " label " << k;
       worst_sum = std::max(worst_sum, (g[k].sum - c[k].sum).norm() / c[k].sum.norm());
-      worst_outer = std::max(worst_outer, (g[k].sum_outer - c[k].sum_outer).norm() / c[k].sum_outer.norm());
-      worst_z3 = std::max(worst_z3, std::abs(g[k].sum_z_cubed - c[k].sum_z_cubed) / c[k].sum_z_cubed);
+      worst_outer =
+          std::max(worst_outer, (g[k].sum_outer - c[k].sum_outer).norm() / c[k].sum_outer.norm());
+      worst_z3 =
+          std::max(worst_z3, std::abs(g[k].sum_z_cubed - c[k].sum_z_cubed) / c[k].sum_z_cubed);
       if (c[k].count < 100) continue;
       auto fit = [](const SegmentMoments& m) {
         const Eigen::Vector3d mean = m.sum / double(m.count);
