@@ -365,16 +365,24 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
   // Seeds are the local maxima of the histogram smoothed over 3x3 bins (azimuth wraps around):
   // the raw counts have many single-bin maxima in the noise around every mode.
   const int rows = grid.rows, cols = grid.cols;
-  auto bin_at = [&](int r, int c) { return r * cols + (c + cols) % cols; };
-  std::vector<uint32_t> smooth(counts.size(), 0u);
+  // Column c's neighbours around the azimuth (c - 1 and c + 1, wrapping).
+  auto left = [&](int c) { return c == 0 ? cols - 1 : c - 1; };
+  auto right = [&](int c) { return c == cols - 1 ? 0 : c + 1; };
+  auto bin_at = [&](int r, int c) { return r * cols + c; };
+  // The 3x3 sums, separably: along each row (wrapping), then over the (clipped) rows.
+  std::vector<uint32_t> across(counts.size()), smooth(counts.size(), 0u);
   for (int r = 0; r < rows; ++r) {
+    const uint32_t* row = counts.data() + size_t(r) * size_t(cols);
     for (int c = 0; c < cols; ++c) {
-      uint32_t sum = 0;
-      for (int dr = -1; dr <= 1; ++dr) {
-        if (r + dr < 0 || r + dr >= rows) continue;
-        for (int dc = -1; dc <= 1; ++dc) sum += counts[size_t(bin_at(r + dr, c + dc))];
-      }
-      smooth[size_t(r * cols + c)] = sum;
+      across[size_t(bin_at(r, c))] = row[left(c)] + row[c] + row[right(c)];
+    }
+  }
+  for (int r = 0; r < rows; ++r) {
+    for (int dr = -1; dr <= 1; ++dr) {
+      if (r + dr < 0 || r + dr >= rows) continue;
+      const uint32_t* from = across.data() + size_t(r + dr) * size_t(cols);
+      uint32_t* to = smooth.data() + size_t(r) * size_t(cols);
+      for (int c = 0; c < cols; ++c) to[c] += from[c];
     }
   }
   std::vector<int> seeds;
@@ -398,7 +406,7 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
       for (int dc = -1; dc <= 1 && is_max; ++dc) {
         const int r = row + dr;
         if ((dr == 0 && dc == 0) || r < 0 || r >= rows) continue;
-        const int nb = bin_at(r, col + dc);
+        const int nb = bin_at(r, dc < 0 ? left(col) : dc > 0 ? right(col) : col);
         if (nb != b && above(nb)) is_max = false;
       }
     }
