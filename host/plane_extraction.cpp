@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <numeric>
 #include <sstream>
@@ -237,12 +238,25 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
         mine.push_back(uint32_t(lo) << 16 | hi);
       }
     };
+    // Pixels whose right and lower neighbours both carry their own label touch nothing new:
+    // a vectorised pass over the row marks the others (most pixels are inside a segment).
+    std::vector<uint8_t> busy(size_t(w) + 8, 0);
 #pragma omp for schedule(static)
     for (int v = 0; v < h; ++v) {
       const uint16_t* row = labels.data.data() + size_t(v) * size_t(w);
+      const uint16_t* below = v + 1 < h ? row + w : row;
+      for (int u = 0; u + 1 < w; ++u) {
+        busy[size_t(u)] = (row[u] != 0) & ((row[u + 1] != row[u]) | (below[u] != row[u]));
+      }
+      busy[size_t(w) - 1] = row[w - 1] != 0;
       for (int u = 0; u < w; ++u) {
+        if (!busy[size_t(u)]) {
+          uint64_t eight;  // skip runs of quiet pixels 8 at a time
+          std::memcpy(&eight, busy.data() + u, sizeof(eight));
+          if (eight == 0 && u + 8 <= w) u += 7;
+          continue;
+        }
         const uint16_t a = row[u];
-        if (a == 0) continue;
         for (int k = 1; k <= gap + 1 && u + k < w; ++k) {  // the next label along the row
           if (row[u + k] != 0) {
             touch(a, row[u + k]);
