@@ -780,7 +780,8 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
   out->planes.clear();
   out->normal_modes.clear();
   out->stage_ms.clear();
-  CheckDepthImage(depth_m, options_.normals.non_finite_depth);
+  CheckDepthImage(depth_m, options_.normals.non_finite_depth,
+                  context_.backend() == Backend::kCpu ? context_.cpu_threads() : 1);
   StageClock clock(out);
   // Tiny images get fewer levels (a level is at least 2x2 pixels here).
   int level = options_.cluster_level;

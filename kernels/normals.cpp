@@ -27,12 +27,18 @@ void CheckImage(const Image<T>& depth, const char* what) {
   }
 }
 
-void CheckFloatDepth(const DepthImageF32& depth, NonFiniteDepth non_finite) {
+void CheckFloatDepth(const DepthImageF32& depth, NonFiniteDepth non_finite, int threads) {
   // A branch-free count first (vectorised; the common case is a clean image), the scan for the
   // first offending pixel only when there is one.
   const bool error_on_non_finite = non_finite == NonFiniteDepth::kError;
   size_t bad = 0;
-  for (const float z : depth.data) {
+  const int64_t n = int64_t(depth.data.size());
+  const float* z_all = depth.data.data();
+  // Large images are counted by the CPU backend's threads (a VGA frame takes ~0.1 ms on one).
+#pragma omp parallel for num_threads(threads) reduction(+ : bad) schedule(static) \
+    if (threads > 1 && n > (int64_t(1) << 16))
+  for (int64_t i = 0; i < n; ++i) {
+    const float z = z_all[i];
     const bool finite = std::abs(z) <= std::numeric_limits<float>::max();  // false for NaN, inf
     bad += (finite & (z < 0.f)) | (!finite & error_on_non_finite);
   }
@@ -47,6 +53,12 @@ void CheckFloatDepth(const DepthImageF32& depth, NonFiniteDepth non_finite) {
       Invalid(s.str());
     }
   }
+}
+
+// Threads for the input checks: the CPU backend's (on the Vulkan backend one, so no OpenMP
+// team competes with the device's worker threads; see normals_vk.cpp, CopyResults).
+int CheckThreads(const Context& context) {
+  return context.backend() == Backend::kCpu ? context.cpu_threads() : 1;
 }
 
 void CheckOptions(const NormalOptions& o) {
@@ -142,21 +154,21 @@ void ComputeNormals(Context& context, const DepthImageF32& depth_m,
                     const PinholeIntrinsics& intrinsics, const NormalOptions& options,
                     NormalMap* out) {
   CheckImage(depth_m, "depth image (metres)");
-  CheckFloatDepth(depth_m, options.non_finite_depth);
+  CheckFloatDepth(depth_m, options.non_finite_depth, CheckThreads(context));
   Run(context, {depth_m.data.data(), true, depth_m.width, depth_m.height}, intrinsics, options,
       nullptr, out);
 }
 
-void CheckDepthImage(const DepthImageF32& depth_m, NonFiniteDepth non_finite) {
+void CheckDepthImage(const DepthImageF32& depth_m, NonFiniteDepth non_finite, int threads) {
   CheckImage(depth_m, "depth image (metres)");
-  CheckFloatDepth(depth_m, non_finite);
+  CheckFloatDepth(depth_m, non_finite, threads);
 }
 
 void ComputeNormals(Context& context, const DepthImageF32& depth_m,
                     const PinholeIntrinsics& intrinsics, const NormalOptions& options,
                     const NormalCellMask& mask, NormalMap* out) {
   CheckImage(depth_m, "depth image (metres)");
-  CheckFloatDepth(depth_m, options.non_finite_depth);
+  CheckFloatDepth(depth_m, options.non_finite_depth, CheckThreads(context));
   Run(context, {depth_m.data.data(), true, depth_m.width, depth_m.height}, intrinsics, options,
       &mask, out);
 }

@@ -97,7 +97,8 @@ void ComputeNormals(Context& context, const DepthImageF32& depth_m,
 // Throws kInvalidArgument as ComputeNormals(context, depth_m, ...) would for this image (empty,
 // wrong size, negative depth, or non-finite depth under NonFiniteDepth::kError), for callers
 // that check up front and compute later.
-void CheckDepthImage(const DepthImageF32& depth_m, NonFiniteDepth non_finite);
+// threads: how many count (large images).
+void CheckDepthImage(const DepthImageF32& depth_m, NonFiniteDepth non_finite, int threads = 1);
 
 // Normals only where a coarse cell mask asks for them, points everywhere: pixel (u, v) lies in
 // cell (min(u >> level, cells.width - 1), min(v >> level, cells.height - 1)) (the last cells
