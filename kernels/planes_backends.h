@@ -34,6 +34,18 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
                           const std::vector<shader::vec4>& planes, const shader::RefinePush& push,
                           int threads, Image<uint16_t>* out,
                           std::vector<std::vector<SegmentMoments>>* moments);
+// The rows thread t of n takes under OpenMP's static schedule (libgomp's split: the first
+// h % n threads one row more), so loops that split rows by hand sum in the same order as
+// `omp for schedule(static)` ones.
+struct RowRange {
+  int begin, end;
+};
+inline RowRange StaticRows(int h, int t, int n) {
+  const int q = h / n, r = h % n;
+  const int begin = t < r ? t * (q + 1) : t * q + r;
+  return {begin, begin + q + (t < r ? 1 : 0)};
+}
+
 // The CPU's segment moments along one image row (AccumulateSegmentMoments, and
 // RefinePlaneLabels when it sums as it labels): pixels arrive in increasing u; a run of one
 // label (unlabelled pixels inside it do not end it) is summed in double in registers and added

@@ -24,6 +24,15 @@ using shader::vec4;
 inline vec3 Xyz(const Eigen::Vector4f& v) { return vec3(v.x(), v.y(), v.z()); }
 inline vec3 Xyz(const vec4& v) { return vec3(v.x, v.y, v.z); }
 
+// Hot loops compiled for AVX-512, AVX2 and baseline x86-64, picked at load time (as the normal
+// bands, kernels/normals_cpu.cpp); flatten inlines the shared per-pixel functions.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define VKSLAM_PLANES_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+#else
+#define VKSLAM_PLANES_CLONES __attribute__((flatten))
+#endif
+
 // Grow-only per-thread scratch: after the first frame a call allocates (and page-faults)
 // nothing of image size. Contents are undefined; callers fill what they use.
 template <typename T, int kSlot>
@@ -216,15 +225,135 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
   }
 }
 
+// Stage 7 for rows v_begin .. v_end - 1 (see RefinePlaneLabelsCpu): compiled for several
+// instruction sets like the normal bands (FMA and wider vectors for the distance tests and
+// the moments), picked at load time.
+struct RefineRows {
+  const NormalMap& full;
+  const NormalMap& coarse;
+  const std::vector<vec4>& planes;
+  const shader::RefinePush& p;
+  const std::vector<uint16_t>& candidates;
+  const std::vector<uint8_t>& candidate_count;
+  const std::vector<uint8_t>& facing_all;
+  const std::vector<uint8_t>& distance_only;
+  size_t stride;
+  Image<uint16_t>* out;
+};
+
+VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int v_end,
+                                         std::vector<SegmentMoments>* mine) {
+  const NormalMap& full = job.full;
+  const NormalMap& coarse = job.coarse;
+  const std::vector<vec4>& planes = job.planes;
+  const shader::RefinePush& p = job.p;
+  const std::vector<uint16_t>& candidates = job.candidates;
+  const std::vector<uint8_t>& candidate_count = job.candidate_count;
+  const std::vector<uint8_t>& facing_all = job.facing_all;
+  const std::vector<uint8_t>& distance_only = job.distance_only;
+  const size_t stride = job.stride;
+  Image<uint16_t>* out = job.out;
+  const int w = p.size.x, cw = p.size.z, ch = p.size.w;
+  const int level = p.shape.x;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
+  const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
+  for (int v = v_begin; v < v_end; ++v) {
+    const int cv = std::min(v >> level, ch - 1);
+    // The moments of the pixels labelled, in raster order (as AccumulateSegmentMoments).
+    std::optional<RowMoments> sums;
+    if (mine != nullptr) sums.emplace(mine, v);
+    auto label_pixel = [&](int u, size_t i, uint16_t label) {
+      out->data[i] = label;
+      if (label != 0 && sums) sums->Add(u, label, full.points[i]);
+    };
+    for (int cu = 0; cu < cw; ++cu) {
+      size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      const int count = candidate_count[c];
+      if (count == 0) continue;
+      // The last cell also takes the columns past cw << level (a rounded-down coarse width).
+      const int u_begin = cu << level;
+      int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      const uint16_t* list = candidates.data() + c * stride;
+      if (count == 1 && distance_only[c]) {
+        // Most pixels: one plane and distance alone, over the run of cells that share both.
+        const uint16_t label = list[0];
+        while (cu + 1 < cw && candidate_count[c + 1] == 1 && distance_only[c + 1] &&
+               candidates[(c + 1) * stride] == label) {
+          ++cu, ++c;
+          u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+        }
+        const vec4 plane = planes[size_t(label) - 1];
+        for (int u = u_begin; u < u_end; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          const Eigen::Vector4f& p4 = full.points[i];
+          const vec3 point = Xyz(p4);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          const bool ok = p4.w() != 0.f && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
+          label_pixel(u, i, ok ? label : uint16_t(0));
+        }
+        continue;
+      }
+      const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
+                         coarse.normals[c].w());
+      const vec3 coarse_normal = Xyz(coarse4);
+      const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
+      const bool all_facing = facing_all[c];
+      if (count == 1) {
+        // One candidate, and acceptance decides (the shader's loop gives the same). Where the
+        // pixel's normal agrees with its cell's, the normal test is the cell's.
+        const int label = list[0];
+        const vec4 plane = planes[size_t(label) - 1];
+        const bool cell_facing = all_facing;
+        for (int u = u_begin; u < u_end; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          const Eigen::Vector4f& p4 = full.points[i];
+          if (p4.w() == 0.f) continue;
+          const vec3 point = Xyz(p4);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          if (!(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) continue;
+          const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
+                                                       full.valid[i] ? 1.0f : 0.0f, coarse4,
+                                                       coarse_valid, cos_agree, cos_max, cos_edge,
+                                                       edge_min_curvature);
+          const bool cell_check = check.w == cos_max && check.x == coarse_normal.x &&
+                                  check.y == coarse_normal.y && check.z == coarse_normal.z;
+          const bool ok = cell_check ? cell_facing
+                                     : shader::PlaneFacing(Xyz(check), 1.0f, plane, check.w);
+          label_pixel(u, i, ok ? uint16_t(label) : uint16_t(0));
+        }
+        continue;
+      }
+      for (int u = u_begin; u < u_end; ++u) {
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (full.points[i].w() == 0.f) continue;
+        const vec3 point = Xyz(full.points[i]);
+        const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
+                                                     full.valid[i] ? 1.0f : 0.0f, coarse4,
+                                                     coarse_valid, cos_agree, cos_max, cos_edge,
+                                                     edge_min_curvature);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        float best = -1.0f;
+        int best_label = 0;
+        for (int k = 0; k < count; ++k) {
+          const int label = list[k];
+          const float s = shader::PlaneScore(Xyz(check), 1.0f, point, planes[label - 1],
+                                             tolerance, check.w);
+          KeepBest(s, label, &best, &best_label);
+        }
+        label_pixel(u, i, uint16_t(best >= 0.0f ? best_label : 0));
+      }
+    }
+  }
+}
+
 void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
                           const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
                           const shader::RefinePush& p, int threads, Image<uint16_t>* out,
                           std::vector<std::vector<SegmentMoments>>* moments) {
   const int w = p.size.x, h = p.size.y, cw = p.size.z, ch = p.size.w;
-  const int level = p.shape.x, radius = p.shape.y;
-  const vec4 model = p.tolerance;
-  const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
-  const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
+  const int radius = p.shape.y;
+  const float cos_max = p.limits.y, edge_min_curvature = p.edge.x;
   // The distinct labels around each coarse cell, once per cell instead of once per pixel (the
   // winner does not depend on the order candidates are scored in: best score, then lowest
   // label, as the shader's loop).
@@ -264,98 +393,14 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
   if (moments != nullptr) {
     moments->assign(size_t(threads), std::vector<SegmentMoments>(planes.size() + 1));
   }
+  const RefineRows job{full, coarse, planes, p, candidates, candidate_count, facing_all,
+                       distance_only, stride, out};
 #pragma omp parallel num_threads(threads)
   {
-    std::vector<SegmentMoments>* mine =
-        moments != nullptr ? &(*moments)[size_t(omp_get_thread_num())] : nullptr;
-  #pragma omp for schedule(static)
-    for (int v = 0; v < h; ++v) {
-      const int cv = std::min(v >> level, ch - 1);
-      // The moments of the pixels labelled, in raster order (as AccumulateSegmentMoments).
-      std::optional<RowMoments> sums;
-      if (mine != nullptr) sums.emplace(mine, v);
-      auto label_pixel = [&](int u, size_t i, uint16_t label) {
-        out->data[i] = label;
-        if (label != 0 && sums) sums->Add(u, label, full.points[i]);
-      };
-      for (int cu = 0; cu < cw; ++cu) {
-        size_t c = size_t(cv) * size_t(cw) + size_t(cu);
-        const int count = candidate_count[c];
-        if (count == 0) continue;
-        // The last cell also takes the columns past cw << level (a rounded-down coarse width).
-        const int u_begin = cu << level;
-        int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
-        const uint16_t* list = candidates.data() + c * stride;
-        if (count == 1 && distance_only[c]) {
-          // Most pixels: one plane and distance alone, over the run of cells that share both.
-          const uint16_t label = list[0];
-          while (cu + 1 < cw && candidate_count[c + 1] == 1 && distance_only[c + 1] &&
-                 candidates[(c + 1) * stride] == label) {
-            ++cu, ++c;
-            u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
-          }
-          const vec4 plane = planes[size_t(label) - 1];
-          for (int u = u_begin; u < u_end; ++u) {
-            const size_t i = size_t(v) * size_t(w) + size_t(u);
-            const Eigen::Vector4f& p4 = full.points[i];
-            const vec3 point = Xyz(p4);
-            const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-            const bool ok = p4.w() != 0.f && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
-            label_pixel(u, i, ok ? label : uint16_t(0));
-          }
-          continue;
-        }
-        const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
-                           coarse.normals[c].w());
-        const vec3 coarse_normal = Xyz(coarse4);
-        const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
-        const bool all_facing = facing_all[c];
-        if (count == 1) {
-          // One candidate, and acceptance decides (the shader's loop gives the same). Where the
-          // pixel's normal agrees with its cell's, the normal test is the cell's.
-          const int label = list[0];
-          const vec4 plane = planes[size_t(label) - 1];
-          const bool cell_facing = all_facing;
-          for (int u = u_begin; u < u_end; ++u) {
-            const size_t i = size_t(v) * size_t(w) + size_t(u);
-            const Eigen::Vector4f& p4 = full.points[i];
-            if (p4.w() == 0.f) continue;
-            const vec3 point = Xyz(p4);
-            const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-            if (!(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) continue;
-            const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
-                                                         full.valid[i] ? 1.0f : 0.0f, coarse4,
-                                                         coarse_valid, cos_agree, cos_max, cos_edge,
-                                                         edge_min_curvature);
-            const bool cell_check = check.w == cos_max && check.x == coarse_normal.x &&
-                                    check.y == coarse_normal.y && check.z == coarse_normal.z;
-            const bool ok = cell_check ? cell_facing
-                                       : shader::PlaneFacing(Xyz(check), 1.0f, plane, check.w);
-            label_pixel(u, i, ok ? uint16_t(label) : uint16_t(0));
-          }
-          continue;
-        }
-        for (int u = u_begin; u < u_end; ++u) {
-          const size_t i = size_t(v) * size_t(w) + size_t(u);
-          if (full.points[i].w() == 0.f) continue;
-          const vec3 point = Xyz(full.points[i]);
-          const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
-                                                       full.valid[i] ? 1.0f : 0.0f, coarse4,
-                                                       coarse_valid, cos_agree, cos_max, cos_edge,
-                                                       edge_min_curvature);
-          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-          float best = -1.0f;
-          int best_label = 0;
-          for (int k = 0; k < count; ++k) {
-            const int label = list[k];
-            const float s = shader::PlaneScore(Xyz(check), 1.0f, point, planes[label - 1],
-                                               tolerance, check.w);
-            KeepBest(s, label, &best, &best_label);
-          }
-          label_pixel(u, i, uint16_t(best >= 0.0f ? best_label : 0));
-        }
-      }
-    }
+    const int t = omp_get_thread_num();
+    const RowRange rows = StaticRows(h, t, omp_get_num_threads());
+    RefineRowRange(job, rows.begin, rows.end,
+                   moments != nullptr ? &(*moments)[size_t(t)] : nullptr);
   }
 }
 
