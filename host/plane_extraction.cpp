@@ -361,6 +361,37 @@ class StageClock {
   double start_;
 };
 
+// A non-empty bin of the sphere histogram: its centre and vote count.
+struct SphereBinVotes {
+  Eigen::Vector3d centre;
+  double weight;
+};
+
+// One mean-shift step's sums over the bins near m: for those within the window
+// (m . b >= c_window), k = weight exp(kappa (m . b - 1)) from the table (kernel[j] at
+// 1 - c = j step, linear in between, j at most steps), summed as (sum of k b, sum of k).
+// Compiled for AVX-512, AVX2 and baseline x86-64 (FMA where there is one), picked at load time.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+#endif
+Eigen::Vector4d MeanShiftSums(const std::vector<SphereBinVotes>& near, const Eigen::Vector3d& m,
+                              double c_window, const std::vector<double>& kernel,
+                              double kernel_step, int steps) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double density = 0.0;
+  for (const SphereBinVotes& b : near) {
+    const double c = m.dot(b.centre);
+    if (c < c_window) continue;
+    const double x = std::max(0.0, 1.0 - c) / kernel_step;
+    const int j = std::min(int(x), steps);
+    const double f = x - j;
+    const double k = b.weight * (kernel[size_t(j)] + f * (kernel[size_t(j) + 1] - kernel[size_t(j)]));
+    sum += k * b.centre;
+    density += k;
+  }
+  return Eigen::Vector4d(sum.x(), sum.y(), sum.z(), density);
+}
+
 }  // namespace
 
 std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts,
@@ -371,10 +402,7 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     Invalid("FindSphereModes: " + std::to_string(counts.size()) + " counts for a grid of " +
             std::to_string(grid.bins()) + " bins");
   }
-  struct Bin {
-    Eigen::Vector3d centre;
-    double weight;
-  };
+  using Bin = SphereBinVotes;
   std::vector<Bin> bins;
   // Seeds are the local maxima of the histogram smoothed over 3x3 bins (azimuth wraps around):
   // the raw counts have many single-bin maxima in the noise around every mode.
@@ -463,12 +491,6 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
   const double kernel_step = std::max(1.0 - c_window, 1e-12) / kKernelSteps;
   std::vector<double> kernel(kKernelSteps + 2);
   for (int j = 0; j < kKernelSteps + 2; ++j) kernel[size_t(j)] = std::exp(-double(kappa) * j * kernel_step);
-  auto vmf = [&](double c) {
-    const double x = std::max(0.0, 1.0 - c) / kernel_step;
-    const int j = std::min(int(x), kKernelSteps);
-    const double f = x - j;
-    return kernel[size_t(j)] + f * (kernel[size_t(j) + 1] - kernel[size_t(j)]);
-  };
   struct Mode {
     Eigen::Vector3d direction;
     double density;
@@ -514,15 +536,9 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
           anchor = m;
           collect();
         }
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        density = 0.0;
-        for (const Bin& b : near) {
-          const double c = m.dot(b.centre);
-          if (c < c_window) continue;
-          const double k = b.weight * vmf(c);
-          sum += k * b.centre;
-          density += k;
-        }
+        const Eigen::Vector4d sums = MeanShiftSums(near, m, c_window, kernel, kernel_step, kKernelSteps);
+        const Eigen::Vector3d sum = sums.head<3>();
+        density = sums.w();
         if (!(sum.norm() > 0.0)) break;
         const Eigen::Vector3d next = sum.normalized();
         const double step = std::acos(std::clamp(next.dot(m), -1.0, 1.0));
