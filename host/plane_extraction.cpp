@@ -379,10 +379,11 @@ Eigen::Vector4d MeanShiftSums(const std::vector<SphereBinVotes>& near, const Eig
                               double kernel_step, int steps) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   double density = 0.0;
+  const double per_step = 1.0 / kernel_step;  // a multiply in the loop, not a division
   for (const SphereBinVotes& b : near) {
     const double c = m.dot(b.centre);
     if (c < c_window) continue;
-    const double x = std::max(0.0, 1.0 - c) / kernel_step;
+    const double x = std::max(0.0, 1.0 - c) * per_step;
     const int j = std::min(int(x), steps);
     const double f = x - j;
     const double k = b.weight * (kernel[size_t(j)] + f * (kernel[size_t(j) + 1] - kernel[size_t(j)]));
