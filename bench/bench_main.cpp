@@ -1415,20 +1415,23 @@ void Bench::ReportPlanes(const std::vector<PlaneFrame>& frames) {
                            {"ratio_ours_over_peer", ours_ms / peer_ms}});
       }
       // Segmentation alone, ours read off the whole pipeline: its median minus the medians of
-      // its normal stages ("normals" at full resolution, "cluster normals": the pyramid and
-      // the clustering level's normals), as PCL's segmentation alone excludes its normals.
+      // its normal stages ("cluster normals": the pyramid and the clustering level's normals;
+      // "normals" at full resolution where the pipeline times them apart, which it does only
+      // at clustering level 0: otherwise they are computed inside "refine"), as PCL's
+      // segmentation alone excludes its normals.
       if (pair.peer_kernel != seg) continue;
       for (const std::string ours_impl : {"vkslam-cpu", "vkslam-vulkan"}) {
         const Record* ours = Find(full, ours_impl, pf.frame.depth.width);
         if (ours == nullptr || !ours->settings.contains("stage_median_ms")) continue;
-        double normals_ms = NAN;
+        double normals_ms = 0.0;
+        bool any = false;
         for (const json& stage : ours->settings["stage_median_ms"]) {
-          if (stage["stage"] == "normals") normals_ms = stage["median_ms"].get<double>();
+          if (stage["stage"] == "normals" || stage["stage"] == "cluster normals") {
+            normals_ms += stage["median_ms"].get<double>();
+            any = true;
+          }
         }
-        for (const json& stage : ours->settings["stage_median_ms"]) {
-          if (stage["stage"] == "cluster normals") normals_ms += stage["median_ms"].get<double>();
-        }
-        if (std::isnan(normals_ms)) continue;
+        if (!any) continue;
         const double ours_ms = Summarize(ours->wall_ms).median - normals_ms;
         const double peer_ms = Summarize(peer->wall_ms).median;
         std::printf("ratio %-6s %-14s %-16s / %-14s %-16s = %8.3f  (%.3f / %.3f ms; ours = "

@@ -613,12 +613,10 @@ namespace {
 
 // Step 7 and the full-resolution moments, asked for once the coarse labels and their planes are
 // known (so that full-resolution normals need only be computed where step 7 reads them): the
-// full-resolution labels into *labels, their moments into *moments (laps of its own parts on
-// *clock; the caller laps "refine" after it).
+// full-resolution labels into *labels, their moments into *moments.
 using RefineStep = std::function<void(const Image<uint16_t>& coarse_labels,
                                       const std::vector<Eigen::Vector4f>& planes,
-                                      Image<uint16_t>* labels, std::vector<SegmentMoments>* moments,
-                                      StageClock* clock)>;
+                                      Image<uint16_t>* labels, std::vector<SegmentMoments>* moments)>;
 
 // The pipeline after step 1, for a width x height frame. Steps 2-6 run on `coarse`, the points
 // and normals of pyramid level `level` (16x fewer pixels at level 2, and normals averaged over a
@@ -694,7 +692,7 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   // Step 7: every full-resolution pixel picks among the planes around its coarse cell; the
   // full-resolution moments come from the same pass (and, on the device, the same submit).
   std::vector<SegmentMoments> moments;
-  refine(labels, PlaneVectors(fits), refined, &moments, &clock);
+  refine(labels, PlaneVectors(fits), refined, &moments);
   const Image<uint16_t>& full_labels = *refined;
   clock.Lap("refine");
 
@@ -760,7 +758,7 @@ RefineParams RefineParamsOf(const PlaneExtractionOptions& o) {
 RefineStep RefineOn(Context& context, const NormalMap& map, const PlaneExtractionOptions& o) {
   return [&context, &map, &o](const Image<uint16_t>& coarse_labels,
                               const std::vector<Eigen::Vector4f>& planes, Image<uint16_t>* labels,
-                              std::vector<SegmentMoments>* moments, StageClock*) {
+                              std::vector<SegmentMoments>* moments) {
     RefinePlaneLabels(context, map, map, coarse_labels, 0, planes, RefineParamsOf(o), labels,
                       moments);
   };
@@ -822,25 +820,17 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
   clock.Lap("cluster normals");
   // Full-resolution normals only in the coarse cells where step 7 reads them (about a sixth of
   // a TUM frame's); the other pixels get their points. The labels are the same as with
-  // normals everywhere (kernels/planes.h, RefineNormalCells). On the device the normal map
-  // never leaves it (RefinePlaneLabelsFromDepth: one submit).
+  // normals everywhere (kernels/planes.h, RefineNormalCells). No full-resolution normal map is
+  // kept: RefinePlaneLabelsFromDepth refines each row as its normals are computed (on the
+  // device: in one submit).
   const RefineStep from_depth = [&](const Image<uint16_t>& coarse_labels,
                                     const std::vector<Eigen::Vector4f>& planes,
-                                    Image<uint16_t>* labels, std::vector<SegmentMoments>* moments,
-                                    StageClock* clock) {
+                                    Image<uint16_t>* labels, std::vector<SegmentMoments>* moments) {
     const RefineParams params = RefineParamsOf(options_);
     full_mask_.level = level;
     RefineNormalCells(coarse_, coarse_labels, planes, params, &full_mask_.cells);
-    if (context_.backend() == Backend::kVulkan) {
-      RefinePlaneLabelsFromDepth(context_, depth_m, intrinsics_, options_.normals, full_mask_,
-                                 coarse_, coarse_labels, level, planes, params, &full_, labels,
-                                 moments);
-      return;
-    }
-    ComputeNormals(context_, depth_m, intrinsics_, options_.normals, full_mask_, &full_);
-    clock->Lap("normals");
-    RefinePlaneLabels(context_, full_, coarse_, coarse_labels, level, planes, params, labels,
-                      moments);
+    RefinePlaneLabelsFromDepth(context_, depth_m, intrinsics_, options_.normals, full_mask_,
+                               coarse_, coarse_labels, level, planes, params, labels, moments);
   };
   vkslam::Extract(context_, depth_m.width, depth_m.height, from_depth, coarse_, level,
                   intrinsics_, options_, &assigned_, &refined_, out);

@@ -41,6 +41,29 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
                           const shader::NormalsPush& push, const shader::NormalsCellPush& mask,
                           const uint8_t* cells, NormalMethod method, NormalMap* out);
 
+// The CPU twin one row at a time, for callers that use each row at once instead of keeping a
+// NormalMap: row v's unprojected points (z = 0 where unusable; x and y are then meaningless)
+// and its normals (x, y, z, curvature; exactly zero where invalid or not wanted), the values
+// the NormalMap would hold. The arrays live until the next row.
+struct NormalRowView {
+  const float* x;
+  const float* y;
+  const float* z;
+  const float* nx;
+  const float* ny;
+  const float* nz;
+  const float* curvature;
+};
+class NormalRowSink {
+ public:
+  virtual ~NormalRowSink() = default;
+  virtual void Row(int v, const NormalRowView& row) = 0;
+};
+// Rows v_begin .. v_end - 1 on the calling thread (callers split rows among their threads).
+void ComputeNormalRowsCpu(const RawDepth& depth, const shader::NormalsPush& push,
+                          const shader::NormalsCellPush& mask, const uint8_t* cells,
+                          NormalMethod method, int v_begin, int v_end, NormalRowSink* sink);
+
 // The device buffers of a normal map computed by RecordNormalsVulkan: points and normals
 // (vec4 per pixel) and, with_valid, the valid flags (uint8, 4 per word).
 struct DeviceNormalMap {

@@ -256,10 +256,12 @@ inline void MaskedPixelRow(const PointRow* rows, const uint8_t* wanted, int w,
   }
 }
 
+// Rows v_begin .. v_end - 1 into the NormalMap arrays, or to `sink` when it is set.
 template <NormalMethod kMethod, int kRadius, typename T>
 inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCellPush& mask,
                         const uint8_t* cells, int v_begin, int v_end, float* __restrict points,
-                        float* __restrict normals, uint8_t* __restrict valid) {
+                        float* __restrict normals, uint8_t* __restrict valid,
+                        NormalRowSink* sink) {
   // A local copy the compiler can keep in registers: the shared functions take the push
   // constants by value, and copying them from memory in every iteration blocks vectorization.
   const NormalsPush p = push;
@@ -279,6 +281,12 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCell
     } else {
       PixelRow<kMethod, kRadius>(rows, 0, w, p, results.Component(0), results.Component(1),
                                  results.Component(2), results.Component(3));
+    }
+    if (sink != nullptr) {
+      const PointRow& centre = rows[kRadius];
+      sink->Row(v, {centre.x, centre.y, centre.z, results.Component(0), results.Component(1),
+                    results.Component(2), results.Component(3)});
+      continue;
     }
     const size_t base = size_t(v) * size_t(w);
     StorePointRow(rows[kRadius], w, points + 4 * base);
@@ -300,8 +308,9 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCell
   VKSLAM_VECTOR_CLONES void name(const type* raw, const NormalsPush& p,                     \
                                  const NormalsCellPush& mask, const uint8_t* cells,          \
                                  int v_begin, int v_end, float* points, float* normals,      \
-                                 uint8_t* valid) {                                           \
-    NormalsBand<method, radius>(raw, p, mask, cells, v_begin, v_end, points, normals, valid); \
+                                 uint8_t* valid, NormalRowSink* sink) {                      \
+    NormalsBand<method, radius>(raw, p, mask, cells, v_begin, v_end, points, normals, valid, \
+                                sink);                                                       \
   }
 VKSLAM_BAND(CrossBandU16, NormalMethod::kCrossProduct, 1, uint16_t)
 VKSLAM_BAND(CrossBandF32, NormalMethod::kCrossProduct, 1, float)
@@ -315,7 +324,8 @@ VKSLAM_BAND(Covariance7BandF32, NormalMethod::kCovariance, 3, float)
 
 template <typename T>
 using BandFunction = void (*)(const T*, const NormalsPush&, const NormalsCellPush&,
-                              const uint8_t*, int, int, float*, float*, uint8_t*);
+                              const uint8_t*, int, int, float*, float*, uint8_t*,
+                              NormalRowSink*);
 
 template <typename T>
 void RunBands(BandFunction<T> band, const T* raw, const NormalsPush& p,
@@ -328,7 +338,7 @@ void RunBands(BandFunction<T> band, const T* raw, const NormalsPush& p,
   {
     const int t = omp_get_thread_num(), n = omp_get_num_threads();
     const int v_begin = int(int64_t(h) * t / n), v_end = int(int64_t(h) * (t + 1) / n);
-    band(raw, p, mask, cells, v_begin, v_end, points, normals, valid);
+    band(raw, p, mask, cells, v_begin, v_end, points, normals, valid, nullptr);
   }
 }
 
@@ -348,6 +358,20 @@ void Dispatch(const T* raw, const NormalsPush& p, const NormalsCellPush& mask,
 }
 
 }  // namespace
+
+void ComputeNormalRowsCpu(const RawDepth& depth, const shader::NormalsPush& push,
+                          const shader::NormalsCellPush& mask, const uint8_t* cells,
+                          NormalMethod method, int v_begin, int v_end, NormalRowSink* sink) {
+  if (depth.is_float) {
+    const float* raw = static_cast<const float*>(depth.data);
+    PickBand(method, push.size_window.z, raw)(raw, push, mask, cells, v_begin, v_end, nullptr,
+                                              nullptr, nullptr, sink);
+  } else {
+    const uint16_t* raw = static_cast<const uint16_t*>(depth.data);
+    PickBand(method, push.size_window.z, raw)(raw, push, mask, cells, v_begin, v_end, nullptr,
+                                              nullptr, nullptr, sink);
+  }
+}
 
 void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
                        const shader::NormalsCellPush& mask, const uint8_t* cells,

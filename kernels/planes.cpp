@@ -547,20 +547,28 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
                                 const NormalOptions& normal_options, const NormalCellMask& cells,
                                 const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                                 int level, const std::vector<Eigen::Vector4f>& planes,
-                                const RefineParams& params, NormalMap* full, Image<uint16_t>* out,
+                                const RefineParams& params, Image<uint16_t>* out,
                                 std::vector<SegmentMoments>* moments) {
-  if (!OnVulkan(context)) {
-    if (full == nullptr) Invalid("RefinePlaneLabelsFromDepth: the NormalMap pointer is null");
-    ComputeNormals(context, depth_m, intrinsics, normal_options, cells, full);
-    RefinePlaneLabels(context, *full, coarse, coarse_labels, level, planes, params, out, moments);
-    return;
-  }
-  CheckDepthImage(depth_m, normal_options.non_finite_depth);
+  const bool cpu = !OnVulkan(context);
+  CheckDepthImage(depth_m, normal_options.non_finite_depth, cpu ? context.cpu_threads() : 1);
   const RawDepth raw{depth_m.data.data(), true, depth_m.width, depth_m.height};
   const PreparedNormals normals = PrepareNormals(raw, intrinsics, normal_options, &cells);
   std::vector<shader::vec4> p;
   const shader::RefinePush push =
       PrepareRefine(depth_m.width, depth_m.height, coarse, coarse_labels, level, planes, params, &p);
+  if (cpu) {
+    std::vector<std::vector<SegmentMoments>> partial;
+    RefineFromDepthCpu(raw, normals.push, normals.mask, normals.cells, normal_options.method,
+                       coarse, coarse_labels, p, push, context.cpu_threads(), out,
+                       moments != nullptr ? &partial : nullptr);
+    if (moments != nullptr) {
+      moments->assign(p.size() + 1, SegmentMoments());
+      for (const auto& part : partial) {
+        for (size_t k = 0; k < moments->size(); ++k) (*moments)[k].Add(part[k]);
+      }
+    }
+    return;
+  }
   std::vector<MomentRowSlot> slots;
   RefineFromDepthVulkan(*context.vulkan(), raw, normals.push, normals.mask, normals.cells,
                         normal_options.method, coarse, coarse_labels, p, push, out,

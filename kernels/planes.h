@@ -184,16 +184,16 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
 
 // Stage 7 from the depth image: full-resolution normals (normal_options) only in `cells`, then
 // RefinePlaneLabels with its moments; the same labels and moments as ComputeNormals(...,
-// cells, full) followed by RefinePlaneLabels(..., out, moments) on the same backend. On the CPU
-// it makes exactly those calls (*full holds the map afterwards, its memory kept between
-// frames); on the device it is one submit: the depth goes up, the labels and moments come back,
-// the normal map never leaves the device (*full is left as it was). moments may be null.
+// cells, &full) followed by RefinePlaneLabels(..., full, ..., out, moments) on the same
+// backend, without the full-resolution normal map: on the CPU each row of normals goes
+// straight into the refinement; on the device it is one submit (the depth goes up, the labels
+// and moments come back). moments may be null.
 void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
                                 const PinholeIntrinsics& intrinsics,
                                 const NormalOptions& normal_options, const NormalCellMask& cells,
                                 const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                                 int level, const std::vector<Eigen::Vector4f>& planes,
-                                const RefineParams& params, NormalMap* full, Image<uint16_t>* out,
+                                const RefineParams& params, Image<uint16_t>* out,
                                 std::vector<SegmentMoments>* moments);
 
 // The coarse cells where stage 7 (same coarse map, labels, planes and params) can need a

@@ -103,6 +103,17 @@ struct MomentRowSlot {
   shader::vec4 s[4];
 };
 
+// Stage 7 from the depth image on the CPU: the normals twin's rows (normals_backends.h) go
+// straight into the refinement, as RefinePlaneLabelsCpu on ComputeNormalsCpu's map would take
+// them, so labels and moments are the same.
+void RefineFromDepthCpu(const RawDepth& depth, const shader::NormalsPush& normals_push,
+                        const shader::NormalsCellPush& mask, const uint8_t* cells,
+                        NormalMethod method, const NormalMap& coarse,
+                        const Image<uint16_t>& coarse_labels,
+                        const std::vector<shader::vec4>& planes, const shader::RefinePush& p,
+                        int threads, Image<uint16_t>* out,
+                        std::vector<std::vector<SegmentMoments>>* moments);
+
 void VoteNormalSphereVulkan(engine::VulkanDevice& device, const NormalMap& normals,
                             const shader::SphereGridPush& push, std::vector<uint32_t>* counts);
 void AssignNormalModesVulkan(engine::VulkanDevice& device, const NormalMap& normals,

@@ -241,9 +241,32 @@ struct RefineRows {
   Image<uint16_t>* out;
 };
 
-VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int v_end,
-                                         std::vector<SegmentMoments>* mine) {
-  const NormalMap& full = job.full;
+// Where stage 7 reads a row's full-resolution pixels: a NormalMap's row, or a row the normals
+// twin hands over (NormalRowView) with the same values.
+struct MapRowSource {
+  const NormalMap& map;
+  size_t base;  // index of the row's first pixel
+  bool HasPoint(int u) const { return map.points[base + size_t(u)].w() != 0.f; }
+  vec3 Point(int u) const { return Xyz(map.points[base + size_t(u)]); }
+  Eigen::Vector4f Point4(int u) const { return map.points[base + size_t(u)]; }
+  vec3 Normal(int u) const { return Xyz(map.normals[base + size_t(u)]); }
+  float Valid(int u) const { return map.valid[base + size_t(u)] ? 1.0f : 0.0f; }
+};
+struct ViewRowSource {
+  const NormalRowView& row;
+  bool HasPoint(int u) const { return row.z[u] > 0.0f; }  // as the map's w (StorePointRow)
+  vec3 Point(int u) const { return vec3(row.x[u], row.y[u], row.z[u]); }
+  Eigen::Vector4f Point4(int u) const { return Eigen::Vector4f(row.x[u], row.y[u], row.z[u], 1.f); }
+  vec3 Normal(int u) const { return vec3(row.nx[u], row.ny[u], row.nz[u]); }
+  // As the map's valid flag: a valid normal is a unit vector, an invalid one exactly zero.
+  float Valid(int u) const {
+    return (row.nx[u] != 0.0f || row.ny[u] != 0.0f || row.nz[u] != 0.0f) ? 1.0f : 0.0f;
+  }
+};
+
+template <typename Source>
+inline void RefineRow(const RefineRows& job, int v, const Source& full,
+                      std::vector<SegmentMoments>* mine) {
   const NormalMap& coarse = job.coarse;
   const std::vector<vec4>& planes = job.planes;
   const shader::RefinePush& p = job.p;
@@ -258,14 +281,14 @@ VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
   const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
-  for (int v = v_begin; v < v_end; ++v) {
+  {
     const int cv = std::min(v >> level, ch - 1);
     // The moments of the pixels labelled, in raster order (as AccumulateSegmentMoments).
     std::optional<RowMoments> sums;
     if (mine != nullptr) sums.emplace(mine, v);
     auto label_pixel = [&](int u, size_t i, uint16_t label) {
       out->data[i] = label;
-      if (label != 0 && sums) sums->Add(u, label, full.points[i]);
+      if (label != 0 && sums) sums->Add(u, label, full.Point4(u));
     };
     for (int cu = 0; cu < cw; ++cu) {
       size_t c = size_t(cv) * size_t(cw) + size_t(cu);
@@ -286,10 +309,9 @@ VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int
         const vec4 plane = planes[size_t(label) - 1];
         for (int u = u_begin; u < u_end; ++u) {
           const size_t i = size_t(v) * size_t(w) + size_t(u);
-          const Eigen::Vector4f& p4 = full.points[i];
-          const vec3 point = Xyz(p4);
+          const vec3 point = full.Point(u);
           const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-          const bool ok = p4.w() != 0.f && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
+          const bool ok = full.HasPoint(u) && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
           label_pixel(u, i, ok ? label : uint16_t(0));
         }
         continue;
@@ -307,13 +329,11 @@ VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int
         const bool cell_facing = all_facing;
         for (int u = u_begin; u < u_end; ++u) {
           const size_t i = size_t(v) * size_t(w) + size_t(u);
-          const Eigen::Vector4f& p4 = full.points[i];
-          if (p4.w() == 0.f) continue;
-          const vec3 point = Xyz(p4);
+          if (!full.HasPoint(u)) continue;
+          const vec3 point = full.Point(u);
           const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
           if (!(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) continue;
-          const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
-                                                       full.valid[i] ? 1.0f : 0.0f, coarse4,
+          const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
                                                        coarse_valid, cos_agree, cos_max, cos_edge,
                                                        edge_min_curvature);
           const bool cell_check = check.w == cos_max && check.x == coarse_normal.x &&
@@ -326,10 +346,9 @@ VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int
       }
       for (int u = u_begin; u < u_end; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
-        if (full.points[i].w() == 0.f) continue;
-        const vec3 point = Xyz(full.points[i]);
-        const vec4 check = shader::RefineNormalCheck(Xyz(full.normals[i]),
-                                                     full.valid[i] ? 1.0f : 0.0f, coarse4,
+        if (!full.HasPoint(u)) continue;
+        const vec3 point = full.Point(u);
+        const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
                                                      coarse_valid, cos_agree, cos_max, cos_edge,
                                                      edge_min_curvature);
         const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
@@ -347,10 +366,37 @@ VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int
   }
 }
 
-void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
-                          const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
-                          const shader::RefinePush& p, int threads, Image<uint16_t>* out,
-                          std::vector<std::vector<SegmentMoments>>* moments) {
+VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int v_end,
+                                         std::vector<SegmentMoments>* mine) {
+  const size_t w = size_t(job.p.size.x);
+  for (int v = v_begin; v < v_end; ++v) RefineRow(job, v, MapRowSource{job.full, size_t(v) * w}, mine);
+}
+
+// Stage 7 on the rows the normals twin computes, one at a time.
+class RefineRowSink : public NormalRowSink {
+ public:
+  RefineRowSink(const RefineRows& job, std::vector<SegmentMoments>* mine) : job_(job), mine_(mine) {}
+  void Row(int v, const NormalRowView& row) override { RefineViewRow(job_, v, row, mine_); }
+
+ private:
+  VKSLAM_PLANES_CLONES static void RefineViewRow(const RefineRows& job, int v,
+                                                 const NormalRowView& row,
+                                                 std::vector<SegmentMoments>* mine) {
+    RefineRow(job, v, ViewRowSource{row}, mine);
+  }
+  const RefineRows& job_;
+  std::vector<SegmentMoments>* mine_;
+};
+
+namespace {
+
+// Stage 7's per-cell plan (candidates, facing, distance-only) for the rows to use, and *out
+// and *moments sized; then `rows(job, t, n)` on each of the `threads` threads.
+template <typename Rows>
+void RunRefine(const NormalMap& full, const NormalMap& coarse,
+               const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+               const shader::RefinePush& p, int threads, Image<uint16_t>* out,
+               std::vector<std::vector<SegmentMoments>>* moments, const Rows& rows) {
   const int w = p.size.x, h = p.size.y, cw = p.size.z, ch = p.size.w;
   const int radius = p.shape.y;
   const float cos_max = p.limits.y, edge_min_curvature = p.edge.x;
@@ -398,10 +444,37 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num();
-    const RowRange rows = StaticRows(h, t, omp_get_num_threads());
-    RefineRowRange(job, rows.begin, rows.end,
-                   moments != nullptr ? &(*moments)[size_t(t)] : nullptr);
+    rows(job, StaticRows(h, t, omp_get_num_threads()),
+         moments != nullptr ? &(*moments)[size_t(t)] : nullptr);
   }
+}
+
+}  // namespace
+
+void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
+                          const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+                          const shader::RefinePush& p, int threads, Image<uint16_t>* out,
+                          std::vector<std::vector<SegmentMoments>>* moments) {
+  RunRefine(full, coarse, coarse_labels, planes, p, threads, out, moments,
+            [](const RefineRows& job, RowRange rows, std::vector<SegmentMoments>* mine) {
+              RefineRowRange(job, rows.begin, rows.end, mine);
+            });
+}
+
+void RefineFromDepthCpu(const RawDepth& depth, const shader::NormalsPush& normals_push,
+                        const shader::NormalsCellPush& mask, const uint8_t* cells,
+                        NormalMethod method, const NormalMap& coarse,
+                        const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+                        const shader::RefinePush& p, int threads, Image<uint16_t>* out,
+                        std::vector<std::vector<SegmentMoments>>* moments) {
+  // Each thread's rows go through the normals twin and straight into stage 7: no map of 10 MB
+  // is written and read back. (`coarse` stands in for the full map the rows replace.)
+  RunRefine(coarse, coarse, coarse_labels, planes, p, threads, out, moments,
+            [&](const RefineRows& job, RowRange rows, std::vector<SegmentMoments>* mine) {
+              RefineRowSink sink(job, mine);
+              ComputeNormalRowsCpu(depth, normals_push, mask, cells, method, rows.begin,
+                                   rows.end, &sink);
+            });
 }
 
 }  // namespace vkslam

@@ -649,25 +649,20 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
   NormalCellMask mask;
   mask.level = kCreaseLevel;
   mask.cells = Image<uint8_t>(s.coarse.width, s.coarse.height, 1);
-  NormalMap scratch;
   Image<uint16_t> labels_out;
-  auto from_depth = [&](const DepthImageF32& d, const NormalCellMask& m, NormalMap* full) {
+  auto from_depth = [&](const DepthImageF32& d, const NormalCellMask& m) {
     RefinePlaneLabelsFromDepth(c, d, kK, NormalOptions{}, m, s.coarse, s.coarse_labels,
                                kCreaseLevel, s.planes, RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 1},
-                               full, &labels_out, nullptr);
+                               &labels_out, nullptr);
   };
   DepthImageF32 nan_depth = depth;
   nan_depth.at(3, 4) = -1.f;
-  ExpectInvalid([&] { from_depth(nan_depth, mask, &scratch); }, "(u=3, v=4) is -1: negative depth");
+  ExpectInvalid([&] { from_depth(nan_depth, mask); }, "(u=3, v=4) is -1: negative depth");
   NormalCellMask bad_mask = mask;
   bad_mask.cells = Image<uint8_t>(20, 2, 1);
-  ExpectInvalid([&] { from_depth(depth, bad_mask, &scratch); }, "do not tile a 34x16 image");
-  ExpectInvalid([&] { from_depth(DepthImageF32(68, 16, 1.f), mask, &scratch); },
-                "is not level 2 of 68x16");
-  if (c.backend() == Backend::kCpu) {
-    ExpectInvalid([&] { from_depth(depth, mask, nullptr); }, "NormalMap pointer is null");
-  }
-  from_depth(depth, mask, &scratch);
+  ExpectInvalid([&] { from_depth(depth, bad_mask); }, "do not tile a 34x16 image");
+  ExpectInvalid([&] { from_depth(DepthImageF32(68, 16, 1.f), mask); }, "is not level 2 of 68x16");
+  from_depth(depth, mask);
   EXPECT_EQ(labels_out.width, kCreaseW);
   RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
                     RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 1}, &cells);
@@ -1157,15 +1152,14 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
                             &from_masked);
           EXPECT_EQ(from_masked.data, (c == &cpu() ? ref_cpu : ref_gpu).data)
               << what << ": refine from masked normals on " << (c == &cpu() ? "cpu" : "vulkan");
-          // From the depth image directly (on the device one submit, no normal map download):
-          // the same labels and moments as the two calls.
-          NormalMap scratch;
+          // From the depth image directly (no normal map: on the CPU row by row, on the device
+          // one submit): the same labels and moments as the two calls.
           Image<uint16_t> from_depth;
           std::vector<SegmentMoments> depth_moments;
           RefinePlaneLabelsFromDepth(*c, depth_m, kK, Covariance5(), mask, coarse, labels, level,
                                      planes,
                                      RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius},
-                                     &scratch, &from_depth, &depth_moments);
+                                     &from_depth, &depth_moments);
           EXPECT_EQ(from_depth.data, from_masked.data) << what << ": from depth";
           const std::vector<SegmentMoments> expected =
               AccumulateSegmentMoments(*c, masked, from_masked, int(planes.size()));
