@@ -736,8 +736,13 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
     p.u_max = moments[k].u_max, p.v_max = moments[k].v_max;
     out.planes.push_back(p);
   }
-  for (size_t i = 0; i < full_labels.data.size(); ++i) {
-    out.labels.data[i] = final_label[full_merge[full_labels.data[i]]];
+  // One table from refined label to final label, applied on all threads.
+  std::vector<uint16_t> to_final(full_merge.size());
+  for (size_t k = 0; k < full_merge.size(); ++k) to_final[k] = final_label[full_merge[k]];
+  const int64_t pixels = int64_t(full_labels.data.size());
+#pragma omp parallel for num_threads(context.cpu_threads()) schedule(static)
+  for (int64_t i = 0; i < pixels; ++i) {
+    out.labels.data[size_t(i)] = to_final[full_labels.data[size_t(i)]];
   }
   clock.Lap("statistics");
 }

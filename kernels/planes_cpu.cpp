@@ -88,6 +88,35 @@ void VoteNormalSphereCpu(const NormalMap& normals, const shader::SphereGridPush&
   SumHistograms(per_thread, bins, threads, counts);
 }
 
+namespace {
+
+// The best mode (0-based, -1 for none) of pixels first .. first + n - 1 (n <= kModeBlock), with
+// the pixels in the inner loop so that it vectorizes (modes are few, pixels many): the same
+// ModeScore and tie rule (the first best mode) as the shader's loop over modes.
+constexpr int kModeBlock = 64;
+VKSLAM_PLANES_CLONES void BestModes(const NormalMap& normals, int64_t first, int n,
+                                    const std::vector<vec4>& modes, int num_modes, float cos_max,
+                                    int* best_k) {
+  float nx[kModeBlock], ny[kModeBlock], nz[kModeBlock], best[kModeBlock];
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Vector4f& normal = normals.normals[size_t(first + j)];
+    nx[j] = normal.x(), ny[j] = normal.y(), nz[j] = normal.z();
+    best[j] = -1.0f;
+    best_k[j] = -1;
+  }
+  for (int k = 0; k < num_modes; ++k) {
+    const vec3 mode = Xyz(modes[size_t(k)]);
+    for (int j = 0; j < n; ++j) {
+      const float s = shader::ModeScore(vec3(nx[j], ny[j], nz[j]), mode, cos_max);
+      const bool better = s > best[j];
+      best[j] = better ? s : best[j];
+      best_k[j] = better ? k : best_k[j];
+    }
+  }
+}
+
+}  // namespace
+
 void AssignNormalModesCpu(const NormalMap& normals, const std::vector<vec4>& modes,
                           const shader::ClusterPush& p, int threads, ModeAssignment* out) {
   const int num_modes = p.size_modes.z, bins = p.size_modes.w;
@@ -103,23 +132,24 @@ void AssignNormalModesCpu(const NormalMap& normals, const std::vector<vec4>& mod
   {
     uint32_t* h = per_thread.data() + size_t(omp_get_thread_num()) * hist;
     uint32_t* h_cm = per_thread_cm.data() + size_t(omp_get_thread_num()) * hist;
+    int block_best[kModeBlock];
+    const int64_t blocks = (n + kModeBlock - 1) / kModeBlock;
 #pragma omp for schedule(static)
-    for (int64_t i = 0; i < n; ++i) {
-      if (!normals.valid[i]) continue;
-      const vec3 normal = Xyz(normals.normals[i]);
-      float best = -1.0f;
-      int best_k = -1;
-      for (int k = 0; k < num_modes; ++k) {
-        const float s = shader::ModeScore(normal, Xyz(modes[k]), cos_max);
-        if (s > best) best = s, best_k = k;
+    for (int64_t b = 0; b < blocks; ++b) {
+      const int64_t first = b * kModeBlock;
+      const int count = int(std::min<int64_t>(kModeBlock, n - first));
+      BestModes(normals, first, count, modes, num_modes, cos_max, block_best);
+      for (int j = 0; j < count; ++j) {
+        const int64_t i = first + j;
+        const int best_k = block_best[j];
+        if (!normals.valid[size_t(i)] || best_k < 0) continue;
+        out->mode.data[i] = uint8_t(best_k + 1);
+        const vec3 point = Xyz(normals.points[i]);
+        const float d = shader::PlaneOffset(Xyz(modes[best_k]), point);
+        const size_t bin = size_t(best_k) * size_t(bins) + size_t(shader::OffsetBin(d, lowest, bin_m, bins));
+        ++h[bin];
+        h_cm[bin] += shader::DepthCentimetres(point.z);
       }
-      if (best_k < 0) continue;
-      out->mode.data[i] = uint8_t(best_k + 1);
-      const vec3 point = Xyz(normals.points[i]);
-      const float d = shader::PlaneOffset(Xyz(modes[best_k]), point);
-      const size_t bin = size_t(best_k) * size_t(bins) + size_t(shader::OffsetBin(d, lowest, bin_m, bins));
-      ++h[bin];
-      h_cm[bin] += shader::DepthCentimetres(point.z);
     }
   }
   SumHistograms(per_thread, hist, threads, &out->offset_counts);
@@ -135,6 +165,13 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
   const float min_m = p.tolerance_min.x;
   const int64_t n = int64_t(normals.valid.size());
   *classes = Image<uint16_t>(normals.width, normals.height, 0);
+  // peaks: (mode, offset, 0, 0). The shader scans the whole list and skips other modes' peaks;
+  // here each mode's peak indices are listed once, in the same order, so the winner is the same.
+  std::vector<std::vector<int>> mode_peaks(modes.size() + 1);
+  for (int j = 0; j < num_peaks; ++j) {
+    const int m = int(peaks[size_t(j)].x);
+    if (m >= 1 && m <= int(modes.size())) mode_peaks[size_t(m)].push_back(j);
+  }
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int64_t i = 0; i < n; ++i) {
     const int m = mode.data[i];
@@ -144,9 +181,7 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
     const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
     float best = -1.0f;
     int best_j = -1;
-    // peaks: (mode, offset, 0, 0); the shader scans the same list in the same order.
-    for (int j = 0; j < num_peaks; ++j) {
-      if (int(peaks[j].x) != m) continue;
+    for (const int j : mode_peaks[size_t(m)]) {
       const float s = shader::DistanceScore(d - peaks[j].y, tolerance);
       if (s > best) best = s, best_j = j;
     }
