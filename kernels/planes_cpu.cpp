@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -189,9 +190,12 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
   }
 }
 
-void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels,
-                         const std::vector<vec4>& planes, const shader::ReassignPush& p,
-                         int threads, Image<uint16_t>* out) {
+namespace {
+
+// Any number of labels: the window's distinct labels kept as it slides along a row.
+void ReassignSliding(const NormalMap& normals, const Image<uint16_t>& labels,
+                     const std::vector<vec4>& planes, const shader::ReassignPush& p, int threads,
+                     Image<uint16_t>* out) {
   const int w = p.size_planes.x, h = p.size_planes.y, radius = p.size_planes.w;
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y;
@@ -258,6 +262,85 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
       for (int x = std::max(0, w - radius - 1); x < w; ++x) column(x, y0, y1, -1);
     }
   }
+}
+
+// Up to 64 kWords - 1 labels: the window's labels as a bit set, the OR of its columns' sets,
+// each the OR of its rows' bits (no branches for the common windows of one label).
+template <int kWords>
+void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
+                     const std::vector<vec4>& planes, const shader::ReassignPush& p, int threads,
+                     Image<uint16_t>* out) {
+  using Set = std::array<uint64_t, kWords>;
+  const int w = p.size_planes.x, h = p.size_planes.y, radius = p.size_planes.w;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y;
+  *out = Image<uint16_t>(w, h, 0);
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<Set> columns(static_cast<size_t>(w));
+#pragma omp for schedule(static)
+    for (int v = 0; v < h; ++v) {
+      const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+      for (int x = 0; x < w; ++x) {
+        Set set{};
+        for (int y = y0; y <= y1; ++y) {
+          const uint16_t label = labels.data[size_t(y) * size_t(w) + size_t(x)];
+          set[label >> 6] |= uint64_t(1) << (label & 63);
+        }
+        set[0] &= ~uint64_t(1);  // label 0 is no plane
+        columns[size_t(x)] = set;
+      }
+      for (int u = 0; u < w; ++u) {
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (normals.points[i].w() == 0.f) continue;
+        Set set{};
+        for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
+          for (int k = 0; k < kWords; ++k) set[size_t(k)] |= columns[size_t(x)][size_t(k)];
+        }
+        int members = 0;
+        for (int k = 0; k < kWords; ++k) members += __builtin_popcountll(set[size_t(k)]);
+        if (members == 0) continue;
+        const vec3 point = Xyz(normals.points[i]);
+        const vec3 normal = Xyz(normals.normals[i]);
+        const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        float best = -1.0f;
+        int best_label = 0;
+        for (int k = 0; k < kWords; ++k) {
+          for (uint64_t bits = set[size_t(k)]; bits != 0; bits &= bits - 1) {
+            const int label = 64 * k + __builtin_ctzll(bits);
+            if (members == 1) {
+              // One candidate (interior pixels, and pixels beside unlabelled ones):
+              // acceptance alone decides, as the full loop would.
+              const bool ok = shader::PlaneAccepts(normal, has_normal, point,
+                                                   planes[size_t(label) - 1u], tolerance, cos_max);
+              best_label = ok ? label : 0;
+              best = ok ? 0.0f : -1.0f;
+              continue;
+            }
+            const float s = shader::PlaneScore(normal, has_normal, point,
+                                               planes[size_t(label) - 1u], tolerance, cos_max);
+            KeepBest(s, label, &best, &best_label);
+          }
+        }
+        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels,
+                         const std::vector<vec4>& planes, const shader::ReassignPush& p,
+                         int threads, Image<uint16_t>* out) {
+  // Candidates are scored best first, then lowest label, so the order they are found in (bit
+  // order here, arrival order in the sliding window) does not change the winner.
+  const size_t labels_n = planes.size() + 1;
+  if (labels_n <= 64) return ReassignBitSets<1>(normals, labels, planes, p, threads, out);
+  if (labels_n <= 128) return ReassignBitSets<2>(normals, labels, planes, p, threads, out);
+  if (labels_n <= 256) return ReassignBitSets<4>(normals, labels, planes, p, threads, out);
+  ReassignSliding(normals, labels, planes, p, threads, out);
 }
 
 // Stage 7 for rows v_begin .. v_end - 1 (see RefinePlaneLabelsCpu): compiled for several

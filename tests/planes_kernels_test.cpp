@@ -1042,6 +1042,58 @@ TEST_F(PlaneStagesParityTest, RealTumFrames) {
   }
 }
 
+// Reassignment keeps a window's labels as a bit set of one, two or four 64-bit words, or, past
+// 255 labels, as a list that slides with the window: the same labels moved up by 0, 70, 200 or
+// 400 (unused planes in front) must give the same labels, moved up, on every path and backend.
+TEST_F(PlaneStagesParityTest, ReassignIsTheSameForAnyNumberOfLabels) {
+  const LevelClasses level = ClassesAtLevel(BundledTumDepthFrames()[0], 2);
+  const DepthTolerance tol;
+  uint16_t classes = 0;
+  for (uint16_t c : level.classes.data) classes = std::max(classes, c);
+  ASSERT_GE(classes, 2);
+  // One plane per class: the least-squares plane of its pixels, so most pixels qualify for one
+  // and pixels near borders choose between several.
+  const std::vector<SegmentMoments> moments =
+      AccumulateSegmentMoments(cpu(), level.map, level.classes, classes);
+  std::vector<Eigen::Vector4f> planes;
+  for (size_t k = 1; k < moments.size(); ++k) {
+    const SegmentMoments& m = moments[k];
+    Eigen::Vector4f plane(0, 0, -1, 100.f);  // far away: a class too small to fit
+    if (m.count >= 3) {
+      const Eigen::Vector3d c = m.sum / double(m.count);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(m.sum_outer / double(m.count) - c * c.transpose());
+      Eigen::Vector3d n = e.eigenvectors().col(0);
+      if (n.dot(c) > 0) n = -n;
+      plane << float(n.x()), float(n.y()), float(n.z()), float(-n.dot(c));
+    }
+    planes.push_back(plane);
+  }
+  const Image<uint16_t> base = ReassignToPlanes(cpu(), level.map, level.classes, planes, tol, Rad(20), 2);
+  size_t labelled = 0, changed = 0;
+  for (size_t i = 0; i < base.data.size(); ++i) {
+    labelled += base.data[i] != 0;
+    changed += base.data[i] != level.classes.data[i];
+  }
+  EXPECT_GT(labelled, base.data.size() / 4);
+  EXPECT_GT(changed, 0u) << "the test should exercise windows with several labels";
+  for (int shift : {70, 200, 400}) {
+    Image<uint16_t> moved = level.classes;
+    for (uint16_t& c : moved.data) c = c == 0 ? 0 : uint16_t(c + shift);
+    std::vector<Eigen::Vector4f> padded(size_t(shift), Eigen::Vector4f(0, 0, -1, 100.f));
+    padded.insert(padded.end(), planes.begin(), planes.end());
+    Image<uint16_t> expected = base;
+    for (uint16_t& c : expected.data) c = c == 0 ? 0 : uint16_t(c + shift);
+    const std::string what = std::to_string(classes + shift) + " labels";
+    EXPECT_EQ(ReassignToPlanes(cpu(), level.map, moved, padded, tol, Rad(20), 2).data, expected.data) << what;
+    EXPECT_EQ(Mismatches(ReassignToPlanes(gpu(), level.map, moved, padded, tol, Rad(20), 2), expected,
+                         what + " reassign"),
+              0u)
+        << what;
+  }
+  std::cout << "[reassign] " << int(classes) << " classes, " << labelled << " px labelled, "
+            << changed << " changed\n";
+}
+
 // Stage 7 on real frames: the coarse labels come from the CPU stages 1-3 and 6 run on pyramid
 // level `level` of the frame (as host/plane_extraction.cpp does, with one plane per offset
 // peak), so both backends refine the same coarse labels. Tolerance: kLabelMismatchFraction of
