@@ -833,7 +833,8 @@ void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* ou
                                     Image<uint16_t>* labels, std::vector<SegmentMoments>* moments) {
     const RefineParams params = RefineParamsOf(options_);
     full_mask_.level = level;
-    RefineNormalCells(coarse_, coarse_labels, planes, params, &full_mask_.cells);
+    RefineNormalCells(coarse_, coarse_labels, planes, params, &full_mask_.cells,
+                      context_.cpu_threads());
     RefinePlaneLabelsFromDepth(context_, depth_m, intrinsics_, options_.normals, full_mask_,
                                coarse_, coarse_labels, level, planes, params, labels, moments);
   };

@@ -419,7 +419,7 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
 
 void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                        const std::vector<Eigen::Vector4f>& planes, const RefineParams& params,
-                       Image<uint8_t>* cells) {
+                       Image<uint8_t>* cells, int threads) {
   const char* stage = "RefineNormalCells";
   const float max_angle_rad = params.max_angle_rad;
   const float edge_min_curvature = params.edge_min_curvature;
@@ -438,6 +438,7 @@ void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_la
   cells->width = cw;
   cells->height = ch;
   cells->data.assign(size_t(cw) * size_t(ch), 0);
+#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
   for (int cv = 0; cv < ch; ++cv) {
     for (int cu = 0; cu < cw; ++cu) {
       const size_t c = size_t(cv) * size_t(cw) + size_t(cu);

@@ -203,9 +203,10 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
 // pixel's normal cannot change its label (RefineNormalCheck: either no check, or the cell's
 // normal, which faces every candidate, so distance alone decides both ways), so normals
 // computed only in these cells (ComputeNormals with this as the NormalCellMask) give stage 7
-// the same labels for a fraction of the cost. *cells: 1 = needed, coarse size.
+// the same labels for a fraction of the cost. *cells: 1 = needed, coarse size. threads: how many
+// CPU threads share the cells.
 void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_labels,
                        const std::vector<Eigen::Vector4f>& planes, const RefineParams& params,
-                       Image<uint8_t>* cells);
+                       Image<uint8_t>* cells, int threads = 1);
 
 }  // namespace vkslam

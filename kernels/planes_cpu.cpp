@@ -531,16 +531,27 @@ void RunRefine(const NormalMap& full, const NormalMap& coarse,
   // the cell's normal, which passes) and it is not read (RefineNormalCells names the others).
   std::vector<uint8_t>& facing_all = Scratch<uint8_t, 8>(size_t(cw) * size_t(ch));
   std::vector<uint8_t>& distance_only = Scratch<uint8_t, 9>(size_t(cw) * size_t(ch));
+  const bool few_labels = planes.size() + 1 <= 64;
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int cv = 0; cv < ch; ++cv) {
     for (int cu = 0; cu < cw; ++cu) {
       const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
       uint16_t* list = candidates.data() + c * stride;
       int count = 0;
-      for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
-        for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
-          const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
-          if (label != 0 && std::find(list, list + count, label) == list + count) list[count++] = label;
+      if (few_labels) {  // as a bit set, listed in increasing label order
+        uint64_t set = 0;
+        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+            set |= uint64_t(1) << coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+          }
+        }
+        for (set &= ~uint64_t(1); set != 0; set &= set - 1) list[count++] = uint16_t(__builtin_ctzll(set));
+      } else {
+        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+            const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+            if (label != 0 && std::find(list, list + count, label) == list + count) list[count++] = label;
+          }
         }
       }
       candidate_count[c] = uint8_t(count);
