@@ -1161,6 +1161,19 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
                       .data,
                   ref_cpu.data)
             << what << ": value-returning overload (CPU)";
+        {
+          // Past 63 labels the CPU lists a cell's candidates by search instead of as a bit
+          // set: the same coarse labels moved up by 70 (unused planes in front) give the same
+          // labels, moved up.
+          Image<uint16_t> moved = labels, expected = ref_cpu, shifted;
+          for (uint16_t& c : moved.data) c = c == 0 ? 0 : uint16_t(c + 70);
+          for (uint16_t& c : expected.data) c = c == 0 ? 0 : uint16_t(c + 70);
+          std::vector<Eigen::Vector4f> padded(70, Eigen::Vector4f(0, 0, -1, 100.f));
+          padded.insert(padded.end(), planes.begin(), planes.end());
+          RefinePlaneLabels(cpu(), full, coarse, moved, level, padded,
+                            RefineParams{tol, Rad(45), Rad(30), Rad(60), 0.03f, radius}, &shifted);
+          EXPECT_EQ(shifted.data, expected.data) << what << ": labels moved past 63";
+        }
         // Labels and their moments from one pass: the labels as before, the moments those of
         // AccumulateSegmentMoments on the same backend, bit for bit.
         for (Context* c : {&cpu(), &gpu()}) {
