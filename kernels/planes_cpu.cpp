@@ -285,7 +285,8 @@ void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
         Set set{};
         for (int y = y0; y <= y1; ++y) {
           const uint16_t label = labels.data[size_t(y) * size_t(w) + size_t(x)];
-          set[label >> 6] |= uint64_t(1) << (label & 63);
+          const uint64_t bit = uint64_t(1) << (label & 63);
+          for (int k = 0; k < kWords; ++k) set[size_t(k)] |= (label >> 6) == k ? bit : 0u;
         }
         set[0] &= ~uint64_t(1);  // label 0 is no plane
         columns[size_t(x)] = set;
@@ -297,9 +298,15 @@ void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
         for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
           for (int k = 0; k < kWords; ++k) set[size_t(k)] |= columns[size_t(x)][size_t(k)];
         }
-        int members = 0;
-        for (int k = 0; k < kWords; ++k) members += __builtin_popcountll(set[size_t(k)]);
-        if (members == 0) continue;
+        // How many labels: none, one (a single non-zero word with a single bit) or more.
+        int words = 0, members = 0;
+        for (int k = 0; k < kWords; ++k) {
+          const uint64_t bits = set[size_t(k)];
+          words += bits != 0;
+          members += bits == 0 ? 0 : (bits & (bits - 1)) == 0 ? 1 : 2;
+        }
+        if (words == 0) continue;
+        if (words > 1) members = 2;
         const vec3 point = Xyz(normals.points[i]);
         const vec3 normal = Xyz(normals.normals[i]);
         const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
