@@ -16,8 +16,30 @@ namespace {
 // Level 0: the input with every unusable depth (NaN, inf) set to 0.
 constexpr float kNoMaxDepth = 3.0e38f;
 
-float FineAt(const DepthImageF32& fine, int u, int v) {
-  return (u < fine.width && v < fine.height) ? fine.data[size_t(v) * fine.width + u] : 0.0f;
+// One coarse row from fine rows `top` and `bottom` (bottom may be null: past the last fine row,
+// read as 0, as the shader reads pixels outside the image), for a fine row of fine_w pixels:
+// the blocks inside the row without bounds tests, so the loop vectorizes (clones as in
+// normals_cpu.cpp), then an odd width's last column.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+#endif
+void DownsampleRow(const float* top, const float* bottom, int fine_w, int coarse_w,
+                   float max_jump_ratio, float* out) {
+  const int whole = fine_w / 2;  // blocks with both columns inside the row
+  if (bottom != nullptr) {
+    for (int u = 0; u < whole; ++u) {
+      out[u] = shader::DownsampleDepthBlock(top[2 * u], top[2 * u + 1], bottom[2 * u],
+                                            bottom[2 * u + 1], max_jump_ratio);
+    }
+  } else {
+    for (int u = 0; u < whole; ++u) {
+      out[u] = shader::DownsampleDepthBlock(top[2 * u], top[2 * u + 1], 0.0f, 0.0f, max_jump_ratio);
+    }
+  }
+  for (int u = whole; u < coarse_w; ++u) {  // an odd width's last column
+    out[u] = shader::DownsampleDepthBlock(top[2 * u], 0.0f, bottom != nullptr ? bottom[2 * u] : 0.0f,
+                                          0.0f, max_jump_ratio);
+  }
 }
 
 }  // namespace
@@ -48,12 +70,10 @@ void BuildDepthPyramidCpu(const DepthImageF32& depth_m, const PyramidOptions& op
     DepthImageF32& coarse = (*levels)[size_t(l)];
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int v = 0; v < coarse.height; ++v) {
-      for (int u = 0; u < coarse.width; ++u) {
-        coarse.data[size_t(v) * coarse.width + u] = shader::DownsampleDepthBlock(
-            FineAt(fine, 2 * u, 2 * v), FineAt(fine, 2 * u + 1, 2 * v),
-            FineAt(fine, 2 * u, 2 * v + 1), FineAt(fine, 2 * u + 1, 2 * v + 1),
-            options.max_depth_jump_ratio);
-      }
+      const float* top = fine.data.data() + size_t(2 * v) * size_t(fine.width);
+      const float* bottom = 2 * v + 1 < fine.height ? top + fine.width : nullptr;
+      DownsampleRow(top, bottom, fine.width, coarse.width, options.max_depth_jump_ratio,
+                    coarse.data.data() + size_t(v) * size_t(coarse.width));
     }
   }
 }

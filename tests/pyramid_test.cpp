@@ -78,21 +78,33 @@ class PyramidParityTest : public ParityTest {};
 TEST_F(PyramidParityTest, RealFramesAgree) {
   for (const std::string& path : BundledTumDepthFrames()) {
     const DepthImageU16 raw = ReadDepthPng(path);
-    DepthImageF32 depth(raw.width, raw.height);
-    for (size_t i = 0; i < raw.data.size(); ++i) depth.data[i] = raw.data[i] / 5000.f;
-    const auto a = BuildDepthPyramid(cpu(), depth, {5, 0.05f});
-    const auto b = BuildDepthPyramid(gpu(), depth, {5, 0.05f});
-    ASSERT_EQ(a.size(), b.size());
-    double worst = 0;
-    for (size_t l = 0; l < a.size(); ++l) {
-      ASSERT_EQ(a[l].width, b[l].width);
-      for (size_t i = 0; i < a[l].data.size(); ++i) {
-        ASSERT_EQ(a[l].data[i] > 0, b[l].data[i] > 0) << "level " << l << " pixel " << i;
-        if (a[l].data[i] > 0) worst = std::max(worst, std::abs(double(a[l].data[i]) / b[l].data[i] - 1));
+    DepthImageF32 frame(raw.width, raw.height);
+    for (size_t i = 0; i < raw.data.size(); ++i) frame.data[i] = raw.data[i] / 5000.f;
+    // The frame, and a 641x479 one wrapped from it: odd sizes on every level (the last row
+    // and column of blocks read past the image).
+    DepthImageF32 odd(641, 479);
+    for (int v = 0; v < odd.height; ++v) {
+      for (int u = 0; u < odd.width; ++u) {
+        odd.data[size_t(v) * 641 + u] = frame.data[size_t(v % frame.height) * frame.width + u % frame.width];
       }
     }
-    EXPECT_LE(worst, kPyramidParityRelative) << path;
-    std::cout << "[parity] pyramid " << path.substr(path.rfind('/') + 1) << ": max relative " << worst << "\n";
+    for (const DepthImageF32* image : {&frame, &odd}) {
+      const DepthImageF32& depth = *image;
+      const auto a = BuildDepthPyramid(cpu(), depth, {5, 0.05f});
+      const auto b = BuildDepthPyramid(gpu(), depth, {5, 0.05f});
+      ASSERT_EQ(a.size(), b.size());
+      double worst = 0;
+      for (size_t l = 0; l < a.size(); ++l) {
+        ASSERT_EQ(a[l].width, b[l].width);
+        for (size_t i = 0; i < a[l].data.size(); ++i) {
+          ASSERT_EQ(a[l].data[i] > 0, b[l].data[i] > 0) << "level " << l << " pixel " << i;
+          if (a[l].data[i] > 0) worst = std::max(worst, std::abs(double(a[l].data[i]) / b[l].data[i] - 1));
+        }
+      }
+      EXPECT_LE(worst, kPyramidParityRelative) << path << " " << depth.width << "x" << depth.height;
+      std::cout << "[parity] pyramid " << path.substr(path.rfind('/') + 1) << " " << depth.width
+                << "x" << depth.height << ": max relative " << worst << "\n";
+    }
   }
 }
 
