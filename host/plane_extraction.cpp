@@ -137,18 +137,39 @@ std::vector<Eigen::Vector4f> PlaneVectors(const std::vector<Fit>& fits) {
   return out;
 }
 
-// Fits every label's moments (index 0 unused) and keeps those with at least min_count pixels
-// and a proper plane; returns the kept fits and the map old label -> new label (0 = dropped).
+// FitPlane of each label's moments, computed once for the same sums: the eigen-solve is the
+// costly part of fitting, keeping and merging, which ask for the same fits again.
+class FitCache {
+ public:
+  explicit FitCache(size_t labels) : fits_(labels), fitted_(labels, 0) {}
+  const Fit& Of(const std::vector<SegmentMoments>& moments, size_t k) {
+    if (!fitted_[k]) fits_[k] = FitPlane(moments[k]), fitted_[k] = 1;
+    return fits_[k];
+  }
+  void Set(size_t k, const Fit& fit) { fits_[k] = fit, fitted_[k] = 1; }
+  void Forget(size_t k) { fitted_[k] = 0; }
+
+ private:
+  std::vector<Fit> fits_;
+  std::vector<uint8_t> fitted_;
+};
+
+// Fits every label's moments (index 0 unused; from *cache where given) and keeps those with at
+// least min_count pixels and a proper plane; returns the kept fits and the map old label -> new
+// label (0 = dropped), and in *kept_moments (if given) the kept labels' moments by new label.
 std::vector<Fit> KeepFits(const std::vector<SegmentMoments>& moments, int64_t min_count,
-                          std::vector<uint16_t>* relabel) {
+                          std::vector<uint16_t>* relabel, FitCache* cache = nullptr,
+                          std::vector<SegmentMoments>* kept_moments = nullptr) {
   std::vector<Fit> kept;
   relabel->assign(moments.size(), 0);
+  if (kept_moments != nullptr) kept_moments->assign(1, SegmentMoments());
   for (size_t k = 1; k < moments.size(); ++k) {
     if (moments[k].count < min_count) continue;
-    Fit f = FitPlane(moments[k]);
+    const Fit f = cache != nullptr ? cache->Of(moments, k) : FitPlane(moments[k]);
     if (f.count == 0 || kept.size() >= size_t(kMaxOffsetPeaks)) continue;
     kept.push_back(f);
     (*relabel)[k] = uint16_t(kept.size());
+    if (kept_moments != nullptr) kept_moments->push_back(moments[k]);
   }
   return kept;
 }
@@ -176,14 +197,16 @@ double RmsToPlane(const SegmentMoments& m, const Eigen::Vector3d& n, double d) {
 // Parallel surfaces farther apart than about that tolerance, steps and bends stay apart; the
 // test does not loosen for parts that are rough (or hold absorbed things), as a ratio would.
 // fa and fb are FitPlane(a) and FitPlane(b), which the caller keeps between tests.
+// On true, *union_fit is FitPlane of the union (a + b).
 bool OnePlane(const SegmentMoments& a, const Fit& fa, const SegmentMoments& b, const Fit& fb,
-              const PlaneExtractionOptions& o) {
+              const PlaneExtractionOptions& o, Fit* union_fit) {
   if (fa.count == 0 || fb.count == 0) return false;
   if (fa.normal.dot(fb.normal) < std::cos(o.merge_angle_deg * kDegToRad)) return false;
   SegmentMoments both = a;
   both.Add(b);
   const Fit fu = FitPlane(both);
   if (fu.count == 0) return false;
+  *union_fit = fu;
   for (const Fit* part : {&fa, &fb}) {
     const SegmentMoments& m = part == &fa ? a : b;
     const double rms = RmsToPlane(m, fu.normal, fu.offset);
@@ -213,10 +236,11 @@ bool LiesOn(const SegmentMoments& small, const Fit& fs, const SegmentMoments& la
 // column steps from one label to another across at most `gap` unlabelled pixels. Pairs are
 // tried in decreasing order of contact (then by label), each against the unions formed so far,
 // so the result is deterministic. On return *moments holds each union's sums at its smallest
-// label (and nothing at the others); returns old label -> that label.
+// label (and nothing at the others), and *fits their fits where known; returns old label ->
+// that label.
 std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool absorb,
                                   const PlaneExtractionOptions& o, int threads,
-                                  std::vector<SegmentMoments>* moments) {
+                                  std::vector<SegmentMoments>* moments, FitCache* fits) {
   const int w = labels.width, h = labels.height;
   // Contacts between labels a < b, one per touching pixel pair, counted per row band by each
   // thread: in a dense per-thread a x b table where the labels are few (the usual case: a sort
@@ -300,13 +324,9 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
     while (parent[i] != i) i = parent[i] = parent[parent[i]];
     return i;
   };
-  // Each root's fit, computed when first needed and again after a union.
-  std::vector<Fit> fits(moments->size());
-  std::vector<uint8_t> fitted(moments->size(), 0);
-  auto fit_of = [&](uint16_t r) -> const Fit& {
-    if (!fitted[r]) fits[r] = FitPlane((*moments)[r]), fitted[r] = 1;
-    return fits[r];
-  };
+  // Each root's fit, computed when first needed; a union's is the one its test computed (the
+  // sums a + b and b + a are the same bits).
+  auto fit_of = [&](uint16_t r) -> const Fit& { return fits->Of(*moments, r); };
   // Two sweeps: a union formed late in the first can still meet its other neighbours. A pair
   // whose two roots are unchanged since it was refused is refused again without a test.
   std::vector<uint32_t> version(moments->size(), 0);
@@ -323,8 +343,9 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
       const SegmentMoments& b = (*moments)[rb];
       const Fit& fa = fit_of(ra);
       const Fit& fb = fit_of(rb);
-      if (!OnePlane(a, fa, b, fb, o) &&
-          !(absorb && (LiesOn(a, fa, b, fb, o) || LiesOn(b, fb, a, fa, o)))) {
+      Fit union_fit;
+      const bool one = OnePlane(a, fa, b, fb, o, &union_fit);
+      if (!one && !(absorb && (LiesOn(a, fa, b, fb, o) || LiesOn(b, fb, a, fa, o)))) {
         was_refused[p] = 1;
         refused[p] = state;
         continue;
@@ -333,7 +354,12 @@ std::vector<uint16_t> MergePlanes(const Image<uint16_t>& labels, int gap, bool a
       parent[drop] = keep;
       (*moments)[keep].Add((*moments)[drop]);
       (*moments)[drop] = SegmentMoments();
-      fitted[keep] = 0;
+      fits->Forget(drop);
+      if (one) {
+        fits->Set(keep, union_fit);
+      } else {
+        fits->Forget(keep);
+      }
       ++version[keep];
     }
   }
@@ -669,22 +695,27 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   Image<uint16_t> labels = Relabel(components.labels, relabel);
   clock.Lap("fit");
   const float reassign_angle = float(o.reassign_angle_deg * kDegToRad);
+  // Reassignment passes, then the planes refitted and those left without pixels dropped;
+  // returns the kept planes' moments by their (new) label.
   auto reassign = [&](int passes) {
     for (int pass = 0; pass < passes; ++pass) {
       labels = ReassignToPlanes(context, coarse, labels, PlaneVectors(fits), o.membership,
                                 reassign_angle, o.reassign_radius);
     }
-    fits = KeepFits(AccumulateSegmentMoments(context, coarse, labels, int(fits.size())), 3, &relabel);
+    std::vector<SegmentMoments> kept;
+    fits = KeepFits(AccumulateSegmentMoments(context, coarse, labels, int(fits.size())), 3,
+                    &relabel, nullptr, &kept);
     labels = Relabel(labels, relabel);
+    return kept;
   };
-  reassign(o.reassign_passes);
+  std::vector<SegmentMoments> coarse_moments = reassign(o.reassign_passes);
   clock.Lap("fit and reassign");
 
   // Merge touching planes that are one, refit the unions, claim pixels once more.
-  std::vector<SegmentMoments> coarse_moments =
-      AccumulateSegmentMoments(context, coarse, labels, int(fits.size()));
-  labels = Relabel(labels, MergePlanes(labels, 1, false, o, 1, &coarse_moments));
-  fits = KeepFits(coarse_moments, 3, &relabel);
+  FitCache coarse_fits(coarse_moments.size());
+  for (size_t k = 1; k <= fits.size(); ++k) coarse_fits.Set(k, fits[k - 1]);
+  labels = Relabel(labels, MergePlanes(labels, 1, false, o, 1, &coarse_moments, &coarse_fits));
+  fits = KeepFits(coarse_moments, 3, &relabel, &coarse_fits);
   labels = Relabel(labels, relabel);
   reassign(1);
   clock.Lap("merge");
@@ -700,9 +731,11 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   // largest first.
   // Planes that only meet at full resolution (across a coarse cell), or whose full-resolution
   // fits agree better than their coarse ones, merge here; the unions' moments are sums.
-  const std::vector<uint16_t> full_merge = MergePlanes(full_labels, 2, true, o, context.cpu_threads(), &moments);
+  FitCache full_fits(moments.size());
+  const std::vector<uint16_t> full_merge =
+      MergePlanes(full_labels, 2, true, o, context.cpu_threads(), &moments, &full_fits);
   std::vector<Fit> final_fits(fits.size() + 1);
-  for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = FitPlane(moments[k]);
+  for (size_t k = 1; k <= fits.size(); ++k) final_fits[k] = full_fits.Of(moments, k);
   // A pixel's footprint on its plane is z^3 / (fx fy d) (solid angle times range^2 over the
   // cosine of the incidence angle), summed as SegmentMoments::sum_z_cubed.
   std::vector<double> area(fits.size() + 1, 0.0);
