@@ -830,11 +830,15 @@ PlaneExtractor::PlaneExtractor(Context& context, const PinholeIntrinsics& intrin
 }
 
 void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* out) {
+  CheckDepthImage(depth_m, options_.normals.non_finite_depth,
+                  context_.backend() == Backend::kCpu ? context_.cpu_threads() : 1);
+  ExtractChecked(depth_m, out);
+}
+
+void PlaneExtractor::ExtractChecked(const DepthImageF32& depth_m, PlaneSegmentation* out) {
   out->planes.clear();
   out->normal_modes.clear();
   out->stage_ms.clear();
-  CheckDepthImage(depth_m, options_.normals.non_finite_depth,
-                  context_.backend() == Backend::kCpu ? context_.cpu_threads() : 1);
   StageClock clock(out);
   // Tiny images get fewer levels (a level is at least 2x2 pixels here).
   int level = options_.cluster_level;
@@ -887,7 +891,12 @@ void PlaneExtractor::Extract(const DepthImageU16& depth, PlaneSegmentation* out)
   const int64_t n = int64_t(depth.data.size());
 #pragma omp parallel for num_threads(context_.cpu_threads()) schedule(static)
   for (int64_t i = 0; i < n; ++i) depth_m_.data[size_t(i)] = float(depth.data[size_t(i)]) * inv_scale;
-  Extract(depth_m_, out);
+  // 16-bit depths times a finite scale are finite and not negative: nothing to check.
+  if (std::isfinite(65535.f * inv_scale)) {
+    ExtractChecked(depth_m_, out);
+  } else {
+    Extract(depth_m_, out);
+  }
 }
 
 PlaneSegmentation ExtractPlanes(Context& context, const DepthImageF32& depth_m,

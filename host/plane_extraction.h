@@ -164,6 +164,9 @@ class PlaneExtractor {
   void Extract(const DepthImageF32& depth_m, PlaneSegmentation* out);
 
  private:
+  // Extract on a depth image already checked (or converted from 16 bits, so it cannot hold
+  // negative or non-finite values).
+  void ExtractChecked(const DepthImageF32& depth_m, PlaneSegmentation* out);
   Context& context_;
   PinholeIntrinsics intrinsics_;
   PlaneExtractionOptions options_;

@@ -41,8 +41,13 @@ void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
     w = CoarserSize(w);
     h = CoarserSize(h);
   }
-  size_t negative = 0;  // a vectorised count first; the scan below names the first one
-  for (const float z : depth_m.data) negative += z < 0.f;
+  // A vectorised count first, on the CPU backend's threads; the scan below names the first one.
+  size_t negative = 0;
+  const int64_t n = int64_t(depth_m.data.size());
+  const float* z = depth_m.data.data();
+#pragma omp parallel for num_threads(context.cpu_threads()) reduction(+ : negative) \
+    schedule(static) if (n > (int64_t(1) << 16))
+  for (int64_t i = 0; i < n; ++i) negative += z[i] < 0.f;
   for (size_t i = 0; negative != 0 && i < depth_m.data.size(); ++i) {
     if (depth_m.data[i] < 0.f) {  // NaN compares false: it is "no measurement", as documented
       std::ostringstream s;
