@@ -271,12 +271,17 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCell
   const bool masked = mask.cells.x != 0;
   const int level = mask.cells.y, cells_w = mask.cells.z, cells_h = mask.cells.w;
   std::vector<uint8_t> wanted(masked ? size_t(w) : 0);
+  const uint8_t* wanted_row = nullptr;  // the cell row `wanted` was filled from
   for (int v = v_begin; v < v_end; ++v) {
     PointRow rows[2 * kRadius + 1];
     for (int dv = -kRadius; dv <= kRadius; ++dv) rows[dv + kRadius] = ring.Row(v + dv);
     if (masked) {
+      // Rows in the same row of cells (2^level of them) share the wanted pixels.
       const uint8_t* cell_row = cells + size_t(std::min(v >> level, cells_h - 1)) * size_t(cells_w);
-      for (int u = 0; u < w; ++u) wanted[size_t(u)] = cell_row[std::min(u >> level, cells_w - 1)];
+      if (cell_row != wanted_row) {
+        for (int u = 0; u < w; ++u) wanted[size_t(u)] = cell_row[std::min(u >> level, cells_w - 1)];
+        wanted_row = cell_row;
+      }
       MaskedPixelRow<kMethod, kRadius>(rows, wanted.data(), w, p, results);
     } else {
       PixelRow<kMethod, kRadius>(rows, 0, w, p, results.Component(0), results.Component(1),
