@@ -657,7 +657,7 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   StageClock clock(&out);
   out.labels.width = width;
   out.labels.height = height;
-  out.labels.data.assign(size_t(width) * size_t(height), 0);
+  out.labels.data.resize(size_t(width) * size_t(height));  // all written at the end
   // Pixel counts at the clustering level: a coarse pixel stands for 4^level full ones.
   const int64_t per_coarse = int64_t(1) << (2 * level);
   const int64_t min_coarse = std::max<int64_t>(3, o.min_plane_pixels / per_coarse);
@@ -667,7 +667,10 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   out.normal_modes = FindSphereModes(votes, o.grid, o.kappa, float(o.mode_merge_angle_deg * kDegToRad),
                                      min_coarse, mode_angle, context.cpu_threads());
   clock.Lap("sphere modes");
-  if (out.normal_modes.empty()) return;
+  if (out.normal_modes.empty()) {
+    std::fill(out.labels.data.begin(), out.labels.data.end(), uint16_t(0));
+    return;
+  }
 
   AssignNormalModes(context, coarse, out.normal_modes, mode_angle, o.offsets, assigned_scratch);
   const ModeAssignment& assigned = *assigned_scratch;

@@ -418,10 +418,15 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
     for (int cu = 0; cu < cw; ++cu) {
       size_t c = size_t(cv) * size_t(cw) + size_t(cu);
       const int count = candidate_count[c];
-      if (count == 0) continue;
       // The last cell also takes the columns past cw << level (a rounded-down coarse width).
       const int u_begin = cu << level;
       int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      if (count == 0) {  // every pixel of the row is written: *out is not cleared first
+        std::fill(out->data.begin() + std::ptrdiff_t(size_t(v) * size_t(w) + size_t(u_begin)),
+                  out->data.begin() + std::ptrdiff_t(size_t(v) * size_t(w) + size_t(u_end)),
+                  uint16_t(0));
+        continue;
+      }
       const uint16_t* list = candidates.data() + c * stride;
       if (count == 1 && distance_only[c]) {
         // Most pixels: one plane and distance alone, over the run of cells that share both.
@@ -454,10 +459,12 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
         const bool cell_facing = all_facing;
         for (int u = u_begin; u < u_end; ++u) {
           const size_t i = size_t(v) * size_t(w) + size_t(u);
-          if (!full.HasPoint(u)) continue;
           const vec3 point = full.Point(u);
           const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
-          if (!(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) continue;
+          if (!full.HasPoint(u) || !(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) {
+            label_pixel(u, i, 0);
+            continue;
+          }
           const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
                                                        coarse_valid, cos_agree, cos_max, cos_edge,
                                                        edge_min_curvature);
@@ -471,7 +478,10 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
       }
       for (int u = u_begin; u < u_end; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
-        if (!full.HasPoint(u)) continue;
+        if (!full.HasPoint(u)) {
+          label_pixel(u, i, 0);
+          continue;
+        }
         const vec3 point = full.Point(u);
         const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
                                                      coarse_valid, cos_agree, cos_max, cos_edge,
@@ -571,7 +581,8 @@ void RunRefine(const NormalMap& full, const NormalMap& coarse,
       distance_only[c] = !coarse.valid[c] || (all && n.w() < edge_min_curvature);
     }
   }
-  Reshape<uint16_t>(out, w, h, 0);
+  out->width = w, out->height = h;
+  out->data.resize(size_t(w) * size_t(h));  // RefineRow writes every pixel
   if (moments != nullptr) {
     moments->assign(size_t(threads), std::vector<SegmentMoments>(planes.size() + 1));
   }
