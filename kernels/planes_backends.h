@@ -61,6 +61,27 @@ class RowMoments {
       label_ = label;
       u_first_ = u;
     }
+    Accumulate(u, point);
+  }
+  // Add(u, label, point(u)) for each u in [u_begin, u_end) in turn where labels[u] != 0 (each
+  // such labels[u] is `label`), with the label test done once.
+  template <typename PointAt>
+  void AddSpan(int u_begin, int u_end, size_t label, const uint16_t* labels, const PointAt& point) {
+    int u = u_begin;
+    while (u < u_end && labels[u] == 0) ++u;
+    if (u == u_end) return;
+    if (label != label_) {
+      Flush();
+      label_ = label;
+      u_first_ = u;
+    }
+    for (; u < u_end; ++u) {
+      if (labels[u] != 0) Accumulate(u, point(u));
+    }
+  }
+
+ private:
+  void Accumulate(int u, const Eigen::Vector4f& point) {
     const double x = point.x(), y = point.y(), z = point.z();
     ++count_;
     u_last_ = u;
@@ -69,8 +90,6 @@ class RowMoments {
     yy_ += y * y, yz_ += y * z, zz_ += z * z;
     z3_ += z * z * z;
   }
-
- private:
   void Flush() {
     if (count_ > 0) {
       SegmentMoments& m = (*sums_)[label_];

@@ -437,13 +437,16 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
           u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
         }
         const vec4 plane = planes[size_t(label) - 1];
+        // The labels first, in a loop that vectorizes; then the span's moments, pixel by pixel
+        // in the same order as label_pixel would add them.
+        uint16_t* span = out->data.data() + size_t(v) * size_t(w);
         for (int u = u_begin; u < u_end; ++u) {
-          const size_t i = size_t(v) * size_t(w) + size_t(u);
           const vec3 point = full.Point(u);
           const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
           const bool ok = full.HasPoint(u) && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
-          label_pixel(u, i, ok ? label : uint16_t(0));
+          span[u] = ok ? label : uint16_t(0);
         }
+        if (sums) sums->AddSpan(u_begin, u_end, label, span, [&](int u) { return full.Point4(u); });
         continue;
       }
       const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
