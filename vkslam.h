@@ -8,6 +8,8 @@
 #include "vkslam/host/plane_extraction.h"
 #include "vkslam/host/ply_writer.h"
 #include "vkslam/host/synthetic_scene.h"
+#include "vkslam/host/trajectory.h"
+#include "vkslam/host/trajectory_evaluation.h"
 #include "vkslam/kernels/camera.h"
 #include "vkslam/kernels/image.h"
 #include "vkslam/kernels/normals.h"

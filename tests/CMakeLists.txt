@@ -11,7 +11,8 @@ add_executable(vkslam_tests
   synthetic_scene_test.cpp
   planes_kernels_test.cpp
   plane_extraction_test.cpp
-  plane_real_frames_test.cpp)
+  plane_real_frames_test.cpp
+  trajectory_test.cpp)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -38,3 +39,20 @@ add_test(NAME install.find_package_app
     -DCONFIG=$<CONFIG>
     -P ${CMAKE_CURRENT_SOURCE_DIR}/install_app/run.cmake)
 set_tests_properties(install.find_package_app PROPERTIES TIMEOUT 600)
+
+# The command-line tool on bundled data (when it is built): `vkslam eval` of the fr1/rpy ground
+# truth against itself gives zero error and writes its JSON and plot; a missing file is named.
+if(TARGET vkslam_cli)
+  set(gt ${CMAKE_CURRENT_SOURCE_DIR}/data/tum_fr1_rpy/groundtruth.txt)
+  add_test(NAME cli.eval_ate_of_ground_truth
+    COMMAND vkslam_cli eval ate --gt ${gt} --est ${gt} --json ${CMAKE_CURRENT_BINARY_DIR}/eval_ate.json
+            --plot ${CMAKE_CURRENT_BINARY_DIR}/eval_ate.png)
+  set_tests_properties(cli.eval_ate_of_ground_truth PROPERTIES
+    PASS_REGULAR_EXPRESSION "ATE translation +rmse +0\\.000000 +mean")
+  add_test(NAME cli.eval_rpe_per_frame COMMAND vkslam_cli eval rpe --gt ${gt} --est ${gt} --delta-unit f)
+  set_tests_properties(cli.eval_rpe_per_frame PROPERTIES
+    PASS_REGULAR_EXPRESSION "RPE rotation +rmse +0\\.000000 .*deg per frame")
+  add_test(NAME cli.eval_missing_file COMMAND vkslam_cli eval rpe --gt /nonexistent/gt.txt --est ${gt})
+  set_tests_properties(cli.eval_missing_file PROPERTIES
+    PASS_REGULAR_EXPRESSION "cannot open TUM trajectory '/nonexistent/gt.txt'")
+endif()

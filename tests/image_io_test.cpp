@@ -17,17 +17,6 @@ std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "vkslam_" + name;
 }
 
-void ExpectError(const std::function<void()>& call, Error::Category category,
-                 const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "expected an error containing '" << fragment << "'";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.category(), category) << e.what();
-    EXPECT_THAT(e.what(), HasSubstr(fragment));
-  }
-}
-
 TEST(ImageIo, BundledTumDepthFrameReads) {
   const DepthImageU16 depth = ReadDepthPng(BundledTumDepthFrames()[1]);
   EXPECT_EQ(depth.width, 640);

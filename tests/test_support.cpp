@@ -89,6 +89,18 @@ std::string DataPath(const std::string& relative) {
   return std::string(VKSLAM_TEST_DATA_DIR) + "/" + relative;
 }
 
+void ExpectError(const std::function<void()>& call, Error::Category category,
+                 const std::string& fragment) {
+  try {
+    call();
+    ADD_FAILURE() << "expected an error containing '" << fragment << "'";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), category) << e.what();
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos)
+        << "'" << e.what() << "' should contain '" << fragment << "'";
+  }
+}
+
 std::vector<std::string> BundledTumDepthFrames() {
   return {DataPath("tum_fr1_xyz/depth/1305031102.160407.png"),
           DataPath("tum_fr1_xyz/depth/1305031102.262886.png"),

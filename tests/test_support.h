@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 
+#include <functional>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -61,6 +62,10 @@ std::string BackendParamName(const ::testing::TestParamInfo<Backend>& info);
                            ::testing::Values(::vkslam::Backend::kCpu,                    \
                                              ::vkslam::Backend::kVulkan),                \
                            ::vkslam::testing::BackendParamName)
+
+// Expects call() to throw a vkslam::Error of `category` whose message contains `fragment`.
+void ExpectError(const std::function<void()>& call, Error::Category category,
+                 const std::string& fragment);
 
 // Path of a file under tests/data.
 std::string DataPath(const std::string& relative);

@@ -1,4 +1,4 @@
-# The `vkslam` command-line tool (subcommands: devices, normals, planes).
+# The `vkslam` command-line tool (subcommands: devices, normals, planes, eval).
 find_package(CLI11 CONFIG QUIET)
 if(NOT CLI11_FOUND)
   message(FATAL_ERROR
@@ -17,7 +17,10 @@ add_executable(vkslam_cli
   cmd_devices.cpp
   cmd_normals.cpp
   cmd_planes.cpp
+  cmd_eval.cpp
+  json_file.cpp
   label_overlay.cpp
+  trajectory_plot.cpp
 )
 set_target_properties(vkslam_cli PROPERTIES OUTPUT_NAME vkslam)
 target_compile_features(vkslam_cli PRIVATE cxx_std_17)

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "json_file.h"
 #include "label_overlay.h"
 #include "vkslam/engine/context.h"
 #include "vkslam/engine/error.h"
@@ -47,14 +48,6 @@ Json PlaneToJson(const Plane& p) {
               {"covariance", covariance},
               {"bbox", {{"u_min", p.u_min}, {"v_min", p.v_min}, {"u_max", p.u_max},
                         {"v_max", p.v_max}}}};
-}
-
-void WriteJsonFile(const std::string& path, const Json& json) {
-  std::ofstream file(path);
-  if (!file) throw Error(Error::Category::kIo, "cannot open '" + path + "' for writing (--json)");
-  file << json.dump(2) << "\n";
-  file.close();
-  if (!file) throw Error(Error::Category::kIo, "writing '" + path + "' failed (--json)");
 }
 
 }  // namespace

@@ -51,5 +51,19 @@ struct PlanesArgs {
 CLI::App* AddPlanesCommand(CLI::App* app, PlanesArgs* args);
 int RunPlanesCommand(const PlanesArgs& args);
 
+// `vkslam eval ate|rpe --gt G --est E`: TUM benchmark ATE / RPE (host/trajectory_evaluation.h);
+// a table on stdout, optionally JSON and a PNG plot.
+struct EvalArgs {
+  std::string metric;  // "ate" or "rpe"
+  std::string ground_truth_path, estimate_path;
+  std::string json_path, plot_path;
+  bool interpolate = false;
+  double max_time_difference_s = 0.02;
+  double delta = 1.0;
+  std::string delta_unit = "s";  // "s" or "f"
+};
+CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args);
+int RunEvalCommand(const EvalArgs& args);
+
 }  // namespace tools
 }  // namespace vkslam

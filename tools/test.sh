@@ -35,5 +35,5 @@ cmake --build build/test-asan -j"$jobs" --target vkslam_tests
 # library.
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-(cd build/test-asan && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs" -E '^install\.')
-(cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^install\.')
+(cd build/test-asan && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.')
+(cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.')

@@ -17,10 +17,12 @@ int main(int argc, char** argv) {
   CLI::App* normals = vkslam::tools::AddNormalsCommand(&app, &normals_args);
   vkslam::tools::PlanesArgs planes_args;
   CLI::App* planes = vkslam::tools::AddPlanesCommand(&app, &planes_args);
+  vkslam::tools::EvalArgs eval_args;
+  CLI::App* eval = vkslam::tools::AddEvalCommand(&app, &eval_args);
 
   try {
     app.parse(argc, argv);
-    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes)");
+    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes, eval)");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -29,6 +31,7 @@ int main(int argc, char** argv) {
     if (devices->parsed()) return vkslam::tools::RunDevicesCommand();
     if (normals->parsed()) return vkslam::tools::RunNormalsCommand(normals_args);
     if (planes->parsed()) return vkslam::tools::RunPlanesCommand(planes_args);
+    if (eval->parsed()) return vkslam::tools::RunEvalCommand(eval_args);
   } catch (const vkslam::Error& e) {
     std::cerr << "vkslam: error: " << e.what() << "\n";
     return 1;

@@ -1,0 +1,141 @@
+// `vkslam eval ate|rpe`: trajectory accuracy as the TUM RGB-D benchmark defines it
+// (host/trajectory_evaluation.h), printed as a table, optionally as JSON and a PNG plot.
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "json_file.h"
+#include "trajectory_plot.h"
+#include "vkslam/engine/error.h"
+#include "vkslam/host/image_io.h"
+#include "vkslam/host/trajectory.h"
+#include "vkslam/host/trajectory_evaluation.h"
+
+namespace vkslam {
+namespace tools {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+Json StatsJson(const ErrorStatistics& s) {
+  return Json{{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
+              {"std", s.std},     {"min", s.min},   {"max", s.max}};
+}
+
+void PrintStats(const char* name, const char* unit, const ErrorStatistics& s) {
+  std::printf("%-22s rmse %10.6f  mean %10.6f  median %10.6f  std %10.6f  min %10.6f  max %10.6f %s\n",
+              name, s.rmse, s.mean, s.median, s.std, s.min, s.max, unit);
+}
+
+TrajectoryEvaluationOptions OptionsOf(const EvalArgs& args) {
+  TrajectoryEvaluationOptions o;
+  o.match = args.interpolate ? GroundTruthMatch::kInterpolated : GroundTruthMatch::kNearest;
+  o.max_time_difference_s = args.max_time_difference_s;
+  return o;
+}
+
+}  // namespace
+
+CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "eval", "Trajectory accuracy against ground truth (TUM RGB-D benchmark definitions)");
+  command->add_option("metric", args->metric, "ate (absolute trajectory error) or rpe (relative pose error)")
+      ->required()
+      ->check(CLI::IsMember({"ate", "rpe"}));
+  command->add_option("--gt", args->ground_truth_path, "ground-truth TUM trajectory (timestamp tx ty tz qx qy qz qw)")
+      ->required();
+  command->add_option("--est", args->estimate_path, "estimated TUM trajectory, T_world_camera")->required();
+  command->add_option("--json", args->json_path, "also write the statistics and per-pose errors as JSON");
+  command->add_option("--plot", args->plot_path,
+                      "PNG: top view of ground truth (green) and estimate (red; for ate aligned), "
+                      "and the error over time (blue, grey line at the RMSE)");
+  command->add_flag("--interpolate", args->interpolate,
+                    "interpolate the ground truth at each estimate's timestamp (default: nearest "
+                    "ground-truth pose, as the TUM tools)");
+  command->add_option("--max-dt", args->max_time_difference_s,
+                      "largest timestamp difference to a ground-truth pose, s")
+      ->capture_default_str();
+  command->add_option("--delta", args->delta, "rpe: interval between the poses compared")->capture_default_str();
+  command->add_option("--delta-unit", args->delta_unit, "rpe: s (seconds) or f (frames)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"s", "f"}));
+  return command;
+}
+
+int RunEvalCommand(const EvalArgs& args) {
+  const Trajectory gt = ReadTumTrajectory(args.ground_truth_path);
+  const Trajectory est = ReadTumTrajectory(args.estimate_path);
+  const TrajectoryEvaluationOptions options = OptionsOf(args);
+  std::fprintf(stderr, "vkslam eval %s: %zu ground-truth poses, %zu estimated; ground truth %s\n",
+               args.metric.c_str(), gt.size(), est.size(),
+               args.interpolate ? "interpolated at the estimate's timestamps"
+                                : "nearest pose within --max-dt");
+  Json json{{"metric", args.metric},
+            {"ground_truth", args.ground_truth_path},
+            {"estimate", args.estimate_path},
+            {"ground_truth_match", args.interpolate ? "interpolated" : "nearest"},
+            {"max_time_difference_s", args.max_time_difference_s}};
+  std::vector<Eigen::Vector3d> plot_gt, plot_est;
+  std::vector<double> times, errors;
+  double rmse = 0.0;
+  if (args.metric == "ate") {
+    const AbsoluteTrajectoryError ate = ComputeAte(gt, est, options);
+    PrintStats("ATE translation", "m", ate.translation_m);
+    json["translation_m"] = StatsJson(ate.translation_m);
+    Json alignment = Json::array();
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) alignment.push_back(ate.T_gt_est.matrix()(r, c));
+    }
+    json["T_gt_est_row_major"] = alignment;
+    Json pairs = Json::array();
+    for (const auto& p : ate.pairs) {
+      pairs.push_back({{"timestamp_s", p.timestamp_s}, {"error_m", p.error_m}});
+      plot_gt.push_back(p.ground_truth);
+      plot_est.push_back(p.aligned);
+      times.push_back(p.timestamp_s);
+      errors.push_back(p.error_m);
+    }
+    json["pairs"] = pairs;
+    rmse = ate.translation_m.rmse;
+  } else {
+    const DeltaUnit unit = args.delta_unit == "s" ? DeltaUnit::kSeconds : DeltaUnit::kFrames;
+    const RelativePoseError rpe = ComputeRpe(gt, est, args.delta, unit, options);
+    char per[64];
+    if (args.delta == 1.0) {
+      std::snprintf(per, sizeof(per), "per %s", unit == DeltaUnit::kSeconds ? "s" : "frame");
+    } else {
+      std::snprintf(per, sizeof(per), "per %g %s", args.delta, unit == DeltaUnit::kSeconds ? "s" : "frames");
+    }
+    PrintStats("RPE translation", (std::string("m ") + per).c_str(), rpe.translation_m);
+    PrintStats("RPE rotation", (std::string("deg ") + per).c_str(), rpe.rotation_deg);
+    json["delta"] = args.delta;
+    json["delta_unit"] = args.delta_unit;
+    json["translation_m"] = StatsJson(rpe.translation_m);
+    json["rotation_deg"] = StatsJson(rpe.rotation_deg);
+    Json pairs = Json::array();
+    for (const auto& p : rpe.pairs) {
+      pairs.push_back({{"timestamp_s", p.timestamp_s}, {"interval_s", p.interval_s},
+                       {"translation_m", p.translation_m}, {"rotation_deg", p.rotation_deg}});
+      times.push_back(p.timestamp_s);
+      errors.push_back(p.translation_m);
+    }
+    json["pairs"] = pairs;
+    for (const StampedPose& p : gt) plot_gt.push_back(p.T_world_camera.translation());
+    for (const StampedPose& p : est) plot_est.push_back(p.T_world_camera.translation());
+    rmse = rpe.translation_m.rmse;
+  }
+  if (!args.json_path.empty()) WriteJsonFile(args.json_path, json);
+  if (!args.plot_path.empty()) {
+    WriteRgbPng(args.plot_path, PlotTrajectoryEvaluation(plot_gt, plot_est, times, errors, rmse));
+    std::fprintf(stderr, "wrote %s (left: top view, ground truth green, estimate red; right: %s error over time)\n",
+                 args.plot_path.c_str(), args.metric == "ate" ? "ATE" : "RPE translation");
+  }
+  return 0;
+}
+
+}  // namespace tools
+}  // namespace vkslam
