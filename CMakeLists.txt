@@ -68,6 +68,7 @@ add_library(vkslam
   host/synthetic_scene.cpp
   host/plane_extraction.cpp
   host/trajectory.cpp
+  host/tum_dataset.cpp
   host/trajectory_evaluation.cpp
   $<TARGET_OBJECTS:vkslam_embedded_shaders>
 )
@@ -107,7 +108,7 @@ install(FILES engine/context.h engine/error.h engine/diagnostics.h
 install(FILES kernels/camera.h kernels/image.h kernels/normals.h kernels/pyramid.h kernels/planes.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/kernels)
 install(FILES host/image_io.h host/ply_writer.h host/synthetic_scene.h host/plane_extraction.h
-  host/trajectory.h host/trajectory_evaluation.h
+  host/trajectory.h host/trajectory_evaluation.h host/tum_dataset.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/host)
 install(EXPORT vkslamTargets NAMESPACE vkslam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)
 configure_package_config_file(vkslamConfig.cmake.in ${CMAKE_BINARY_DIR}/vkslamConfig.cmake

@@ -10,6 +10,7 @@
 #include "vkslam/host/synthetic_scene.h"
 #include "vkslam/host/trajectory.h"
 #include "vkslam/host/trajectory_evaluation.h"
+#include "vkslam/host/tum_dataset.h"
 #include "vkslam/kernels/camera.h"
 #include "vkslam/kernels/image.h"
 #include "vkslam/kernels/normals.h"

@@ -11,6 +11,7 @@
 #include "vkslam/engine/error.h"
 #include "vkslam/host/trajectory.h"
 #include "vkslam/host/trajectory_evaluation.h"
+#include "vkslam/host/tum_dataset.h"
 
 namespace vkslam::testing {
 namespace {
@@ -218,6 +219,43 @@ TEST(Trajectory, InterpolatedGroundTruthOnTheRealSequence) {
   EXPECT_EQ(nearest.translation_m.count, 80u);
   EXPECT_GT(nearest.translation_m.rmse, 0.0);
   EXPECT_LT(nearest.translation_m.rmse, 0.005);
+}
+
+TEST(TumDataset, FolderPairsColourAndDepthAsTheBenchmarksAssociationDoes) {
+  // The bundled fr1/rpy lists (80 colour and 80 depth frames) against the segment's
+  // associations.txt (nearest depth per colour frame, all under 0.02 s).
+  const std::string folder = DataPath("tum_fr1_rpy");
+  const std::vector<TumFrame> paired = ReadTumRgbdFolder(folder);
+  const std::vector<TumFrame> listed = ReadTumRgbdFolder(folder, folder + "/associations.txt");
+  ASSERT_EQ(paired.size(), 80u);
+  ASSERT_EQ(listed.size(), 80u);
+  for (size_t k = 0; k < paired.size(); ++k) {
+    EXPECT_EQ(paired[k].rgb_timestamp_s, listed[k].rgb_timestamp_s) << k;
+    EXPECT_EQ(paired[k].depth_timestamp_s, listed[k].depth_timestamp_s) << k;
+    EXPECT_EQ(paired[k].rgb_path, listed[k].rgb_path) << k;
+    EXPECT_EQ(paired[k].depth_path, listed[k].depth_path) << k;
+    EXPECT_LT(std::abs(paired[k].rgb_timestamp_s - paired[k].depth_timestamp_s), 0.02) << k;
+  }
+  EXPECT_EQ(paired[0].depth_path, folder + "/depth/1305031229.528784.png");
+  std::ifstream first(paired[0].depth_path);
+  EXPECT_TRUE(first.good()) << "the bundled first depth frame is where the list says";
+  // A tighter window drops the pairs further apart than it.
+  size_t within_5ms = 0;
+  for (const TumFrame& f : listed) within_5ms += std::abs(f.rgb_timestamp_s - f.depth_timestamp_s) < 0.005;
+  EXPECT_EQ(ReadTumRgbdFolder(folder, "", 0.005).size(), within_5ms);
+}
+
+TEST(TumDataset, BadListsAreNamed) {
+  ExpectError([] { ReadTumRgbdFolder("/nonexistent/folder"); }, Error::Category::kIo,
+              "/nonexistent/folder/rgb.txt");
+  ExpectError([] { ReadTumList(WriteText("list3.txt", "# c\n1.0 rgb/a.png\n2.0\n")); },
+              Error::Category::kInvalidArgument, "line 3: expected 'timestamp path'");
+  ExpectError([] { ReadTumList(WriteText("listx.txt", "1.0x rgb/a.png\n")); },
+              Error::Category::kInvalidArgument, "line 1: '1.0x' is not a timestamp");
+  ExpectError([] { ReadTumRgbdFolder("", WriteText("assoc.txt", "1 a.png 1 b.png\n1 a.png\n")); },
+              Error::Category::kInvalidArgument, "line 2: expected 't_rgb rgb_path t_depth depth_path'");
+  ExpectError([] { ReadTumRgbdFolder(DataPath("tum_fr1_rpy"), "", 0.0); },
+              Error::Category::kInvalidArgument, "max_difference_s");
 }
 
 }  // namespace
