@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -71,6 +72,55 @@ void SumHistograms(const std::vector<uint32_t>& per_thread, size_t size, int thr
 
 }  // namespace
 
+namespace {
+
+// atan2(y, x) to within 3e-6 rad: atan on [0, 1] as an odd polynomial of degree 11 (least-
+// squares fit, largest error 1.8e-6 evaluated in float), extended by the octant and quadrant
+// symmetries, with the sign of y as atan2 gives it.
+inline float ApproximateAtan2(float y, float x) {
+  const float ax = std::abs(x), ay = std::abs(y);
+  const bool steep = ay > ax;
+  const float q = steep ? ax / ay : ay / ax;
+  const float q2 = q * q;
+  float r = q * (0.999979834f +
+                 q2 * (-0.33265547f +
+                       q2 * (0.19367023f +
+                             q2 * (-0.116650888f + q2 * (0.0528232288f + q2 * -0.0117703946f)))));
+  r = steep ? 1.57079633f - r : r;
+  r = x < 0.0f ? 3.14159265f - r : r;
+  return std::copysign(r, y);
+}
+
+// shader::SphereBin of the normals of pixels first .. first + n - 1 (n <= kSphereBlock), or -1
+// where this cannot tell it without the exact atan. The column is SphereBin's monotone map of
+// the azimuth, so it is known when the azimuth +- kSlack (far above the approximation's and
+// libm's errors) falls in one column: all but ~0.1 % of normals. Vectorises (the exact atan2
+// call does not).
+constexpr int kSphereBlock = 64;
+VKSLAM_PLANES_CLONES void SphereBinsWhereClear(const NormalMap& normals, int64_t first, int n,
+                                               int rows, int cols, int* bins) {
+  constexpr float kSlack = 2e-5f;
+  const float per_radian = 0.15915494f * float(cols);  // as SphereBin
+  auto column = [&](float azimuth) {
+    const float x = (azimuth + 3.14159265f) * per_radian;
+    // Clamped before the conversion (also a NaN, from a normal along the pole): the same
+    // column as SphereBin's clamp after it.
+    return std::min(int(x >= 0.0f ? std::min(x, float(cols)) : 0.0f), cols - 1);
+  };
+  for (int j = 0; j < n; ++j) {
+    const vec3 normal = Xyz(normals.normals[size_t(first + j)]);
+    const float t = dot(normal, shader::SpherePole());
+    const float a = dot(normal, shader::SphereAxisA()), b = dot(normal, shader::SphereAxisB());
+    const int row = std::clamp(int((t + 1.0f) * 0.5f * float(rows)), 0, rows - 1);
+    const float azimuth = ApproximateAtan2(b, a);
+    const int lo = column(azimuth - kSlack), hi = column(azimuth + kSlack);
+    const bool clear = lo == hi && std::abs(a) + std::abs(b) >= 1e-3f;
+    bins[j] = clear ? row * cols + lo : -1;
+  }
+}
+
+}  // namespace
+
 void VoteNormalSphereCpu(const NormalMap& normals, const shader::SphereGridPush& p, int threads,
                          std::vector<uint32_t>* counts) {
   const int rows = p.size_grid.z, cols = p.size_grid.w;
@@ -80,10 +130,18 @@ void VoteNormalSphereCpu(const NormalMap& normals, const shader::SphereGridPush&
 #pragma omp parallel num_threads(threads)
   {
     uint32_t* h = per_thread.data() + size_t(omp_get_thread_num()) * bins;
+    int block_bins[kSphereBlock];
+    const int64_t blocks = (n + kSphereBlock - 1) / kSphereBlock;
 #pragma omp for schedule(static)
-    for (int64_t i = 0; i < n; ++i) {
-      if (!normals.valid[i]) continue;
-      ++h[shader::SphereBin(Xyz(normals.normals[i]), rows, cols)];
+    for (int64_t b = 0; b < blocks; ++b) {
+      const int64_t first = b * kSphereBlock;
+      const int count = int(std::min<int64_t>(kSphereBlock, n - first));
+      SphereBinsWhereClear(normals, first, count, rows, cols, block_bins);
+      for (int j = 0; j < count; ++j) {
+        const size_t i = size_t(first + j);
+        if (!normals.valid[i]) continue;
+        ++h[block_bins[j] >= 0 ? block_bins[j] : shader::SphereBin(Xyz(normals.normals[i]), rows, cols)];
+      }
     }
   }
   SumHistograms(per_thread, bins, threads, counts);

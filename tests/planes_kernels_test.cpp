@@ -10,6 +10,7 @@
 #include <functional>
 #include <iostream>
 #include <numeric>
+#include <random>
 
 #include <Eigen/Eigenvalues>
 
@@ -359,6 +360,48 @@ TEST(PlaneSphereGrid, BinOfBinCentreIsTheBin) {
       ASSERT_EQ(SphereBinOf(grid, c), b)
           << grid.rows << "x" << grid.cols << " centre " << c.transpose();
     }
+  }
+}
+
+// The CPU vote bins most normals with an approximate atan2 and the exact one where a column
+// border is within reach: the counts must equal SphereBinOf's (the shared function) for
+// normals on and a hair either side of every column border, near the azimuth's cut at +-pi,
+// at the poles, and random ones.
+TEST(PlaneSphereGrid, CpuVotesEqualSphereBinOfEvenAtColumnBorders) {
+  ContextOptions quiet;
+  quiet.quiet = true;
+  Context cpu(Backend::kCpu, quiet);
+  const Eigen::Vector3f pole = SphereGridPole();
+  // The grid's azimuth axes (planes.glsl): a = n . axis_a, b = n . axis_b, azimuth atan2(b, a).
+  const Eigen::Vector3f axis_a(0.70710678f, -0.70710678f, 0.0f);
+  const Eigen::Vector3f axis_b(0.40824829f, 0.40824829f, -0.81649658f);
+  for (const SphereGrid grid : {SphereGrid{}, SphereGrid{7, 13}, SphereGrid{64, 2048}}) {
+    std::vector<Eigen::Vector3f> normals = {pole, -pole, -axis_a, axis_a, axis_b, -axis_b};
+    for (int c = 0; c <= grid.cols; ++c) {
+      const double border = 2.0 * M_PI * c / grid.cols - M_PI;
+      for (double offset : {0.0, 1e-7, -1e-7, 1e-6, -1e-6, 2e-5, -2e-5, 3e-5, -3e-5}) {
+        for (double t : {-0.9, 0.0, 0.37, 0.99}) {
+          const double az = border + offset, r = std::sqrt(1.0 - t * t);
+          const Eigen::Vector3d n = r * (std::cos(az) * axis_a.cast<double>() + std::sin(az) * axis_b.cast<double>()) +
+                                    t * pole.cast<double>();
+          normals.push_back(n.normalized().cast<float>());
+        }
+      }
+    }
+    std::mt19937 rng(7);
+    std::normal_distribution<float> g(0.f, 1.f);
+    for (int k = 0; k < 20000; ++k) normals.push_back(Eigen::Vector3f(g(rng), g(rng), g(rng)).normalized());
+    NormalMap map;
+    map.width = int(normals.size());
+    map.height = 1;
+    std::vector<uint32_t> expected(size_t(grid.bins()), 0u);
+    for (const Eigen::Vector3f& n : normals) {
+      map.points.emplace_back(0.f, 0.f, 1.f, 1.f);
+      map.normals.emplace_back(n.x(), n.y(), n.z(), 0.f);
+      map.valid.push_back(1);
+      ++expected[size_t(SphereBinOf(grid, n))];
+    }
+    EXPECT_EQ(VoteNormalSphere(cpu, map, grid), expected) << grid.rows << "x" << grid.cols;
   }
 }
 
