@@ -27,6 +27,7 @@ vkslam_require(OpenMP libgomp1)
 vkslam_require(PNG libpng-dev)
 vkslam_require(glm libglm-dev CONFIG)
 vkslam_require(embree libembree-dev 3)
+vkslam_require(Ceres libceres-dev 2.1)
 find_program(GLSLANG_VALIDATOR glslangValidator)
 if(NOT GLSLANG_VALIDATOR)
   message(FATAL_ERROR "vkslam needs glslangValidator: apt-get install glslang-tools")
@@ -63,6 +64,12 @@ add_library(vkslam
   kernels/planes.cpp
   kernels/planes_cpu.cpp
   kernels/planes_vk.cpp
+  kernels/rgbd_frame.cpp
+  kernels/rgbd_frame_cpu.cpp
+  kernels/rgbd_frame_vk.cpp
+  kernels/rgbd_alignment.cpp
+  kernels/rgbd_alignment_cpu.cpp
+  kernels/rgbd_alignment_vk.cpp
   host/image_io.cpp
   host/ply_writer.cpp
   host/synthetic_scene.cpp
@@ -70,6 +77,10 @@ add_library(vkslam
   host/trajectory.cpp
   host/tum_dataset.cpp
   host/trajectory_evaluation.cpp
+  host/se3_manifold.cpp
+  host/compressed_dense_cost.cpp
+  host/dense_pose_solver.cpp
+  host/rgbd_odometry.cpp
   $<TARGET_OBJECTS:vkslam_embedded_shaders>
 )
 add_library(vkslam::vkslam ALIAS vkslam)
@@ -80,10 +91,11 @@ target_include_directories(vkslam PUBLIC
 target_link_libraries(vkslam
   PUBLIC Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:Vulkan::Headers> $<BUILD_INTERFACE:glm::glm>  # header-only
-          OpenMP::OpenMP_CXX PNG::PNG embree Threads::Threads ${CMAKE_DL_LIBS})
+          OpenMP::OpenMP_CXX PNG::PNG embree Ceres::ceres Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_options(vkslam PRIVATE -Wall -Wextra)
 # The CPU twins must round like the shaders: no fused multiply-add contraction.
 set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp kernels/planes_cpu.cpp
+  kernels/rgbd_frame_cpu.cpp kernels/rgbd_alignment_cpu.cpp
   PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;-O3;-Wno-unused-function;-Wno-psabi")
 
 if(VKSLAM_BUILD_TOOLS)
@@ -106,9 +118,11 @@ install(FILES vkslam.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam)
 install(FILES engine/context.h engine/error.h engine/diagnostics.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/engine)
 install(FILES kernels/camera.h kernels/image.h kernels/normals.h kernels/pyramid.h kernels/planes.h
+  kernels/normal_equations.h kernels/rgbd_frame.h kernels/rgbd_alignment.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/kernels)
 install(FILES host/image_io.h host/ply_writer.h host/synthetic_scene.h host/plane_extraction.h
-  host/trajectory.h host/trajectory_evaluation.h host/tum_dataset.h
+  host/trajectory.h host/trajectory_evaluation.h host/tum_dataset.h host/dense_pose_solver.h
+  host/rgbd_odometry.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/host)
 install(EXPORT vkslamTargets NAMESPACE vkslam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)
 configure_package_config_file(vkslamConfig.cmake.in ${CMAKE_BINARY_DIR}/vkslamConfig.cmake

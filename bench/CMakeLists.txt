@@ -70,9 +70,15 @@ if(VKSLAM_BENCH_PEERS)
   # pcl::search / kdtree code); VTK is not among them (see above).
   target_link_libraries(vkslam_bench_pcl PRIVATE ${PCL_LIBRARIES})
 
-  add_library(vkslam_bench_open3d STATIC peers_open3d.cpp)
+  add_library(vkslam_bench_open3d STATIC peers_open3d.cpp peers_open3d_odometry.cpp)
   target_compile_features(vkslam_bench_open3d PRIVATE cxx_std_17)
   target_link_libraries(vkslam_bench_open3d PRIVATE Open3D::Open3D)
+
+  # Open3D RGB-D odometry on TUM folders against ground truth (peers_odometry.h). Not a peer
+  # library: it uses vkslam's readers and evaluation, and sees Open3D only through that header.
+  add_executable(vkslam_peer_odometry_check peer_odometry_check.cpp)
+  target_compile_features(vkslam_peer_odometry_check PRIVATE cxx_std_17)
+  target_link_libraries(vkslam_peer_odometry_check PRIVATE vkslam::vkslam vkslam_bench_open3d)
 
   target_link_libraries(vkslam_bench PRIVATE vkslam_bench_pcl vkslam_bench_open3d)
   target_compile_definitions(vkslam_bench PRIVATE VKSLAM_BENCH_HAVE_PEERS=1)

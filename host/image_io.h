@@ -23,16 +23,6 @@
 
 namespace vkslam {
 
-// One 8-bit sRGB pixel, channels in file order.
-struct Rgb8 {
-  uint8_t r = 0;
-  uint8_t g = 0;
-  uint8_t b = 0;
-};
-static_assert(sizeof(Rgb8) == 3, "Rgb8 must be tightly packed so RgbImage rows match PNG rows");
-
-using RgbImage = Image<Rgb8>;
-
 // Reads a 16-bit single-channel (greyscale, no alpha) PNG such as a TUM RGB-D or Kinect depth
 // frame. Values are returned exactly as stored, in sensor units (TUM: metres = value / 5000;
 // 0 = no measurement); PNG's big-endian samples are converted to host order, no gamma or

@@ -35,4 +35,13 @@ using DepthImageF32 = Image<float>;
 using Vec4Image = Image<Eigen::Vector4f>;
 using MaskImage = Image<uint8_t>;
 
+// One 8-bit sRGB pixel, channels in file order.
+struct Rgb8 {
+  uint8_t r = 0;
+  uint8_t g = 0;
+  uint8_t b = 0;
+};
+static_assert(sizeof(Rgb8) == 3, "Rgb8 must be tightly packed so RgbImage rows match PNG rows");
+using RgbImage = Image<Rgb8>;
+
 }  // namespace vkslam

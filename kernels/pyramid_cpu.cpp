@@ -67,14 +67,20 @@ void BuildDepthPyramidCpu(const DepthImageF32& depth_m, const PyramidOptions& op
   for (int l = 1; l < options.levels; ++l) {
     const DepthImageF32& fine = (*levels)[size_t(l) - 1];
     shape(size_t(l), CoarserSize(fine.width), CoarserSize(fine.height));
-    DepthImageF32& coarse = (*levels)[size_t(l)];
+    DownsampleDepthCpu(fine.data.data(), fine.width, fine.height, options.max_depth_jump_ratio,
+                       threads, (*levels)[size_t(l)].data.data());
+  }
+}
+
+void DownsampleDepthCpu(const float* fine, int fine_w, int fine_h, float max_depth_jump_ratio,
+                        int threads, float* coarse) {
+  const int coarse_w = CoarserSize(fine_w), coarse_h = CoarserSize(fine_h);
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (int v = 0; v < coarse.height; ++v) {
-      const float* top = fine.data.data() + size_t(2 * v) * size_t(fine.width);
-      const float* bottom = 2 * v + 1 < fine.height ? top + fine.width : nullptr;
-      DownsampleRow(top, bottom, fine.width, coarse.width, options.max_depth_jump_ratio,
-                    coarse.data.data() + size_t(v) * size_t(coarse.width));
-    }
+  for (int v = 0; v < coarse_h; ++v) {
+    const float* top = fine + size_t(2 * v) * size_t(fine_w);
+    const float* bottom = 2 * v + 1 < fine_h ? top + fine_w : nullptr;
+    DownsampleRow(top, bottom, fine_w, coarse_w, max_depth_jump_ratio,
+                  coarse + size_t(v) * size_t(coarse_w));
   }
 }
 

@@ -12,7 +12,10 @@ add_executable(vkslam_tests
   planes_kernels_test.cpp
   plane_extraction_test.cpp
   plane_real_frames_test.cpp
-  trajectory_test.cpp)
+  trajectory_test.cpp
+  dense_pose_solver_test.cpp
+  rgbd_frame_test.cpp
+  rgbd_alignment_test.cpp)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")

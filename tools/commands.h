@@ -65,5 +65,24 @@ struct EvalArgs {
 CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args);
 int RunEvalCommand(const EvalArgs& args);
 
+// `vkslam odometry <tum-folder> --out traj.txt`: dense RGB-D odometry (host/rgbd_odometry.h);
+// progress (frames, Hz, ETA) on stderr, a summary on stdout (ATE / RPE against the folder's
+// groundtruth.txt when it has one).
+struct OdometryArgs {
+  std::string folder;
+  std::string out_path;
+  std::string mode = "hybrid";
+  std::string backend = "auto";
+  std::string associations_path;
+  std::string intrinsics;
+  float depth_scale = 5000.f;
+  int levels = 4;
+  int max_frames = 0;
+  std::string json_path;
+  bool bilateral = false;
+};
+CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args);
+int RunOdometryCommand(const OdometryArgs& args);
+
 }  // namespace tools
 }  // namespace vkslam

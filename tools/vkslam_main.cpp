@@ -19,10 +19,12 @@ int main(int argc, char** argv) {
   CLI::App* planes = vkslam::tools::AddPlanesCommand(&app, &planes_args);
   vkslam::tools::EvalArgs eval_args;
   CLI::App* eval = vkslam::tools::AddEvalCommand(&app, &eval_args);
+  vkslam::tools::OdometryArgs odometry_args;
+  CLI::App* odometry = vkslam::tools::AddOdometryCommand(&app, &odometry_args);
 
   try {
     app.parse(argc, argv);
-    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes, eval)");
+    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes, eval, odometry)");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -32,6 +34,7 @@ int main(int argc, char** argv) {
     if (normals->parsed()) return vkslam::tools::RunNormalsCommand(normals_args);
     if (planes->parsed()) return vkslam::tools::RunPlanesCommand(planes_args);
     if (eval->parsed()) return vkslam::tools::RunEvalCommand(eval_args);
+    if (odometry->parsed()) return vkslam::tools::RunOdometryCommand(odometry_args);
   } catch (const vkslam::Error& e) {
     std::cerr << "vkslam: error: " << e.what() << "\n";
     return 1;
