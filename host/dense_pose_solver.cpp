@@ -254,11 +254,6 @@ DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
     return false;
   };
   NormalEquations finest;
-  if (!evaluate(0, &finest)) {
-    return fail(DenseSolveFailure::kInvalidNormalEquations, evaluators[0].error());
-  }
-  result.initial_cost = finest.cost;
-
   std::string finest_message = "level 0 skipped (max_iterations 0)";
   for (int level = levels - 1; level >= 0; --level) {
     const size_t option_index = std::min(size_t(level), options.max_iterations.size() - 1);
@@ -271,6 +266,9 @@ DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
     if (!evaluate(level, &at_start)) {
       return fail(DenseSolveFailure::kInvalidNormalEquations, evaluator.error());
     }
+    // The finest level's cost where that level starts (after the coarser levels): no extra
+    // full-resolution evaluation at T_initial.
+    if (level == 0) result.initial_cost = at_start.cost;
     const ceres::Solver::Summary summary = SolveLevel(evaluator, max_iterations, options, &x);
     // summary.iterations starts with iteration 0, the evaluation at the start pose.
     const int iterations = std::max(int(summary.iterations.size()) - 1, 0);

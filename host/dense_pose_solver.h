@@ -82,7 +82,7 @@ struct DenseSolveResult {
   std::vector<int> iterations_per_level;  // index = level
   // Evaluate() calls; the repeats Ceres asks for at one pose are served from a cache.
   int evaluations = 0;
-  // Finest level at T_initial: one extra Evaluate() when levels() > 1.
+  // Finest level at the pose it starts from (after the coarser levels; no extra evaluation).
   double initial_cost = 0.0;
   double final_cost = 0.0;    // finest level, at the solution
   double inlier_ratio = 0.0;  // count / candidates, finest level, at the solution (0 if none)

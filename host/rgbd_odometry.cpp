@@ -41,7 +41,20 @@ class RgbdPairProblem : public DenseAlignmentProblem {
         alignment_.Evaluate(reference_, current_, level, T_current_reference, level_options_);
     HoldScale(e.photometric_sigma, &level_options_.photometric);
     HoldScale(e.geometric_sigma, &level_options_.geometric);
+    if (level == 0) {
+      if (finest_.size() == 4) finest_.erase(finest_.begin());
+      finest_.push_back({T_current_reference.matrix(), e});
+    }
     return e.combined;
+  }
+
+  // The terms of the finest level at T (the solver's solution), from the last evaluations or
+  // evaluated now.
+  RgbdTermEquations FinestAt(const Eigen::Isometry3d& T) {
+    for (const auto& [pose, terms] : finest_) {
+      if (pose == T.matrix()) return terms;
+    }
+    return alignment_.Evaluate(reference_, current_, 0, T, level_ == 0 ? level_options_ : options_);
   }
 
  private:
@@ -58,7 +71,34 @@ class RgbdPairProblem : public DenseAlignmentProblem {
   const RgbdAlignmentOptions& options_;
   RgbdAlignmentOptions level_options_;
   int level_ = -1;
+  std::vector<std::pair<Eigen::Matrix4d, RgbdTermEquations>> finest_;  // the last evaluations
 };
+
+// Overlap checks on the finest level at the solution: a solve can converge on frames that do
+// not overlap (every reference pixel still lands in the image), so the fit itself must be good.
+void CheckOverlap(const RgbdTermEquations& terms, const RgbdOdometryOptions& options,
+                  DenseSolveResult* solve) {
+  auto refuse = [&](const std::string& why) {
+    solve->failed = true;
+    solve->failure = DenseSolveFailure::kTooFewInliers;
+    solve->message = why;
+  };
+  const AlignmentTerms mode = options.alignment.terms;
+  if (mode != AlignmentTerms::kGeometric &&
+      terms.photometric_sigma > options.max_photometric_sigma) {
+    refuse("photometric residual scale " + std::to_string(terms.photometric_sigma) +
+           " > max_photometric_sigma " + std::to_string(options.max_photometric_sigma) +
+           ": the frames do not overlap");
+  }
+  if (mode != AlignmentTerms::kPhotometric) {
+    const NormalEquations& g = terms.geometric;
+    const double ratio = g.candidates > 0 ? double(g.count) / double(g.candidates) : 0.0;
+    if (ratio < options.min_geometric_inlier_ratio) {
+      refuse("geometric inlier ratio " + std::to_string(ratio) + " < min_geometric_inlier_ratio " +
+             std::to_string(options.min_geometric_inlier_ratio) + ": the frames do not overlap");
+    }
+  }
+}
 
 }  // namespace
 
@@ -125,6 +165,13 @@ OdometryFrameResult RgbdOdometry::Track(const RgbImage& rgb, const DepthImageU16
   const auto solve_start = std::chrono::steady_clock::now();
   RgbdPairProblem problem(alignment_, *keyframe_, frame, options_.alignment);
   result.solve = SolveDenseAlignment(problem, T_initial, options_.solver);
+  if (!result.solve.failed) {
+    const RgbdTermEquations terms = problem.FinestAt(result.solve.T_current_reference);
+    result.photometric_sigma = terms.photometric_sigma;
+    const NormalEquations& g = terms.geometric;
+    result.geometric_inlier_ratio = g.candidates > 0 ? double(g.count) / double(g.candidates) : 0.0;
+    CheckOverlap(terms, options_, &result.solve);
+  }
   result.solve_ms = Milliseconds(solve_start);
   result.tracked = !result.solve.failed;
   if (result.tracked) {

@@ -8,7 +8,8 @@
 // trajectory convention; the first frame defines the world: identity).
 //
 // Failure: when the solver flags its result (too few inliers, diverged, degenerate, non-finite)
-// the update is refused: the frame gets the constant-velocity prediction, is reported with
+// or the fit at the solution shows no overlap (max_photometric_sigma,
+// min_geometric_inlier_ratio), the update is refused: the frame gets the constant-velocity prediction, is reported with
 // tracked = false, and becomes the new keyframe (the old one no longer overlaps it usefully).
 //
 // Keyframes: after a tracked frame, it becomes the keyframe when its motion from the keyframe
@@ -28,14 +29,30 @@
 
 namespace vkslam {
 
+// Odometry's solver defaults: few iterations at full resolution, where each costs most, and a
+// looser cost tolerance (on fr1/rpy segment A, 2 / 6 / 6 / 6 iterations and 1e-3 gave the ATE
+// and RPE of 10 per level and 1e-6 to 0.1 mm and 0.01 deg/s, with 18 instead of 44 evaluations
+// per frame).
+inline DenseSolverOptions OdometrySolverDefaults() {
+  DenseSolverOptions o;
+  o.max_iterations = {2, 6, 6, 6};
+  o.function_tolerance = 1e-3;
+  return o;
+}
+
 struct RgbdOdometryOptions {
   RgbdFrameOptions frame;
   RgbdAlignmentOptions alignment;
-  DenseSolverOptions solver;
+  DenseSolverOptions solver = OdometrySolverDefaults();
   bool constant_velocity = true;  // false: the initial guess is the last pose
   double keyframe_max_translation_m = 0.05;
   double keyframe_max_rotation_deg = 3.0;
   double keyframe_min_inlier_ratio = 0.7;
+  // Overlap checks at the solution (finest level); failing one refuses the update as
+  // kTooFewInliers. Photometric and hybrid: the Student-t scale of the intensity residuals
+  // (intensity in [0, 1]); geometric and hybrid: associated / valid reference points.
+  double max_photometric_sigma = 0.1;
+  double min_geometric_inlier_ratio = 0.1;
 };
 
 struct OdometryFrameResult {
@@ -46,6 +63,8 @@ struct OdometryFrameResult {
   bool tracked = false;       // the solve was accepted
   bool new_keyframe = false;  // this frame is now the keyframe
   DenseSolveResult solve;     // empty for the first frame
+  double photometric_sigma = 0.0;       // at the solution (see max_photometric_sigma)
+  double geometric_inlier_ratio = 0.0;  // at the solution (see min_geometric_inlier_ratio)
   double frame_ms = 0.0;      // building the RgbdFrame (upload, pyramid, gradients, normals)
   double solve_ms = 0.0;      // every evaluation and Ceres step
 };

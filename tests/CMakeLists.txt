@@ -15,10 +15,14 @@ add_executable(vkslam_tests
   trajectory_test.cpp
   dense_pose_solver_test.cpp
   rgbd_frame_test.cpp
-  rgbd_alignment_test.cpp)
+  rgbd_alignment_test.cpp
+  rgbd_odometry_test.cpp)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
-target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+# Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA
+# overrides the path at run time).
+target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+                           VKSLAM_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
 gtest_discover_tests(vkslam_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # Every embedded shader passes spirv-val.

@@ -72,7 +72,7 @@ Isometry3d RandomPose(std::mt19937& rng, double translation_m, double angle_rad)
   return MatrixExp(RandomTangent(rng, translation_m, angle_rad));
 }
 
-// Pose error as the brief asks to compare: angle (rad) and translation (m) of T_a^-1 T_b.
+// Poses compared as STYLE.md asks: angle (rad) and translation (m) of T_a^-1 T_b.
 struct PoseError {
   double angle_rad;
   double translation_m;

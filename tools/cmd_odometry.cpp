@@ -79,7 +79,6 @@ int RunOdometryCommand(const OdometryArgs& args) {
   options.frame.depth_scale = args.depth_scale;
   options.frame.levels = args.levels;
   options.frame.bilateral.enabled = args.bilateral;
-  options.solver.max_iterations.assign(size_t(std::max(args.levels, 1)), 10);
   RgbdOdometry odometry(context, k, options);
   std::fprintf(stderr, "vkslam odometry: %zu frames of %s, %s terms, on %s\n", count,
                args.folder.c_str(), args.mode.c_str(), context.device_name().c_str());
