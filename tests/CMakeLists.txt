@@ -16,7 +16,8 @@ add_executable(vkslam_tests
   dense_pose_solver_test.cpp
   rgbd_frame_test.cpp
   rgbd_alignment_test.cpp
-  rgbd_odometry_test.cpp)
+  rgbd_odometry_test.cpp
+  rgbd_jacobian_test.cpp)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 # Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA

@@ -24,6 +24,7 @@
 #include <ceres/sized_cost_function.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "gradient_checker_support.h"
 #include "test_support.h"
 #include "vkslam/engine/error.h"
 #include "vkslam/host/compressed_dense_cost.h"
@@ -215,29 +216,6 @@ class PointToPointCost final : public ceres::SizedCostFunction<3, kPoseAmbientSi
   Vector3d p_, q_;
   bool right_perturbation_;
 };
-
-// GradientChecker's own verdict tests every entry by relative error, which entries that are zero
-// up to rounding (1e-17 against a numeric 1e-13) fail. Its local (tangent) Jacobians are
-// compared here instead by the worst relative error over the entries above 1e-9 of the largest,
-// and by relative Frobenius norm.
-struct JacobianMismatch {
-  double worst_relative_entry = 0.0;
-  double relative_frobenius = 0.0;
-};
-JacobianMismatch Mismatch(const ceres::GradientChecker::ProbeResults& results) {
-  const ceres::Matrix& J = results.local_jacobians[0];
-  const ceres::Matrix& J_numeric = results.local_numeric_jacobians[0];
-  JacobianMismatch out;
-  const double largest = J_numeric.cwiseAbs().maxCoeff();
-  for (Eigen::Index i = 0; i < J.size(); ++i) {
-    const double scale = std::max(std::abs(J.data()[i]), std::abs(J_numeric.data()[i]));
-    if (scale < 1e-9 * largest) continue;
-    out.worst_relative_entry =
-        std::max(out.worst_relative_entry, std::abs(J.data()[i] - J_numeric.data()[i]) / scale);
-  }
-  out.relative_frobenius = (J - J_numeric).norm() / J_numeric.norm();
-  return out;
-}
 
 TEST(Se3Manifold, PointJacobianInTheKernelConventionPassesGradientChecker) {
   std::mt19937 rng(6);

@@ -1,0 +1,36 @@
+// ceres::GradientChecker results compared as the Jacobian tests need (shared by the solver and
+// kernel Jacobian tests).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include <ceres/gradient_checker.h>
+
+namespace vkslam::testing {
+
+// GradientChecker's own verdict tests every entry by relative error, which entries that are zero
+// up to rounding (1e-17 against a numeric 1e-13) fail. Its local (tangent) Jacobians are
+// compared here instead by the worst relative error over the entries above 1e-9 of the largest,
+// and by relative Frobenius norm.
+struct JacobianMismatch {
+  double worst_relative_entry = 0.0;
+  double relative_frobenius = 0.0;
+};
+
+inline JacobianMismatch Mismatch(const ceres::GradientChecker::ProbeResults& results) {
+  const ceres::Matrix& J = results.local_jacobians[0];
+  const ceres::Matrix& J_numeric = results.local_numeric_jacobians[0];
+  JacobianMismatch out;
+  const double largest = J_numeric.cwiseAbs().maxCoeff();
+  for (Eigen::Index i = 0; i < J.size(); ++i) {
+    const double scale = std::max(std::abs(J.data()[i]), std::abs(J_numeric.data()[i]));
+    if (scale < 1e-9 * largest) continue;
+    out.worst_relative_entry =
+        std::max(out.worst_relative_entry, std::abs(J.data()[i] - J_numeric.data()[i]) / scale);
+  }
+  out.relative_frobenius = (J - J_numeric).norm() / J_numeric.norm();
+  return out;
+}
+
+}  // namespace vkslam::testing
