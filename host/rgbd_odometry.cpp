@@ -144,7 +144,12 @@ OdometryFrameResult RgbdOdometry::Track(const RgbImage& rgb, const DepthImageU16
   OdometryFrameResult result;
   result.timestamp_s = timestamp_s;
   const auto frame_start = std::chrono::steady_clock::now();
-  RgbdFrame frame(context_, rgb, depth, intrinsics_, options_.frame);
+  // The frame last dropped lends its memory (no image-sized allocation per frame).
+  RgbdFrame frame = spare_ ? std::move(*spare_) : RgbdFrame(context_, rgb, depth, intrinsics_, options_.frame);
+  if (spare_) {
+    spare_.reset();
+    frame.Reset(context_, rgb, depth, intrinsics_, options_.frame);
+  }
   result.frame_ms = Milliseconds(frame_start);
 
   if (!keyframe_) {
@@ -188,8 +193,11 @@ OdometryFrameResult RgbdOdometry::Track(const RgbImage& rgb, const DepthImageU16
   }
   velocity_ = T_world_last.inverse() * result.T_world_camera;
   if (result.new_keyframe) {
+    spare_.emplace(std::move(*keyframe_));
     keyframe_.emplace(std::move(frame));
     T_world_keyframe_ = result.T_world_camera;
+  } else {
+    spare_.emplace(std::move(frame));
   }
   trajectory_.push_back({timestamp_s, result.T_world_camera});
   return result;

@@ -90,6 +90,7 @@ class RgbdOdometry {
   RgbdOdometryOptions options_;
   DenseRgbdAlignment alignment_;
   std::optional<RgbdFrame> keyframe_;
+  std::optional<RgbdFrame> spare_;  // the last frame dropped, rebuilt in place for the next
   Eigen::Isometry3d T_world_keyframe_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // T_last_previous
   Trajectory trajectory_;

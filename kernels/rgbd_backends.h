@@ -46,6 +46,7 @@ struct RgbdFrameStorage {
   std::vector<int> heights;
   std::vector<RgbdLevelHost> host;      // CPU backend
   std::vector<RgbdLevelDevice> levels;  // Vulkan backend
+  std::vector<float> unfiltered_depth;  // CPU backend, bilateral filter input
 
   size_t pixels(int level) const { return size_t(widths[level]) * size_t(heights[level]); }
 };

@@ -92,6 +92,11 @@ shader::BilateralPush FrameBilateralPush(const RgbdFrameStorage& frame) {
 RgbdFrame::RgbdFrame(Context& context, const RgbImage& rgb, const DepthImageU16& depth,
                      const PinholeIntrinsics& intrinsics, const RgbdFrameOptions& options)
     : storage_(std::make_unique<internal::RgbdFrameStorage>()) {
+  Reset(context, rgb, depth, intrinsics, options);
+}
+
+void RgbdFrame::Reset(Context& context, const RgbImage& rgb, const DepthImageU16& depth,
+                      const PinholeIntrinsics& intrinsics, const RgbdFrameOptions& options) {
   CheckImage(rgb, "colour image");
   CheckImage(depth, "depth image");
   if (rgb.width != depth.width || rgb.height != depth.height) {
@@ -101,8 +106,14 @@ RgbdFrame::RgbdFrame(Context& context, const RgbImage& rgb, const DepthImageU16&
   intrinsics.Validate();
   CheckOptions(options);
   internal::RgbdFrameStorage& s = *storage_;
+  if (s.backend != context.backend() ||
+      (context.backend() == Backend::kVulkan && s.device != context.vulkan())) {
+    s = internal::RgbdFrameStorage();  // another device: nothing to reuse
+  }
   s.options = options;
   s.intrinsics = intrinsics;
+  s.widths.clear();
+  s.heights.clear();
   int w = depth.width, h = depth.height;
   for (int l = 0; l < options.levels; ++l) {
     if (w < kSmallestLevelSide || h < kSmallestLevelSide) {

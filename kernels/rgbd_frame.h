@@ -72,6 +72,11 @@ class RgbdFrame {
   // Builds the frame on `context`'s backend. The context must outlive the frame.
   RgbdFrame(Context& context, const RgbImage& rgb, const DepthImageU16& depth,
             const PinholeIntrinsics& intrinsics, const RgbdFrameOptions& options = {});
+  // Rebuilds the frame from new images, reusing its memory (host arrays or device buffers)
+  // where the sizes match: per-frame use without allocating. Same rules as the constructor; on
+  // error the frame's contents are unspecified.
+  void Reset(Context& context, const RgbImage& rgb, const DepthImageU16& depth,
+             const PinholeIntrinsics& intrinsics, const RgbdFrameOptions& options = {});
   ~RgbdFrame();
   RgbdFrame(RgbdFrame&&) noexcept;
   RgbdFrame& operator=(RgbdFrame&&) noexcept;

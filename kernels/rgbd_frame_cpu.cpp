@@ -116,7 +116,9 @@ void BuildRgbdFrameCpu(const RgbImage& rgb, const DepthImageU16& depth, int thre
   Luma(rgb, threads, top.intensity.data());
   Metres(depth, frame->options, threads, top.depth.data());
   if (frame->options.bilateral.enabled) {
-    std::vector<float> raw = top.depth;
+    std::vector<float>& raw = frame->unfiltered_depth;
+    raw.swap(top.depth);
+    top.depth.resize(raw.size());
     Bilateral(raw.data(), FrameBilateralPush(*frame), threads, top.depth.data());
   }
   for (int l = 0; l < levels; ++l) {

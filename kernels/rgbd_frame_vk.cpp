@@ -15,9 +15,12 @@ struct NormalsPushBlock {
 };
 static_assert(sizeof(NormalsPushBlock) == 80, "push block layout");
 
-std::unique_ptr<engine::DeviceBuffer> LevelBuffer(engine::VulkanDevice& device, size_t bytes,
-                                                  const char* what, int level) {
-  return std::make_unique<engine::DeviceBuffer>(
+// A level's buffer, kept when it already has the size (RgbdFrame::Reset).
+void LevelBuffer(engine::VulkanDevice& device, size_t bytes, const char* what, int level,
+                 std::unique_ptr<engine::DeviceBuffer>* buffer) {
+  if (*buffer && (*buffer)->bytes() == bytes) return;
+  buffer->reset();
+  *buffer = std::make_unique<engine::DeviceBuffer>(
       device, bytes, std::string("RGB-D frame ") + what + ", level " + std::to_string(level));
 }
 
@@ -47,11 +50,11 @@ void BuildRgbdFrameVulkan(engine::VulkanDevice& device, const RgbImage& rgb,
   for (int l = 0; l < levels; ++l) {
     RgbdLevelDevice& level = frame->levels[l];
     const size_t n = frame->pixels(l);
-    level.depth = LevelBuffer(device, n * 4, "depth", l);
-    level.intensity = LevelBuffer(device, n * 4, "intensity", l);
-    level.gradient = LevelBuffer(device, n * 8, "gradient", l);
-    level.points = LevelBuffer(device, n * 16, "points", l);
-    level.normals = LevelBuffer(device, n * 16, "normals", l);
+    LevelBuffer(device, n * 4, "depth", l, &level.depth);
+    LevelBuffer(device, n * 4, "intensity", l, &level.intensity);
+    LevelBuffer(device, n * 8, "gradient", l, &level.gradient);
+    LevelBuffer(device, n * 16, "points", l, &level.points);
+    LevelBuffer(device, n * 16, "normals", l, &level.normals);
   }
   const size_t n0 = frame->pixels(0);
   // Upload buffers hold whole words: 3 bytes per pixel of colour, 2 of depth.

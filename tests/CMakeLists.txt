@@ -60,6 +60,15 @@ if(TARGET vkslam_cli)
   add_test(NAME cli.eval_rpe_per_frame COMMAND vkslam_cli eval rpe --gt ${gt} --est ${gt} --delta-unit f)
   set_tests_properties(cli.eval_rpe_per_frame PROPERTIES
     PASS_REGULAR_EXPRESSION "RPE rotation +rmse +0\\.000000 .*deg per frame")
+  set(pair ${CMAKE_CURRENT_SOURCE_DIR}/data/tum_fr1_xyz)
+  add_test(NAME cli.odometry_on_the_bundled_pair
+    COMMAND vkslam_cli odometry ${pair} --out ${CMAKE_CURRENT_BINARY_DIR}/odometry_pair.txt --mode hybrid
+            --json ${CMAKE_CURRENT_BINARY_DIR}/odometry_pair.json)
+  set_tests_properties(cli.odometry_on_the_bundled_pair PROPERTIES
+    PASS_REGULAR_EXPRESSION "frames 2  tracked 2  refused 0.*relative motion error 0\\.00[0-2][0-9] m  0\\.[0-4]")
+  add_test(NAME cli.odometry_missing_folder COMMAND vkslam_cli odometry /nonexistent/tum --out x.txt)
+  set_tests_properties(cli.odometry_missing_folder PROPERTIES
+    PASS_REGULAR_EXPRESSION "/nonexistent/tum/rgb.txt")
   add_test(NAME cli.eval_missing_file COMMAND vkslam_cli eval rpe --gt /nonexistent/gt.txt --est ${gt})
   set_tests_properties(cli.eval_missing_file PROPERTIES
     PASS_REGULAR_EXPRESSION "cannot open TUM trajectory '/nonexistent/gt.txt'")

@@ -458,7 +458,8 @@ TEST(DensePoseSolver, RecoversTheTruePoseFrom20DegreesAnd10Centimetres) {
     EXPECT_LT(e.angle_rad, 1e-9);
     EXPECT_LT(e.translation_m, 1e-9);
     EXPECT_LT(result.final_cost, 1e-15);
-    EXPECT_GT(result.initial_cost, 1.0);
+    // initial_cost is the finest level's cost where it starts, after the coarser levels converged.
+    EXPECT_GE(result.initial_cost, result.final_cost);
     EXPECT_EQ(result.inliers, 1000);
     EXPECT_EQ(result.inlier_ratio, 1.0);
     EXPECT_EQ(result.evaluations, problem.calls);

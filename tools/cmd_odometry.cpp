@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -142,9 +143,12 @@ int RunOdometryCommand(const OdometryArgs& args) {
     const Trajectory gt = ReadTumTrajectory(gt_path);
     TrajectoryEvaluationOptions eval;
     eval.match = GroundTruthMatch::kInterpolated;
-    const AbsoluteTrajectoryError ate = ComputeAte(gt, odometry.trajectory(), eval);
-    std::printf("against %s (interpolated): ATE rmse %.4f m", gt_path.c_str(), ate.translation_m.rmse);
-    summary["ate_rmse_m"] = ate.translation_m.rmse;
+    std::printf("against %s (interpolated at the colour timestamps):", gt_path.c_str());
+    if (count >= 3) {  // a rigid alignment needs three poses
+      const AbsoluteTrajectoryError ate = ComputeAte(gt, odometry.trajectory(), eval);
+      std::printf(" ATE rmse %.4f m", ate.translation_m.rmse);
+      summary["ate_rmse_m"] = ate.translation_m.rmse;
+    }
     const double span = odometry.trajectory().back().timestamp_s - odometry.trajectory().front().timestamp_s;
     if (span > 1.0) {
       const RelativePoseError rpe = ComputeRpe(gt, odometry.trajectory(), 1.0, DeltaUnit::kSeconds, eval);
@@ -152,10 +156,28 @@ int RunOdometryCommand(const OdometryArgs& args) {
       summary["rpe_translation_m_per_s"] = rpe.translation_m.rmse;
       summary["rpe_rotation_deg_per_s"] = rpe.rotation_deg.rmse;
     }
-    const RelativePoseError per_frame_rpe =
-        ComputeRpe(gt, odometry.trajectory(), 1.0, DeltaUnit::kFrames, eval);
-    std::printf("  RPE per frame %.4f m  %.3f deg\n", per_frame_rpe.translation_m.rmse,
-                per_frame_rpe.rotation_deg.rmse);
+    if (count >= 3) {
+      const RelativePoseError per_frame_rpe =
+          ComputeRpe(gt, odometry.trajectory(), 1.0, DeltaUnit::kFrames, eval);
+      std::printf("  RPE per frame %.4f m  %.3f deg\n", per_frame_rpe.translation_m.rmse,
+                  per_frame_rpe.rotation_deg.rmse);
+      summary["rpe_per_frame_m"] = per_frame_rpe.translation_m.rmse;
+      summary["rpe_per_frame_deg"] = per_frame_rpe.rotation_deg.rmse;
+    } else {  // one pair: the error of its relative motion (the TUM RPE leaves the last pose out)
+      const Trajectory& est = odometry.trajectory();
+      Eigen::Isometry3d gt0, gt1;
+      if (InterpolatePose(gt, est[0].timestamp_s, 0.1, &gt0) &&
+          InterpolatePose(gt, est[1].timestamp_s, 0.1, &gt1)) {
+        const Eigen::Isometry3d error = (gt0.inverse() * gt1).inverse() *
+                                        (est[0].T_world_camera.inverse() * est[1].T_world_camera);
+        const double deg = Eigen::AngleAxisd(error.rotation()).angle() * 180.0 / M_PI;
+        std::printf(" relative motion error %.4f m  %.3f deg\n", error.translation().norm(), deg);
+        summary["pair_error_m"] = error.translation().norm();
+        summary["pair_error_deg"] = deg;
+      } else {
+        std::printf(" no ground truth around the frames\n");
+      }
+    }
   }
   if (!args.json_path.empty()) {
     summary["per_frame"] = per_frame;
