@@ -33,6 +33,8 @@ Trajectory ReadTumTrajectory(const std::string& path) {
   for (int line = 1; std::getline(in, text); ++line) {
     const size_t first = text.find_first_not_of(" \t\r");
     if (first == std::string::npos || text[first] == '#') continue;
+    // Some copies of groundtruth.txt lost the '#' of the "timestamp tx ty ..." header line.
+    if (out.empty() && text.compare(first, 9, "timestamp") == 0) continue;
     std::istringstream fields(text);
     double v[8];
     int n = 0;

@@ -25,9 +25,13 @@ void ForEachLine(const std::string& path, const Fields& fields) {
   std::ifstream in(path);
   if (!in) throw Error(Error::Category::kIo, "cannot open '" + path + "': " + std::strerror(errno));
   std::string text;
+  bool seen_data = false;
   for (int line = 1; std::getline(in, text); ++line) {
     const size_t first = text.find_first_not_of(" \t\r");
     if (first == std::string::npos || text[first] == '#') continue;
+    // Some copies of the TUM files lost the '#' of the "timestamp filename" header line.
+    if (!seen_data && text.compare(first, 9, "timestamp") == 0) continue;
+    seen_data = true;
     std::istringstream words(text);
     std::vector<std::string> split;
     for (std::string w; words >> w;) split.push_back(w);

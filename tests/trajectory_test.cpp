@@ -84,6 +84,12 @@ TEST(Trajectory, TumFilesRoundTripAndBadLinesAreNamed) {
   EXPECT_DOUBLE_EQ(gt.front().timestamp_s, 1305031229.0331);
   EXPECT_NEAR(gt.front().T_world_camera.translation().x(), 1.3047, 1e-12);
 
+  // A header line that lost its '#' (as in some copies of the TUM files) is still a header,
+  // but only before the first pose.
+  EXPECT_EQ(ReadTumTrajectory(WriteText("th.txt", "# c\ntimestamp tx ty tz qx qy qz qw\n1 0 0 0 0 0 0 1\n")).size(), 1u);
+  ExpectError([&] { ReadTumTrajectory(WriteText("th2.txt", "1 0 0 0 0 0 0 1\ntimestamp tx\n")); },
+              Error::Category::kInvalidArgument, "line 2");
+
   const std::string header = "# comment\n1 0 0 0 0 0 0 1\n";
   ExpectError([&] { ReadTumTrajectory(WriteText("t7.txt", header + "2 0 0 0 0 0 1\n")); },
                 Error::Category::kInvalidArgument, "line 3: expected 8 numbers");
@@ -250,6 +256,9 @@ TEST(TumDataset, BadListsAreNamed) {
               "/nonexistent/folder/rgb.txt");
   ExpectError([] { ReadTumList(WriteText("list3.txt", "# c\n1.0 rgb/a.png\n2.0\n")); },
               Error::Category::kInvalidArgument, "line 3: expected 'timestamp path'");
+  EXPECT_EQ(ReadTumList(WriteText("listh.txt", "# c\ntimestamp filename\n1.0 rgb/a.png\n")).size(), 1u);
+  ExpectError([] { ReadTumList(WriteText("listh2.txt", "1.0 rgb/a.png\ntimestamp filename\n")); },
+              Error::Category::kInvalidArgument, "line 2");
   ExpectError([] { ReadTumList(WriteText("listx.txt", "1.0x rgb/a.png\n")); },
               Error::Category::kInvalidArgument, "line 1: '1.0x' is not a timestamp");
   ExpectError([] { ReadTumRgbdFolder("", WriteText("assoc.txt", "1 a.png 1 b.png\n1 a.png\n")); },
