@@ -26,7 +26,9 @@ set_target_properties(vkslam_bench PROPERTIES OUTPUT_NAME vkslam-bench)
 target_compile_features(vkslam_bench PRIVATE cxx_std_17)
 target_compile_definitions(vkslam_bench PRIVATE
   VKSLAM_BENCH_DEFAULT_DEPTH="${CMAKE_CURRENT_SOURCE_DIR}/../tests/data/tum_fr1_xyz/depth/1305031102.262886.png"
-  VKSLAM_BENCH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../tests/data")
+  VKSLAM_BENCH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../tests/data"
+  # Outside the repository: the shared data next to it (../shared/data).
+  VKSLAM_BENCH_ODOMETRY_FOLDER="${CMAKE_CURRENT_SOURCE_DIR}/../../shared/data/tum_fr1_rpy_seg_a")
 target_link_libraries(vkslam_bench PRIVATE
   vkslam::vkslam
   nlohmann_json::nlohmann_json

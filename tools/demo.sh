@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job on bundled data: installs what vkslam needs (and the PCL / Open3D peers for the
 # comparison), builds, estimates normals on a bundled TUM frame with both methods, extracts its
-# planes (label image, colour overlay on the RGB frame, JSON plane list), writes the pictures
-# to demo-out/, then runs a short benchmark against the peers.
+# planes (label image, colour overlay on the RGB frame, JSON plane list), tracks the bundled
+# frame pair with RGB-D odometry, writes the results to demo-out/, then runs a short benchmark
+# against the peers.
 # Usage: tools/demo.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,6 +24,9 @@ done
 ./build/demo/tools/vkslam planes --depth "$frame" --rgb tests/data/tum_fr1_xyz/rgb/1305031102.275326.png \
   --intrinsics 517.3,516.5,318.6,255.3 --depth-scale 5000 --labels demo-out/plane_labels.png \
   --overlay demo-out/planes_overlay.png --json demo-out/planes.json
+./build/demo/tools/vkslam odometry tests/data/tum_fr1_xyz --out demo-out/trajectory.txt \
+  --mode hybrid --json demo-out/odometry.json
 echo "vkslam demo: normal maps in demo-out/normals_cross.png and demo-out/normals_pca.png," \
-  "planes in demo-out/planes_overlay.png (labels: plane_labels.png, list: planes.json)"
+  "planes in demo-out/planes_overlay.png (labels: plane_labels.png, list: planes.json)," \
+  "the pair's trajectory in demo-out/trajectory.txt"
 ./build/demo/bench/vkslam-bench --quick --json demo-out/bench.json
