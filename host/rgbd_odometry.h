@@ -29,13 +29,13 @@
 
 namespace vkslam {
 
-// Odometry's solver defaults: few iterations at full resolution, where each costs most, and a
-// looser cost tolerance (on fr1/rpy segment A, 2 / 6 / 6 / 6 iterations and 1e-3 gave the ATE
-// and RPE of 10 per level and 1e-6 to 0.1 mm and 0.01 deg/s, with 18 instead of 44 evaluations
-// per frame).
+// Odometry's solver defaults: one iteration at full resolution, where each costs most, after the
+// coarser levels converged, and a looser cost tolerance. On fr1/rpy segment A (hybrid, CPU):
+// 10 iterations per level and 1e-6 gave ATE 0.0206 m, RPE 0.0465 m/s 2.431 deg/s with 44
+// evaluations per frame; 1 / 4 / 4 / 4 and 1e-3 give 0.0193 m, 0.0461 m/s, 2.419 deg/s with 15.
 inline DenseSolverOptions OdometrySolverDefaults() {
   DenseSolverOptions o;
-  o.max_iterations = {2, 6, 6, 6};
+  o.max_iterations = {1, 4, 4, 4};
   o.function_tolerance = 1e-3;
   return o;
 }

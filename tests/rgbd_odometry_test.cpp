@@ -102,9 +102,9 @@ TEST_P(RgbdOdometryTest, SyntheticSequenceHasNearZeroDrift) {
 // Kinect v1 colour and depth are not synchronised: each depth image is 12-15 ms older than its
 // colour image, and at this speed (22 deg/s) ground truth at the depth timestamps differs from
 // ground truth at the colour timestamps by 0.26 deg, a bound on what either definition can
-// resolve. Measured here: photometric 0.41 deg / 1.8 mm, hybrid 0.44 deg / 1.7 mm at the colour
-// timestamps (Open3D on the same pair: colour 0.38 deg / 3.7 mm, hybrid 0.44 deg / 3.9 mm);
-// 0.19 / 0.21 deg at the depth timestamps.
+// resolve. Measured here: photometric 0.425 deg / 1.9 mm, hybrid 0.432 deg / 1.9 mm at the
+// colour timestamps (Open3D on the same pair: colour 0.38 deg / 3.7 mm, hybrid 0.44 deg /
+// 3.9 mm); 0.20 / 0.21 deg at the depth timestamps.
 TEST_P(RgbdOdometryTest, FrTumXyzPairMatchesGroundTruth) {
   const PinholeIntrinsics k = TumFreiburg1Intrinsics();
   const RgbdFrame ref(context(), ReadRgbPng(DataPath("tum_fr1_xyz/rgb/1305031102.275326.png")),
@@ -125,8 +125,9 @@ TEST_P(RgbdOdometryTest, FrTumXyzPairMatchesGroundTruth) {
   for (const AlignmentTerms terms : {AlignmentTerms::kPhotometric, AlignmentTerms::kHybrid}) {
     RgbdAlignmentOptions o = defaults.alignment;
     o.terms = terms;
+    // One pair, not a per-frame budget: the solver's own defaults (10 iterations per level).
     const DenseSolveResult r =
-        AlignRgbdFrames(alignment, ref, cur, Eigen::Isometry3d::Identity(), o, defaults.solver);
+        AlignRgbdFrames(alignment, ref, cur, Eigen::Isometry3d::Identity(), o, DenseSolverOptions{});
     ASSERT_FALSE(r.failed) << r.message;
     const Eigen::Isometry3d error = truth_rgb.inverse() * r.T_current_reference;
     const Eigen::Isometry3d error_depth = truth_depth.inverse() * r.T_current_reference;
