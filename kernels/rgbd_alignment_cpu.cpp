@@ -249,9 +249,9 @@ void EvaluateAlignmentCpu(const RgbdFrameStorage& reference, const RgbdFrameStor
   const RgbdLevelHost& cur = current.host[level];
   const size_t n = reference.pixels(level);
   const int width = reference.widths[level];
-  // Coarse levels (80x60 has 4800 pixels) run on the calling thread: waking the team costs more
+  // Coarse levels (160x120 and 80x60) run on the calling thread: waking the team costs more
   // than their work.
-  constexpr size_t kPixelsPerExtraThread = 40000;
+  constexpr size_t kPixelsPerExtraThread = 20000;
   threads = std::max(1, std::min(threads, int(n / kPixelsPerExtraThread)));
   if (prepared.photometric.enabled) {
     EvaluateTerm(ref, cur, n, width, prepared.photometric, true, threads, workspace, photometric);
