@@ -1,6 +1,5 @@
 // The dense alignment kernels' per-pixel Jacobian rows (shaders/common/rgbd.glsl, the functions
-// both backends run) checked on the SE(3) manifold of the solver (ceres::GradientChecker for the
-// point-to-plane row, central differences along the manifold for the photometric row):
+// both backends run) checked with ceres::GradientChecker on the SE(3) manifold of the solver:
 // each cost function returns a residual computed in double from its definition and, as its
 // Jacobian, the kernel's float row mapped to ambient coordinates.
 #include <gtest/gtest.h>
@@ -106,53 +105,28 @@ void ExpectKernelJacobianMatches(const Cost& cost, const PoseParameters& x, cons
   const Se3Manifold manifold;
   const std::vector<const ceres::Manifold*> manifolds = {&manifold};
   const double* parameters[] = {x.data()};
+  // GradientChecker differentiates with Ridders' method from a first step of 1 % of each
+  // parameter (ridders_relative_initial_step_size = 1e-2): for the quaternion that turns the
+  // camera by up to a degree, several pixels across the photometric cost's texture, and the
+  // extrapolation lands on a wrong derivative; from 1e-5 it agrees to rounding.
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-5;
   ceres::GradientChecker::ProbeResults results;
-  ceres::GradientChecker(&cost, &manifolds, ceres::NumericDiffOptions())
-      .Probe(parameters, 1e-7, &results);
+  ceres::GradientChecker(&cost, &manifolds, numeric).Probe(parameters, 1e-7, &results);
   ASSERT_TRUE(results.return_value) << results.error_log;
   const JacobianMismatch m = Mismatch(results);
   // The kernel row is float: relative 1e-5 is its rounding, a wrong term is off by O(1).
   EXPECT_LT(m.relative_frobenius, 2e-5) << what << "\n" << results.error_log;
 }
 
-// The photometric row against central differences of the cost along the manifold,
-// d r(Plus(x, h e_k)) / dh. (ceres::GradientChecker's numeric Jacobian of this cost function
-// disagrees with those central differences of the very same Evaluate() for reasons not found
-// yet, while it agrees for the point-to-plane cost below; see the closing note of issue 4.)
-TEST(RgbdKernelJacobians, PhotometricRowMatchesCentralDifferencesOnTheManifold) {
+TEST(RgbdKernelJacobians, PhotometricRowPassesGradientChecker) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> pixel(50.0, 590.0), depth(0.6, 4.0);
-  const Se3Manifold manifold;
   for (int trial = 0; trial < 20; ++trial) {
     const double z = depth(rng), u = pixel(rng), v = pixel(rng) * 0.75;
     const Vector3d p((u - kCx) * z / kFx, (v - kCy) * z / kFy, z);
     const PhotometricPixelCost cost(p, 0.4);
-    const PoseParameters x = PoseParametersFromIsometry(SmallPose(rng));
-    double r0, ambient[kPoseAmbientSize];
-    double* jacobians[] = {ambient};
-    const double* parameters[] = {x.data()};
-    ASSERT_TRUE(cost.Evaluate(parameters, &r0, jacobians));
-    const Eigen::Matrix<double, 1, kPoseTangentSize> kernel =
-        Eigen::Map<Eigen::Matrix<double, 1, kPoseAmbientSize, Eigen::RowMajor>>(ambient) *
-        Se3PlusJacobian(x.data());
-    Eigen::Matrix<double, 1, kPoseTangentSize> numeric;
-    for (int k = 0; k < kPoseTangentSize; ++k) {
-      const double h = 1e-6;
-      double delta[kPoseTangentSize] = {}, plus[kPoseAmbientSize], minus[kPoseAmbientSize];
-      delta[k] = h;
-      manifold.Plus(x.data(), delta, plus);
-      delta[k] = -h;
-      manifold.Plus(x.data(), delta, minus);
-      double r_plus, r_minus;
-      const double* at_plus[] = {plus};
-      const double* at_minus[] = {minus};
-      cost.Evaluate(at_plus, &r_plus, nullptr);
-      cost.Evaluate(at_minus, &r_minus, nullptr);
-      numeric(k) = (r_plus - r_minus) / (2 * h);
-    }
-    // The kernel row is float: relative 1e-5 is its rounding, a wrong term is off by O(1).
-    EXPECT_LT((kernel - numeric).norm() / numeric.norm(), 2e-5)
-        << "kernel " << kernel << "\nnumeric " << numeric;
+    ExpectKernelJacobianMatches(cost, PoseParametersFromIsometry(SmallPose(rng)), "photometric");
   }
 }
 
