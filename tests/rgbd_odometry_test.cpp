@@ -75,6 +75,24 @@ RgbdOdometryOptions SyntheticOptions(AlignmentTerms terms) {
   return o;
 }
 
+// expm(hat(xi)) of the twist ../shared/data/tum_fr1_xyz_pair's README quotes as the exercise's
+// expected result (translation first).
+Eigen::Isometry3d ExerciseMotion() {
+  const double xi[6] = {-0.0018, 0.0065, 0.0369, -0.0287, -0.0184, -0.0004};
+  Eigen::Matrix4d hat = Eigen::Matrix4d::Zero();
+  hat.topLeftCorner<3, 3>() << 0, -xi[5], xi[4], xi[5], 0, -xi[3], -xi[4], xi[3], 0;
+  hat.topRightCorner<3, 1>() << xi[0], xi[1], xi[2];
+  // The series converges fast for a twist this small (|xi| < 0.05).
+  Eigen::Matrix4d exp = Eigen::Matrix4d::Identity(), term = Eigen::Matrix4d::Identity();
+  for (int k = 1; k < 12; ++k) {
+    term = term * hat / double(k);
+    exp += term;
+  }
+  Eigen::Isometry3d T;
+  T.matrix() = exp;
+  return T;
+}
+
 class RgbdOdometryTest : public BackendTest {};
 
 TEST_P(RgbdOdometryTest, SyntheticSequenceHasNearZeroDrift) {
@@ -140,6 +158,16 @@ TEST_P(RgbdOdometryTest, FrTumXyzPairMatchesGroundTruth) {
     EXPECT_LT(error.translation().norm(), 3e-3) << AlignmentTermsName(terms);
     EXPECT_LT(AngleDeg(error), 0.45) << AlignmentTermsName(terms);  // Open3D's figure here
     EXPECT_LT(AngleDeg(error_depth), 0.3) << AlignmentTermsName(terms);
+    // The motion the TUM course exercise expects for this pair from its own direct alignment,
+    // xi = (-0.0018, 0.0065, 0.0369, -0.0287, -0.0184, -0.0004) (translation first, T =
+    // expm(hat(xi))): we reproduce it to 0.05 deg / 1 mm; that exercise value itself lies
+    // 0.4 deg from the colour-timestamp ground truth.
+    const Eigen::Isometry3d error_exercise = ExerciseMotion().inverse() * r.T_current_reference;
+    std::printf("[fr1/xyz pair] %s: %.3f deg, %.2f mm from the exercise's expected motion\n",
+                AlignmentTermsName(terms), AngleDeg(error_exercise),
+                1e3 * error_exercise.translation().norm());
+    EXPECT_LT(AngleDeg(error_exercise), 0.1) << AlignmentTermsName(terms);
+    EXPECT_LT(error_exercise.translation().norm(), 1.5e-3) << AlignmentTermsName(terms);
   }
 }
 
