@@ -218,6 +218,7 @@ class PointToPointCost final : public ceres::SizedCostFunction<3, kPoseAmbientSi
 };
 
 TEST(Se3Manifold, PointJacobianInTheKernelConventionPassesGradientChecker) {
+  VKSLAM_SKIP_GRADIENT_CHECKER_UNDER_ASAN();
   std::mt19937 rng(6);
   const Se3Manifold manifold;
   const std::vector<const ceres::Manifold*> manifolds = {&manifold};

@@ -6,6 +6,21 @@
 #include <cmath>
 
 #include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+// ceres::GradientChecker::ProbeResults holds Eigen matrices that Debian's (uninstrumented)
+// libceres allocates with plain malloc; under AddressSanitizer Eigen stops trusting malloc's
+// alignment (it tests __SANITIZE_ADDRESS__) and frees them as its own over-aligned blocks, which
+// ASan rightly reports. The probes therefore run in the non-sanitized builds only.
+#if defined(__SANITIZE_ADDRESS__)
+#define VKSLAM_SKIP_GRADIENT_CHECKER_UNDER_ASAN()                                              \
+  GTEST_SKIP() << "ceres::GradientChecker results cross the uninstrumented libceres with a "    \
+                  "different Eigen allocation scheme under ASan; checked in the other builds"
+#else
+#define VKSLAM_SKIP_GRADIENT_CHECKER_UNDER_ASAN() \
+  do {                                            \
+  } while (0)
+#endif
 
 namespace vkslam::testing {
 

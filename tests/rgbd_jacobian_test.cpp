@@ -120,6 +120,7 @@ void ExpectKernelJacobianMatches(const Cost& cost, const PoseParameters& x, cons
 }
 
 TEST(RgbdKernelJacobians, PhotometricRowPassesGradientChecker) {
+  VKSLAM_SKIP_GRADIENT_CHECKER_UNDER_ASAN();
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> pixel(50.0, 590.0), depth(0.6, 4.0);
   for (int trial = 0; trial < 20; ++trial) {
@@ -131,6 +132,7 @@ TEST(RgbdKernelJacobians, PhotometricRowPassesGradientChecker) {
 }
 
 TEST(RgbdKernelJacobians, PointToPlaneRowPassesGradientChecker) {
+  VKSLAM_SKIP_GRADIENT_CHECKER_UNDER_ASAN();
   std::mt19937 rng(12);
   std::normal_distribution<double> normal;
   for (int trial = 0; trial < 20; ++trial) {

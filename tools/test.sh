@@ -2,7 +2,8 @@
 # Installs what vkslam needs, builds it and runs the whole test suite:
 #   1. Release build, every test with VKSLAM_BACKEND=cpu (Vulkan tests skip: "no Vulkan here");
 #   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails;
-#   3. a build under AddressSanitizer + UndefinedBehaviorSanitizer, run on both backends.
+#   3. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
+#      then every test that uses a Vulkan context on lavapipe.
 # Usage: tools/test.sh            (from anywhere; builds in build/test-*)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -36,4 +37,7 @@ cmake --build build/test-asan -j"$jobs" --target vkslam_tests
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 (cd build/test-asan && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.')
-(cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.')
+# On Vulkan only the tests that touch a Vulkan context (the CPU ones ran just above), which
+# keeps the whole script under 20 minutes on 2 cores.
+(cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.' \
+  -R '(Vulkan|Parity|Engine|spirv_val)')
