@@ -24,7 +24,9 @@ echo "== suite, Vulkan backend on $(vulkaninfo --summary 2>/dev/null | grep -m1 
 
 echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds shader access)"
 (cd build/test-release && VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
-  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*')
+  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*:-*RgbdOdometry*')
+# (The odometry tests run the RGB-D kernels tested just above, dozens of times each: left out
+# of this slow pass, they ran with the plain validation layer in the pass before.)
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build, suite on both backends"
 cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZE=ON \
