@@ -81,6 +81,29 @@ add_library(vkslam
   host/compressed_dense_cost.cpp
   host/dense_pose_solver.cpp
   host/rgbd_odometry.cpp
+  # point clouds and ICP registration (issue 5)
+  kernels/point_cloud.cpp
+  host/point_cloud_io.cpp
+  host/closed_form_registration.cpp
+  kernels/spatial_grid.cpp
+  kernels/spatial_grid_cpu.cpp
+  kernels/spatial_grid_vk.cpp
+  kernels/voxel_downsample.cpp
+  kernels/voxel_downsample_cpu.cpp
+  kernels/voxel_downsample_vk.cpp
+  kernels/correspondences.cpp
+  kernels/correspondences_cpu.cpp
+  kernels/correspondences_vk.cpp
+  kernels/point_normals.cpp
+  kernels/point_normals_cpu.cpp
+  kernels/point_normals_vk.cpp
+  kernels/point_sampling.cpp
+  kernels/point_sampling_cpu.cpp
+  kernels/point_sampling_vk.cpp
+  kernels/icp_terms.cpp
+  kernels/icp_terms_cpu.cpp
+  kernels/icp_terms_vk.cpp
+  host/icp_registration.cpp
   $<TARGET_OBJECTS:vkslam_embedded_shaders>
 )
 add_library(vkslam::vkslam ALIAS vkslam)
@@ -96,6 +119,8 @@ target_compile_options(vkslam PRIVATE -Wall -Wextra)
 # The CPU twins must round like the shaders: no fused multiply-add contraction.
 set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp kernels/planes_cpu.cpp
   kernels/rgbd_frame_cpu.cpp kernels/rgbd_alignment_cpu.cpp
+  kernels/spatial_grid_cpu.cpp kernels/voxel_downsample_cpu.cpp kernels/correspondences_cpu.cpp
+  kernels/point_normals_cpu.cpp kernels/point_sampling_cpu.cpp kernels/icp_terms_cpu.cpp
   PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;-O3;-Wno-unused-function;-Wno-psabi")
 
 if(VKSLAM_BUILD_TOOLS)
@@ -119,10 +144,12 @@ install(FILES engine/context.h engine/error.h engine/diagnostics.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/engine)
 install(FILES kernels/camera.h kernels/image.h kernels/normals.h kernels/pyramid.h kernels/planes.h
   kernels/normal_equations.h kernels/rgbd_frame.h kernels/rgbd_alignment.h
+  kernels/point_cloud.h kernels/spatial_grid.h kernels/voxel_downsample.h kernels/correspondences.h
+  kernels/point_normals.h kernels/point_sampling.h kernels/icp_terms.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/kernels)
 install(FILES host/image_io.h host/ply_writer.h host/synthetic_scene.h host/plane_extraction.h
   host/trajectory.h host/trajectory_evaluation.h host/tum_dataset.h host/dense_pose_solver.h
-  host/rgbd_odometry.h
+  host/rgbd_odometry.h host/point_cloud_io.h host/closed_form_registration.h host/icp_registration.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/host)
 install(EXPORT vkslamTargets NAMESPACE vkslam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)
 configure_package_config_file(vkslamConfig.cmake.in ${CMAKE_BINARY_DIR}/vkslamConfig.cmake

@@ -3,7 +3,7 @@
 include(GNUInstallDirs)
 
 option(VKSLAM_BENCH_PEERS
-       "Build PCL and Open3D normal-estimation and plane-segmentation baselines into vkslam-bench (Debian: libpcl-dev, libopen3d-dev)"
+       "Build PCL and Open3D normal-estimation, plane-segmentation and registration baselines into vkslam-bench (Debian: libpcl-dev, libopen3d-dev)"
        OFF)
 
 find_package(nlohmann_json 3 QUIET)
@@ -48,12 +48,13 @@ if(VKSLAM_BENCH_PEERS)
   # PCL's config looks for VTK as an optional dependency of its header-only 2d module, and
   # VTK's config then fails at generate time without MPI for C. None of libpcl_common,
   # libpcl_features and libpcl_segmentation links VTK, so the search is switched off while PCL
-  # is found.
+  # is found. kdtree, filters and registration: the registration peers (peers_registration.h).
   set(CMAKE_DISABLE_FIND_PACKAGE_VTK TRUE)
-  find_package(PCL 1.10 QUIET COMPONENTS common features segmentation)
+  find_package(PCL 1.10 QUIET COMPONENTS common features segmentation kdtree filters registration)
   unset(CMAKE_DISABLE_FIND_PACKAGE_VTK)
   if(NOT PCL_FOUND)
-    message(FATAL_ERROR "VKSLAM_BENCH_PEERS=ON needs PCL (components common, features, segmentation): install "
+    message(FATAL_ERROR "VKSLAM_BENCH_PEERS=ON needs PCL (components common, features, segmentation, "
+                        "kdtree, filters, registration): install "
                         "the Debian package libpcl-dev, or configure with -DVKSLAM_BENCH_PEERS=OFF")
   endif()
   find_package(Open3D QUIET)
@@ -64,23 +65,35 @@ if(VKSLAM_BENCH_PEERS)
   message(STATUS "vkslam-bench peers: PCL ${PCL_VERSION}, Open3D ${Open3D_VERSION}")
 
   # One library per peer so neither sees the other's headers; neither sees vkslam's.
-  add_library(vkslam_bench_pcl STATIC peers_pcl.cpp)
+  add_library(vkslam_bench_pcl STATIC peers_pcl.cpp peers_pcl_registration.cpp)
   target_compile_features(vkslam_bench_pcl PRIVATE cxx_std_17)
   target_include_directories(vkslam_bench_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_compile_definitions(vkslam_bench_pcl PRIVATE ${PCL_DEFINITIONS})
   # PCL_LIBRARIES: the found components and what they need (the estimator instantiates
   # pcl::search / kdtree code); VTK is not among them (see above).
-  target_link_libraries(vkslam_bench_pcl PRIVATE ${PCL_LIBRARIES})
+  # OpenMP: the parallel-query variant of the 1-NN peer (peers_registration.h).
+  target_link_libraries(vkslam_bench_pcl PRIVATE ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 
-  add_library(vkslam_bench_open3d STATIC peers_open3d.cpp peers_open3d_odometry.cpp)
+  add_library(vkslam_bench_open3d STATIC peers_open3d.cpp peers_open3d_odometry.cpp
+              peers_open3d_registration.cpp)
   target_compile_features(vkslam_bench_open3d PRIVATE cxx_std_17)
-  target_link_libraries(vkslam_bench_open3d PRIVATE Open3D::Open3D)
+  target_link_libraries(vkslam_bench_open3d PRIVATE Open3D::Open3D OpenMP::OpenMP_CXX)
 
   # Open3D RGB-D odometry on TUM folders against ground truth (peers_odometry.h). Not a peer
   # library: it uses vkslam's readers and evaluation, and sees Open3D only through that header.
   add_executable(vkslam_peer_odometry_check peer_odometry_check.cpp)
   target_compile_features(vkslam_peer_odometry_check PRIVATE cxx_std_17)
   target_link_libraries(vkslam_peer_odometry_check PRIVATE vkslam::vkslam vkslam_bench_open3d)
+
+  # PCL and Open3D ICP / GICP and 1-NN queries on the Stanford bunny and Velodyne pairs against
+  # their references (peers_registration.h): the accuracy bar for vkslam's ICP. It reads the
+  # clouds through the Open3D peer, so it needs only Eigen of vkslam's dependencies.
+  add_executable(vkslam_peer_registration_check peer_registration_check.cpp)
+  target_compile_features(vkslam_peer_registration_check PRIVATE cxx_std_17)
+  target_compile_definitions(vkslam_peer_registration_check PRIVATE
+    VKSLAM_BENCH_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../../shared/data")
+  target_link_libraries(vkslam_peer_registration_check PRIVATE Eigen3::Eigen vkslam_bench_pcl
+                        vkslam_bench_open3d)
 
   target_link_libraries(vkslam_bench PRIVATE vkslam_bench_pcl vkslam_bench_open3d)
   target_compile_definitions(vkslam_bench PRIVATE VKSLAM_BENCH_HAVE_PEERS=1)

@@ -17,7 +17,15 @@ add_executable(vkslam_tests
   rgbd_frame_test.cpp
   rgbd_alignment_test.cpp
   rgbd_odometry_test.cpp
-  rgbd_jacobian_test.cpp)
+  rgbd_jacobian_test.cpp
+  point_cloud_io_test.cpp
+  closed_form_registration_test.cpp
+  spatial_grid_test.cpp
+  voxel_downsample_test.cpp
+  correspondences_test.cpp
+  point_normals_test.cpp
+  point_sampling_test.cpp
+  icp_registration_test.cpp)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 # Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA
@@ -69,6 +77,21 @@ if(TARGET vkslam_cli)
   add_test(NAME cli.odometry_missing_folder COMMAND vkslam_cli odometry /nonexistent/tum --out x.txt)
   set_tests_properties(cli.odometry_missing_folder PROPERTIES
     PASS_REGULAR_EXPRESSION "/nonexistent/tum/rgb.txt")
+  # `vkslam register` on the bundled bunny scans, started 5 deg / 1 cm from the truth: within
+  # 1 deg and 2 mm of it.
+  set(bunny ${CMAKE_CURRENT_SOURCE_DIR}/data/stanford_bunny)
+  add_test(NAME cli.register_bunny
+    COMMAND vkslam_cli register ${bunny}/bun045.ply ${bunny}/bun000.ply --method p2l
+            --init ${bunny}/bun045_to_bun000_init.txt --reference ${bunny}/bun045_to_bun000_truth.txt
+            --voxel 0.005 0.002 0 --max-distance 0.03 0.008 0.003
+            --out ${CMAKE_CURRENT_BINARY_DIR}/register_bunny.txt
+            --aligned ${CMAKE_CURRENT_BINARY_DIR}/register_bunny.ply
+            --json ${CMAKE_CURRENT_BINARY_DIR}/register_bunny.json)
+  set_tests_properties(cli.register_bunny PROPERTIES
+    PASS_REGULAR_EXPRESSION "error vs reference: rotation 0\\.[0-9]+ deg  translation 0\\.00[01][0-9]+ m")
+  add_test(NAME cli.register_missing_file
+    COMMAND vkslam_cli register /nonexistent/a.ply ${bunny}/bun000.ply --out x.txt)
+  set_tests_properties(cli.register_missing_file PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent/a.ply")
   add_test(NAME cli.eval_missing_file COMMAND vkslam_cli eval rpe --gt /nonexistent/gt.txt --est ${gt})
   set_tests_properties(cli.eval_missing_file PROPERTIES
     PASS_REGULAR_EXPRESSION "cannot open TUM trajectory '/nonexistent/gt.txt'")

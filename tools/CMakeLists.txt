@@ -1,4 +1,4 @@
-# The `vkslam` command-line tool (subcommands: devices, normals, planes, eval, odometry).
+# The `vkslam` command-line tool (subcommands: devices, normals, planes, eval, odometry, register).
 find_package(CLI11 CONFIG QUIET)
 if(NOT CLI11_FOUND)
   message(FATAL_ERROR
@@ -19,6 +19,7 @@ add_executable(vkslam_cli
   cmd_planes.cpp
   cmd_eval.cpp
   cmd_odometry.cpp
+  cmd_register.cpp
   json_file.cpp
   label_overlay.cpp
   trajectory_plot.cpp

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -83,6 +84,31 @@ struct OdometryArgs {
 };
 CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args);
 int RunOdometryCommand(const OdometryArgs& args);
+
+// `vkslam register SOURCE TARGET --method p2p|p2l|gicp|affine --out T.txt`: ICP registration
+// (host/icp_registration.h) of two point-cloud files (PLY, PCD, KITTI .bin, XYZ). T.txt and
+// --init hold the 4x4 row-major T_target_source (maps source points into the target frame).
+struct RegisterArgs {
+  std::string source_path, target_path;
+  std::string method = "p2l";
+  std::string init_path;
+  std::string reference_path;  // optional known T_target_source: the error is printed
+  std::string out_path;
+  std::string aligned_path;
+  std::string json_path;
+  std::string backend = "auto";
+  std::vector<float> voxels;     // per scale, coarsest first; empty: one scale, no voxel grid
+  std::vector<float> distances;  // per scale
+  int max_iterations = 30;
+  std::string loss = "l2";
+  float loss_scale = 0.f;
+  std::string correspondence = "nearest";
+  float trim = 0.f;
+  float median_factor = 0.f;
+  float max_normal_angle = 180.f;
+};
+CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* args);
+int RunRegisterCommand(const RegisterArgs& args);
 
 }  // namespace tools
 }  // namespace vkslam

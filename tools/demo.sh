@@ -2,7 +2,7 @@
 # The main job on bundled data: installs what vkslam needs (and the PCL / Open3D peers for the
 # comparison), builds, estimates normals on a bundled TUM frame with both methods, extracts its
 # planes (label image, colour overlay on the RGB frame, JSON plane list), tracks the bundled
-# frame pair with RGB-D odometry, writes the results to demo-out/, then runs a short benchmark
+# frame pair with RGB-D odometry, registers two bundled Stanford bunny scans by ICP, writes the results to demo-out/, then runs a short benchmark
 # against the peers.
 # Usage: tools/demo.sh
 set -euo pipefail
@@ -26,7 +26,14 @@ done
   --overlay demo-out/planes_overlay.png --json demo-out/planes.json
 ./build/demo/tools/vkslam odometry tests/data/tum_fr1_xyz --out demo-out/trajectory.txt \
   --mode hybrid --json demo-out/odometry.json
+./build/demo/tools/vkslam register tests/data/stanford_bunny/bun045.ply \
+  tests/data/stanford_bunny/bun000.ply --method p2l \
+  --init tests/data/stanford_bunny/bun045_to_bun000_init.txt \
+  --reference tests/data/stanford_bunny/bun045_to_bun000_truth.txt \
+  --voxel 0.005 0.002 0 --max-distance 0.03 0.008 0.003 \
+  --out demo-out/bunny_T.txt --aligned demo-out/bunny_aligned.ply --json demo-out/bunny.json
 echo "vkslam demo: normal maps in demo-out/normals_cross.png and demo-out/normals_pca.png," \
   "planes in demo-out/planes_overlay.png (labels: plane_labels.png, list: planes.json)," \
-  "the pair's trajectory in demo-out/trajectory.txt"
+  "the pair's trajectory in demo-out/trajectory.txt," \
+  "the bunny scan registration in demo-out/bunny_T.txt (aligned cloud: bunny_aligned.ply)"
 ./build/demo/bench/vkslam-bench --quick --json demo-out/bench.json

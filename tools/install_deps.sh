@@ -10,6 +10,7 @@ VKSLAM_PACKAGES=(
   glslang-tools glslang-dev spirv-tools
   libglm-dev libeigen3-dev libembree-dev libceres-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libpng-dev
+  clang libclang-rt-14-dev  # libFuzzer targets of the file readers (tools/fuzz.sh)
 )
 VKSLAM_PEER_PACKAGES=(libpcl-dev libopen3d-dev)
 

@@ -21,10 +21,12 @@ int main(int argc, char** argv) {
   CLI::App* eval = vkslam::tools::AddEvalCommand(&app, &eval_args);
   vkslam::tools::OdometryArgs odometry_args;
   CLI::App* odometry = vkslam::tools::AddOdometryCommand(&app, &odometry_args);
+  vkslam::tools::RegisterArgs register_args;
+  CLI::App* register_command = vkslam::tools::AddRegisterCommand(&app, &register_args);
 
   try {
     app.parse(argc, argv);
-    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes, eval, odometry)");
+    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes, eval, odometry, register)");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -35,6 +37,7 @@ int main(int argc, char** argv) {
     if (planes->parsed()) return vkslam::tools::RunPlanesCommand(planes_args);
     if (eval->parsed()) return vkslam::tools::RunEvalCommand(eval_args);
     if (odometry->parsed()) return vkslam::tools::RunOdometryCommand(odometry_args);
+    if (register_command->parsed()) return vkslam::tools::RunRegisterCommand(register_args);
   } catch (const vkslam::Error& e) {
     std::cerr << "vkslam: error: " << e.what() << "\n";
     return 1;

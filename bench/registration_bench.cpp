@@ -1,0 +1,430 @@
+// vkslam-bench's registration section (registration_bench.h).
+#include "registration_bench.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_common.h"
+#include "vkslam/engine/context.h"
+#include "vkslam/engine/error.h"
+#include "vkslam/host/icp_registration.h"
+#include "vkslam/host/image_io.h"
+#include "vkslam/host/point_cloud_io.h"
+#include "vkslam/host/trajectory.h"
+#include "vkslam/kernels/camera.h"
+#include "vkslam/kernels/correspondences.h"
+#include "vkslam/kernels/point_normals.h"
+#include "vkslam/kernels/spatial_grid.h"
+#include "vkslam/kernels/voxel_downsample.h"
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+#include "peers_registration.h"
+#endif
+
+namespace vkslam {
+namespace bench {
+namespace {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+struct BenchPair {
+  std::string name;
+  PointCloud source, target;  // target with normals (vkslam's k-NN PCA)
+  Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_truth = Eigen::Isometry3d::Identity();
+  std::string truth;  // where T_truth comes from
+  float max_distance_m = 0.05f;
+  int max_iterations = 30;
+  double normals_ms = 0;  // vkslam's normal estimation on the target, CPU backend
+};
+
+struct PoseError {
+  double rotation_deg = 0, translation_m = 0;
+};
+PoseError Compare(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return {Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, d.translation().norm()};
+}
+
+Eigen::Isometry3d Perturbed(const Eigen::Isometry3d& T, double deg, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d P = Eigen::Isometry3d::Identity();
+  P.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d(1, 1, 0).normalized())
+                   .toRotationMatrix();
+  P.translation() = t;
+  return P * T;
+}
+
+PointCloud Unproject(const DepthImageU16& depth, const PinholeIntrinsics& k, float scale) {
+  std::vector<Eigen::Vector3f> points;
+  for (int v = 0; v < depth.height; ++v) {
+    for (int u = 0; u < depth.width; ++u) {
+      const uint16_t d = depth.data[size_t(v) * size_t(depth.width) + size_t(u)];
+      if (d == 0) continue;
+      const float z = float(d) / scale;
+      points.emplace_back((float(u) - k.cx) * z / k.fx, (float(v) - k.cy) * z / k.fy, z);
+    }
+  }
+  return MakePointCloud(std::move(points));
+}
+
+void AttachNormals(Context& cpu, PointCloud* cloud, int k, float radius_m, double* ms) {
+  const auto start = Clock::now();
+  PointGrid grid(cpu, *cloud, PointGridOptions{radius_m});
+  KNearest knn = FindKNearest(cpu, grid, cloud->points, k, radius_m);
+  NeighbourLists lists;
+  lists.k = knn.k;
+  lists.indices = std::move(knn.indices);
+  cloud->normals = EstimatePointNormals(cpu, cloud->points, lists).normals;
+  *ms = MsSince(start);
+}
+
+Eigen::Isometry3d ReadMatrix(const std::string& path) {
+  std::ifstream in(path);
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i) in >> m(i / 4, i % 4);
+  if (!in) throw Error(Error::Category::kIo, "cannot read 4x4 matrix '" + path + "'");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(m.topLeftCorner<3, 3>())).normalized()
+                   .toRotationMatrix();
+  T.translation() = m.topRightCorner<3, 1>();
+  return T;
+}
+
+BenchPair TumPair(Context& cpu, const std::string& data) {
+  BenchPair p;
+  p.name = "tum-fr1xyz-1cm";
+  const std::string dir = data + "/tum_fr1_xyz/";
+  const double t_target = 1305031102.160407, t_source = 1305031102.262886;
+  const PinholeIntrinsics k = TumFreiburg1Intrinsics();
+  p.target = VoxelDownsample(cpu, Unproject(ReadDepthPng(dir + "depth/1305031102.160407.png"), k, 5000.f), 0.01f);
+  p.source = VoxelDownsample(cpu, Unproject(ReadDepthPng(dir + "depth/1305031102.262886.png"), k, 5000.f), 0.01f);
+  const Trajectory gt = ReadTumTrajectory(dir + "groundtruth.txt");
+  Eigen::Isometry3d T_wt, T_ws;
+  if (!InterpolatePose(gt, t_target, 0.05, &T_wt) || !InterpolatePose(gt, t_source, 0.05, &T_ws)) {
+    throw Error(Error::Category::kInvalidArgument, "TUM pair: no ground truth at the depth stamps");
+  }
+  p.T_truth = T_wt.inverse() * T_ws;
+  p.truth = "TUM mocap ground truth at the depth timestamps";
+  p.max_distance_m = 0.05f;
+  AttachNormals(cpu, &p.target, 20, 0.03f, &p.normals_ms);
+  return p;
+}
+
+BenchPair BunnyPair(Context& cpu, const std::string& data) {
+  BenchPair p;
+  p.name = "bunny-045-000";
+  const std::string dir = data + "/stanford_bunny/";
+  p.target = ReadPointCloud(dir + "bun000.ply");
+  p.source = ReadPointCloud(dir + "bun045.ply");
+  p.T_truth = ReadMatrix(dir + "bun045_to_bun000_truth.txt");
+  p.T_init = Perturbed(p.T_truth, 10.0, Eigen::Vector3d(0.02, 0, 0));
+  p.truth = "bun.conf poses; start: truth perturbed by 10 deg and 2 cm";
+  p.max_distance_m = 0.02f;
+  p.max_iterations = 50;
+  AttachNormals(cpu, &p.target, 20, 0.003f, &p.normals_ms);
+  return p;
+}
+
+BenchPair VelodynePair(Context& cpu, const std::string& data) {
+  BenchPair p;
+  p.name = "velodyne-0.25m";
+  const std::string dir = data + "/velodyne_pair/";
+  p.target = VoxelDownsample(cpu, ReadPointCloud(dir + "251370668.pcd"), 0.25f);
+  p.source = VoxelDownsample(cpu, ReadPointCloud(dir + "251371071.pcd"), 0.25f);
+  p.target.intensities.clear();
+  p.source.intensities.clear();
+  p.T_truth = ReadMatrix(dir + "relative.txt");
+  p.truth = "fast_gicp's reference (a registration result)";
+  p.max_distance_m = 1.0f;
+  AttachNormals(cpu, &p.target, 20, 1.0f, &p.normals_ms);
+  return p;
+}
+
+struct Row {
+  std::string pair, impl, method, device;
+  int threads = 1;
+  double median_ms = 0;
+  int iterations = -1;
+  double fitness = NAN, rmse = NAN;
+  PoseError error;
+};
+
+json RowJson(const Row& r) {
+  return {{"pair", r.pair}, {"impl", r.impl}, {"method", r.method}, {"device", r.device},
+          {"threads", r.threads}, {"median_ms", r.median_ms}, {"iterations", r.iterations},
+          {"fitness", r.fitness}, {"inlier_rmse_m", r.rmse},
+          {"rotation_error_deg", r.error.rotation_deg},
+          {"translation_error_m", r.error.translation_m}};
+}
+
+Row RunOurs(Context& context, const std::string& impl, const BenchPair& p,
+            RegistrationMethod method, int runs) {
+  RegistrationOptions o;
+  o.method = method;
+  o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
+  std::vector<double> ms;
+  RegistrationResult r;
+  for (int run = 0; run <= runs; ++run) {  // run 0: warm-up (pipelines, first touch)
+    const auto start = Clock::now();
+    r = Register(context, p.source, p.target, p.T_init, o);
+    if (run > 0) ms.push_back(MsSince(start));
+  }
+  Row row;
+  row.pair = p.name;
+  row.impl = impl;
+  row.method = RegistrationMethodName(method);
+  row.device = context.device_name();
+  row.threads = context.backend() == Backend::kCpu ? context.cpu_threads() : 0;
+  row.median_ms = Summarize(ms).median;
+  row.iterations = r.iterations;
+  row.fitness = r.fitness;
+  row.rmse = r.inlier_rmse;
+  row.error = Compare(p.T_truth, r.T_target_source);
+  return row;
+}
+
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+std::vector<float> Flat(const std::vector<Eigen::Vector3f>& v) {
+  std::vector<float> out;
+  out.reserve(3 * v.size());
+  for (const auto& p : v) out.insert(out.end(), {p.x(), p.y(), p.z()});
+  return out;
+}
+
+PeerMatrix4 ToPeer(const Eigen::Isometry3d& T) {
+  PeerMatrix4 m{};
+  for (int i = 0; i < 16; ++i) m[size_t(i)] = T.matrix()(i / 4, i % 4);
+  return m;
+}
+
+Eigen::Isometry3d FromPeer(const PeerMatrix4& m) {
+  Eigen::Matrix4d e;
+  for (int i = 0; i < 16; ++i) e(i / 4, i % 4) = m[size_t(i)];
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(e.topLeftCorner<3, 3>())).normalized()
+                   .toRotationMatrix();
+  T.translation() = e.topRightCorner<3, 1>();
+  return T;
+}
+
+Row RunPeer(const BenchPair& p, PeerRegistrationMethod method, int runs) {
+  const std::vector<float> s = Flat(p.source.points), t = Flat(p.target.points);
+  const std::vector<float> n = Flat(p.target.normals);
+  PeerCloud source{s.data(), p.source.size(), nullptr};
+  PeerCloud target{t.data(), p.target.size(), n.data()};
+  PeerRegistrationOptions o;
+  o.max_correspondence_distance_m = p.max_distance_m;
+  o.max_iterations = p.max_iterations;
+  o.normals = PeerNormals::kGiven;
+  o.threads = 1;
+  o.warmup = 1;
+  o.runs = runs;
+  const bool pcl = method == PeerRegistrationMethod::kPclIcp ||
+                   method == PeerRegistrationMethod::kPclGicp;
+  const PeerRegistrationResult r = pcl ? RunPclRegistration(source, target, ToPeer(p.T_init), method, o)
+                                       : RunOpen3dRegistration(source, target, ToPeer(p.T_init), method, o);
+  Row row;
+  row.pair = p.name;
+  row.impl = pcl ? "pcl" : "open3d";
+  row.method = PeerRegistrationMethodName(method);
+  row.device = r.version;
+  row.threads = r.threads;
+  row.median_ms = r.median_ms;
+  row.iterations = r.iterations;
+  row.fitness = r.fitness;
+  row.rmse = r.inlier_rmse;
+  row.error = Compare(p.T_truth, FromPeer(r.T_target_source));
+  return row;
+}
+#endif
+
+void PrintRows(const std::vector<Row>& rows) {
+  std::printf("%-16s %-16s %-28s %4s %10s %6s %8s %11s %10s %10s\n", "pair", "impl", "method",
+              "thr", "median ms", "iters", "fitness", "rmse mm", "rot deg", "trans mm");
+  for (const Row& r : rows) {
+    std::printf("%-16s %-16s %-28s %4d %10.2f %6d %8.4f %11.4f %10.4f %10.3f\n", r.pair.c_str(),
+                r.impl.c_str(), r.method.c_str(), r.threads, r.median_ms, r.iterations, r.fitness,
+                r.rmse * 1e3, r.error.rotation_deg, r.error.translation_m * 1e3);
+  }
+}
+
+// One-nearest-neighbour queries within a radius: build and query times of each implementation.
+json NearestNeighbourSection(const BenchPair& p, const std::vector<std::unique_ptr<Context>>& ours,
+                             const std::vector<std::string>& names, int runs) {
+  json out = json::array();
+  std::printf("\nnearest neighbour, %s: %zu queries into %zu points, radius %.3f m\n",
+              p.name.c_str(), p.source.size(), p.target.size(), p.max_distance_m);
+  std::printf("%-22s %4s %10s %10s %14s %8s\n", "impl", "thr", "build ms", "query ms", "queries/s",
+              "found");
+  CorrespondenceOptions c;
+  c.max_distance_m = p.max_distance_m;
+  std::vector<int32_t> reference;
+  for (size_t i = 0; i < ours.size(); ++i) {
+    Context& context = *ours[i];
+    std::vector<double> build, query;
+    Correspondences result;
+    for (int run = 0; run <= runs; ++run) {
+      auto start = Clock::now();
+      PointGrid grid(context, p.target, PointGridOptions{p.max_distance_m});
+      const double b = MsSince(start);
+      start = Clock::now();
+      result = FindCorrespondences(context, grid, p.source, Eigen::Matrix4f::Identity(), c);
+      const double q = MsSince(start);
+      if (run > 0) {
+        build.push_back(b);
+        query.push_back(q);
+      }
+    }
+    int found = 0;
+    for (int32_t j : result.target_index) found += j >= 0;
+    if (reference.empty()) reference = result.target_index;
+    const double qms = Summarize(query).median;
+    const int threads = context.backend() == Backend::kCpu ? context.cpu_threads() : 0;
+    std::printf("%-22s %4d %10.2f %10.2f %14.0f %8d\n", names[i].c_str(), threads,
+                Summarize(build).median, qms, double(p.source.size()) / (qms * 1e-3), found);
+    out.push_back({{"impl", names[i]}, {"threads", threads}, {"build_ms", Summarize(build).median},
+                   {"query_ms", qms}, {"queries_per_s", double(p.source.size()) / (qms * 1e-3)},
+                   {"found", found}});
+  }
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+  const std::vector<float> s = Flat(p.source.points), t = Flat(p.target.points);
+  PeerCloud source{s.data(), p.source.size(), nullptr};
+  PeerCloud target{t.data(), p.target.size(), nullptr};
+  for (int peer = 0; peer < 2; ++peer) {
+    for (PeerLoop loop : {PeerLoop::kSerial, PeerLoop::kOpenMp}) {
+      const NearestNeighbourResult r =
+          peer == 0 ? RunPclNearestNeighbours(target, source, p.max_distance_m, loop, 1, runs)
+                    : RunOpen3dNearestNeighbours(target, source, p.max_distance_m, loop, 1, runs);
+      size_t same = 0;
+      for (size_t i = 0; i < reference.size() && i < r.index.size(); ++i) same += reference[i] == r.index[i];
+      const std::string name = std::string(peer == 0 ? "pcl-kdtreeflann" : "open3d-kdtreeflann") +
+                               (loop == PeerLoop::kSerial ? "" : "-omp");
+      std::printf("%-22s %4d %10.2f %10.2f %14.0f %8d  (same index as vkslam: %.4f)\n",
+                  name.c_str(), r.threads, r.median_build_ms, r.median_query_ms, r.queries_per_s,
+                  r.found, reference.empty() ? 0.0 : double(same) / double(reference.size()));
+      out.push_back({{"impl", name}, {"threads", r.threads}, {"build_ms", r.median_build_ms},
+                     {"query_ms", r.median_query_ms}, {"queries_per_s", r.queries_per_s},
+                     {"found", r.found},
+                     {"same_index_fraction", reference.empty() ? 0.0 : double(same) / double(reference.size())}});
+    }
+  }
+#endif
+  return out;
+}
+
+}  // namespace
+
+json RunRegistrationBench(const RegistrationBenchOptions& options) {
+  json out;
+  ContextOptions quiet;
+  quiet.quiet = true;
+  std::vector<std::unique_ptr<Context>> contexts;
+  std::vector<std::string> names;
+  for (const std::string& b : options.backends) {
+    try {
+      if (b == "cpu") {
+        contexts.push_back(std::make_unique<Context>(Backend::kCpu, quiet));
+        names.push_back("vkslam-cpu");
+        ContextOptions one = quiet;
+        one.cpu_threads = 1;
+        contexts.push_back(std::make_unique<Context>(Backend::kCpu, one));
+        names.push_back("vkslam-cpu-1t");
+      } else if (b == "vulkan") {
+        contexts.push_back(std::make_unique<Context>(Backend::kVulkan, quiet));
+        names.push_back("vkslam-vulkan");
+      }
+    } catch (const Error& e) {
+      std::printf("SKIP registration on %s: %s\n", b.c_str(), e.what());
+    }
+  }
+  ContextOptions one = quiet;
+  one.cpu_threads = 1;
+  Context cpu(Backend::kCpu, one);
+  std::vector<BenchPair> pairs;
+  pairs.push_back(TumPair(cpu, options.test_data));
+  if (!options.quick) {
+    pairs.push_back(BunnyPair(cpu, options.test_data));
+    pairs.push_back(VelodynePair(cpu, options.test_data));
+  }
+  std::printf("\n== registration (one scale; the same clouds, start, max distance and iteration "
+              "cap for every implementation; target normals: vkslam's, given to every p2l)\n");
+  for (const BenchPair& p : pairs) {
+    std::printf("%s: source %zu points, target %zu points, max distance %.3f m, <= %d "
+                "iterations, truth: %s; vkslam target normals (k-NN PCA, 1 thread) %.1f ms\n",
+                p.name.c_str(), p.source.size(), p.target.size(), p.max_distance_m,
+                p.max_iterations, p.truth.c_str(), p.normals_ms);
+  }
+  out["nearest_neighbour"] = NearestNeighbourSection(pairs[0], contexts, names, options.runs);
+
+  std::vector<Row> rows;
+  for (const BenchPair& p : pairs) {
+    for (size_t i = 0; i < contexts.size(); ++i) {
+      for (RegistrationMethod m : {RegistrationMethod::kPointToPoint,
+                                   RegistrationMethod::kPointToPlane, RegistrationMethod::kGicp}) {
+        rows.push_back(RunOurs(*contexts[i], names[i], p, m, options.runs));
+      }
+    }
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+    if (options.peers) {
+      for (PeerRegistrationMethod m :
+           {PeerRegistrationMethod::kOpen3dPointToPoint, PeerRegistrationMethod::kOpen3dPointToPlane,
+            PeerRegistrationMethod::kOpen3dGeneralized, PeerRegistrationMethod::kPclIcp,
+            PeerRegistrationMethod::kPclGicp}) {
+        try {
+          rows.push_back(RunPeer(p, m, options.runs));
+        } catch (const std::exception& e) {
+          std::printf("SKIP %s on %s: %s\n", PeerRegistrationMethodName(m), p.name.c_str(), e.what());
+        }
+      }
+    }
+#endif
+  }
+  std::printf("\n");
+  PrintRows(rows);
+  json rows_json = json::array();
+  for (const Row& r : rows) rows_json.push_back(RowJson(r));
+  out["registrations"] = rows_json;
+
+  // Ratios in this run: ours / Open3D point-to-plane per pair (time), lavapipe / CPU.
+  std::printf("\nratios (same run, median times)\n");
+  json ratios = json::array();
+  auto find = [&](const std::string& pair, const std::string& impl, const std::string& method) {
+    for (const Row& r : rows) {
+      if (r.pair == pair && r.impl == impl && r.method == method) return &r;
+    }
+    return static_cast<const Row*>(nullptr);
+  };
+  for (const BenchPair& p : pairs) {
+    const Row* o3d = find(p.name, "open3d", "open3d-icp-point-to-plane");
+    for (const std::string& impl : names) {
+      const Row* ours = find(p.name, impl, "p2l");
+      if (ours && o3d && o3d->median_ms > 0) {
+        const double ratio = ours->median_ms / o3d->median_ms;
+        std::printf("  %-16s %-14s p2l / Open3D p2l (1 thread): %.3f\n", p.name.c_str(),
+                    impl.c_str(), ratio);
+        ratios.push_back({{"pair", p.name}, {"ours", impl}, {"peer", "open3d-p2l"}, {"ratio", ratio}});
+      }
+    }
+    const Row* vk = find(p.name, "vkslam-vulkan", "p2l");
+    const Row* cpu_row = find(p.name, "vkslam-cpu", "p2l");
+    if (vk && cpu_row && cpu_row->median_ms > 0) {
+      std::printf("  %-16s lavapipe / CPU p2l: %.3f\n", p.name.c_str(), vk->median_ms / cpu_row->median_ms);
+      ratios.push_back({{"pair", p.name}, {"ours", "vkslam-vulkan"}, {"peer", "vkslam-cpu"},
+                        {"ratio", vk->median_ms / cpu_row->median_ms}});
+    }
+  }
+  out["ratios"] = ratios;
+  return out;
+}
+
+}  // namespace bench
+}  // namespace vkslam

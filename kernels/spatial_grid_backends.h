@@ -1,0 +1,163 @@
+// Internal: the storage of a PointGrid on each backend, the grid build both backends run, and
+// the search entry points (record into a caller's CommandStream / run on the CPU) that ICP
+// chains with its residual kernels in one submit.
+//
+// Table layout (identical on both backends):
+//   slots[S]        ivec4 (cell x, y, z, owner): owner = lowest point index of the cell, or
+//                   kGridNoOwner (-1) for an empty slot (then x y z are 0). S a power of two.
+//   starts[S + 1]   uint: slot h's points are positions starts[h] .. starts[h + 1] - 1.
+//   order[N]        uint: the target index at each position.
+//   sorted[N]       vec4 (x, y, z, 1): the target point at each position.
+//   point_slots[N]  uvec2 (slot, rank in the cell) per target index.
+// The Vulkan starts live in the first words of the `scan` buffer (the scan's block sums follow).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "vkslam/engine/command_stream.h"
+#include "vkslam/engine/device_buffer.h"
+#include "vkslam/engine/vulkan_device.h"
+#include "vkslam/kernels/correspondences.h"
+#include "vkslam/kernels/spatial_grid.h"
+#include "vkslam/shaders/common/glsl_cpp.h"
+
+namespace vkslam {
+namespace shader {
+#include "vkslam/shaders/common/spatial_grid_layout.h"
+static_assert(sizeof(GridBuildPush) == 32 && offsetof(GridBuildPush, cell) == 16);
+static_assert(sizeof(VoxelPush) == 48 && offsetof(VoxelPush, intensity) == 32);
+static_assert(sizeof(ScanPush) == 16);
+static_assert(sizeof(SearchPush) == 96 && offsetof(SearchPush, size) == 48 &&
+              offsetof(SearchPush, cell) == 64 && offsetof(SearchPush, limits) == 80);
+static_assert(sizeof(ivec4) == 16 && sizeof(vec4) == 16 && sizeof(uvec2) == 8);
+}  // namespace shader
+
+// The device buffers of one grid build (owned by a PointGrid, or workspaces of a voxel call).
+struct DeviceGridBuffers {
+  engine::DeviceBuffer* points = nullptr;       // vec4 xyz1 [N], uploaded by the caller
+  engine::DeviceBuffer* slots = nullptr;        // ivec4 [S]
+  engine::DeviceBuffer* scan = nullptr;         // uint [GridScanWords(S + 1)]
+  engine::DeviceBuffer* point_slots = nullptr;  // uvec2 [N]
+  engine::DeviceBuffer* order = nullptr;        // uint [N]
+  engine::DeviceBuffer* sorted = nullptr;       // vec4 [N]
+  engine::DeviceBuffer* stats = nullptr;        // uint [4]: occupied cells
+};
+
+// Table slots for n points: the smallest power of two >= 2 n (at least 64).
+uint32_t GridSlotsFor(size_t n);
+// Words of a scan buffer for `count` words of data plus the block sums of every level.
+size_t GridScanWords(size_t count, uint32_t block_words);
+// Throws kInvalidArgument naming the first point with |p| * inv_cell >= 2^24.
+void CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
+                          const char* what);
+// T_target_source as the search push constants' three rows.
+void SetTransformRows(const Eigen::Matrix4f& T, shader::SearchPush* push);
+
+// 1-D kernels: as many invocations per group as an image kernel on this device.
+engine::Workgroup GridWorkgroup(const engine::VulkanDevice& device);
+// Groups for `items` invocations folded into rows of at most 65535 groups.
+struct GridGroups {
+  uint32_t x = 1, y = 1;
+};
+GridGroups GridGroupsFor(size_t items, uint32_t group_size);
+
+// Records the build of a grid over the n points already uploaded (or to be uploaded earlier in
+// `stream`) into buffers.points; with `stats_out` set, the occupied-cell count is downloaded
+// there when the stream is submitted.
+void RecordGridBuildVulkan(engine::VulkanDevice& device, engine::CommandStream& stream,
+                           const DeviceGridBuffers& buffers, uint32_t n, uint32_t slots,
+                           float cell_size_m, uint32_t* stats_out);
+// Records an in-place exclusive scan of `count` words at the start of `scan`.
+void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& stream,
+                         const engine::DeviceBuffer& scan, size_t count);
+
+// The CPU grid: the same table, built serially in index order (so each cell's points are in
+// increasing index order).
+struct CpuGrid {
+  std::vector<shader::ivec4> slots;
+  std::vector<uint32_t> starts;
+  std::vector<uint32_t> order;
+  std::vector<Eigen::Vector4f> sorted;
+  std::vector<shader::uvec2> point_slots;
+  size_t occupied = 0;
+};
+void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m, int threads,
+                  CpuGrid* grid);
+
+struct PointGrid::Storage {
+  PointCloud target;
+  Backend backend = Backend::kCpu;
+  float cell_size_m = 0.f;
+  uint32_t slot_count = 0;
+  size_t occupied = 0;
+  // CPU backend
+  CpuGrid cpu;
+  std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
+  // Vulkan backend
+  engine::VulkanDevice* device = nullptr;
+  std::unique_ptr<engine::DeviceBuffer> points, slots, scan, point_slots, order, sorted, stats;
+  std::unique_ptr<engine::DeviceBuffer> normals_buffer;      // vec4, null without normals
+  std::unique_ptr<engine::DeviceBuffer> intensities_buffer;  // float, null without intensities
+
+  DeviceGridBuffers buffers() const {
+    return {points.get(), slots.get(), scan.get(), point_slots.get(), order.get(),
+            sorted.get(), stats.get()};
+  }
+};
+
+// The grid's target points (vec4 xyz1, target index order) and normals (vec4 (n, 0), null
+// without normals) on the device, for kernels chained after a search.
+const engine::DeviceBuffer& GridTargetPointsVulkan(const PointGrid& grid);
+const engine::DeviceBuffer* GridTargetNormalsVulkan(const PointGrid& grid);
+
+// Records the search into `stream`: source points are read from `source_points` (vec4 xyz1,
+// count entries), `source_normals` (vec4, may be null unless the mode needs them) and
+// `source_intensities` (float, may be null), transformed by T_target_source inside the shader;
+// writes int32 target index (-1 none) into out_index[count] and float distance2 into
+// out_distance2[count]. Options must have been validated (ValidateCorrespondenceOptions).
+void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid& grid,
+                                 const engine::DeviceBuffer& source_points,
+                                 const engine::DeviceBuffer* source_normals, uint32_t count,
+                                 const Eigen::Matrix4f& T_target_source,
+                                 const CorrespondenceOptions& options,
+                                 const engine::DeviceBuffer& out_index,
+                                 const engine::DeviceBuffer& out_distance2,
+                                 const engine::DeviceBuffer* source_intensities = nullptr);
+// The CPU twin; source_normals / source_intensities may be null (as above).
+void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
+                            const Eigen::Vector4f* source_normals, size_t count,
+                            const Eigen::Matrix4f& T_target_source,
+                            const CorrespondenceOptions& options, int threads,
+                            int32_t* out_index, float* out_distance2,
+                            const float* source_intensities = nullptr);
+
+// k nearest within radius_m: queries vec4 (xyz, any w); results count * k (int32 / float).
+// k and radius_m must have been validated (ValidateKNearest).
+void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
+                          const engine::DeviceBuffer& queries, uint32_t count, int k,
+                          float radius_m, const engine::DeviceBuffer& out_index,
+                          const engine::DeviceBuffer& out_distance2);
+void FindKNearestCpu(const PointGrid& grid, const Eigen::Vector4f* queries, size_t count, int k,
+                     float radius_m, int threads, int32_t* out_index, float* out_distance2);
+
+// Throw kInvalidArgument as FindCorrespondences / FindKNearest do for bad options.
+void ValidateCorrespondenceOptions(const PointGrid& grid, const CorrespondenceOptions& options);
+void ValidateKNearest(const PointGrid& grid, int k, float radius_m);
+
+// VoxelDownsample's validated inputs (kernels/voxel_downsample.h) and its two backends, which
+// fill out's points and the attributes the input has.
+struct VoxelInputs {
+  const PointCloud* cloud = nullptr;
+  float voxel_size_m = 0.f;
+  float intensity_low = 0.f;    // lowest input intensity
+  float intensity_range = 1.f;  // highest - lowest (> 0)
+};
+shader::VoxelPush MakeVoxelPush(const VoxelInputs& in, uint32_t slots);
+void VoxelDownsampleCpu(const VoxelInputs& in, int threads, PointCloud* out);
+void VoxelDownsampleVulkan(engine::VulkanDevice& device, const VoxelInputs& in, PointCloud* out);
+
+}  // namespace vkslam

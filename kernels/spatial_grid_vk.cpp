@@ -1,0 +1,153 @@
+// Vulkan grid build (grid_clear, grid_insert, scan_blocks / scan_add, grid_scatter), recorded
+// into one stream; PointGrid's Vulkan storage uploads the target and builds it in one submit.
+#include <algorithm>
+#include <vector>
+
+#include "vkslam/engine/error.h"
+#include "vkslam/kernels/spatial_grid_backends.h"
+
+namespace vkslam {
+namespace {
+
+using engine::Access;
+using engine::DeviceBuffer;
+
+constexpr uint32_t kScanItems = 8;  // words per invocation in scan_blocks.comp
+
+uint32_t ScanBlockWords(const engine::Workgroup& wg) { return wg.x * kScanItems; }
+
+std::unique_ptr<DeviceBuffer> MakeBuffer(engine::VulkanDevice& device, size_t bytes,
+                                         const char* what) {
+  return std::make_unique<DeviceBuffer>(device, std::max<size_t>(bytes, 16), what);
+}
+
+}  // namespace
+
+engine::Workgroup GridWorkgroup(const engine::VulkanDevice& device) {
+  const engine::Workgroup image = device.ImageWorkgroup();
+  // scan_blocks.comp holds one word per invocation in a 256-entry shared array.
+  return {std::min<uint32_t>(image.x * image.y, 256), 1, 1};
+}
+
+GridGroups GridGroupsFor(size_t items, uint32_t group_size) {
+  constexpr size_t kMaxGroupsX = 65535;
+  const size_t groups = std::max<size_t>(1, (items + group_size - 1) / group_size);
+  GridGroups g;
+  g.x = uint32_t(std::min(groups, kMaxGroupsX));
+  g.y = uint32_t((groups + g.x - 1) / g.x);
+  return g;
+}
+
+void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& stream,
+                         const DeviceBuffer& scan, size_t count) {
+  const engine::Workgroup wg = GridWorkgroup(device);
+  const uint32_t block = ScanBlockWords(wg);
+  const engine::ComputeKernel& blocks = device.Kernel("scan_blocks", 1, sizeof(shader::ScanPush), wg);
+  const engine::ComputeKernel& add = device.Kernel("scan_add", 1, sizeof(shader::ScanPush), wg);
+  // Levels: data at `offset`, `count` words; block sums right after the data.
+  struct Level {
+    size_t offset, count, sums, blocks;
+  };
+  std::vector<Level> levels;
+  size_t offset = 0;
+  for (size_t n = count;;) {
+    const size_t blocks_n = (n + block - 1) / block;
+    levels.push_back({offset, n, offset + n, blocks_n});
+    if (blocks_n <= 1) break;
+    offset += n;
+    n = blocks_n;
+  }
+  if ((levels.back().sums + 1) * 4 > scan.bytes()) {
+    throw Error(Error::Category::kDevice, "spatial grid: scan buffer too small (internal)");
+  }
+  for (const Level& l : levels) {
+    shader::ScanPush push{};
+    push.range = shader::ivec4(int(l.count), int(l.offset), int(l.sums), int(block));
+    const GridGroups g = GridGroupsFor(l.blocks, 1);
+    stream.Dispatch(blocks, {{&scan, Access::kReadWrite}}, push, g.x, g.y);
+  }
+  for (size_t i = levels.size() - 1; i-- > 0;) {
+    const Level& l = levels[i];
+    shader::ScanPush push{};
+    push.range = shader::ivec4(int(l.count), int(l.offset), int(l.sums), int(block));
+    const GridGroups g = GridGroupsFor(l.count, wg.x);
+    stream.Dispatch(add, {{&scan, Access::kReadWrite}}, push, g.x, g.y);
+  }
+}
+
+void RecordGridBuildVulkan(engine::VulkanDevice& device, engine::CommandStream& stream,
+                           const DeviceGridBuffers& b, uint32_t n, uint32_t slots,
+                           float cell_size_m, uint32_t* stats_out) {
+  const engine::Workgroup wg = GridWorkgroup(device);
+  const uint32_t bytes = sizeof(shader::GridBuildPush);
+  const engine::ComputeKernel& clear = device.Kernel("grid_clear", 3, bytes, wg);
+  const engine::ComputeKernel& insert = device.Kernel("grid_insert", 5, bytes, wg);
+  const engine::ComputeKernel& scatter = device.Kernel("grid_scatter", 5, bytes, wg);
+  shader::GridBuildPush push{};
+  push.size = shader::ivec4(int(n), int(slots), 0, 0);
+  push.cell = shader::vec4(1.0f / cell_size_m, cell_size_m, 0.f, 0.f);
+  const GridGroups over_slots = GridGroupsFor(size_t(slots) + 1, wg.x);
+  const GridGroups over_points = GridGroupsFor(n, wg.x);
+  stream.Dispatch(clear,
+                  {{b.slots, Access::kWrite}, {b.scan, Access::kWrite}, {b.stats, Access::kWrite}},
+                  push, over_slots.x, over_slots.y);
+  stream.Dispatch(insert,
+                  {{b.points, Access::kRead},
+                   {b.slots, Access::kReadWrite},
+                   {b.scan, Access::kReadWrite},
+                   {b.point_slots, Access::kWrite},
+                   {b.stats, Access::kReadWrite}},
+                  push, over_points.x, over_points.y);
+  RecordExclusiveScan(device, stream, *b.scan, size_t(slots) + 1);
+  stream.Dispatch(scatter,
+                  {{b.points, Access::kRead},
+                   {b.point_slots, Access::kRead},
+                   {b.scan, Access::kRead},
+                   {b.order, Access::kWrite},
+                   {b.sorted, Access::kWrite}},
+                  push, over_points.x, over_points.y);
+  if (stats_out != nullptr) stream.Download(*b.stats, stats_out, sizeof(uint32_t));
+}
+
+void BuildPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage) {
+  PointGrid::Storage& s = *storage;
+  const PointCloud& target = s.target;
+  const size_t n = target.size();
+  const uint32_t block = ScanBlockWords(GridWorkgroup(device));
+  s.points = MakeBuffer(device, n * 16, "point grid target points");
+  s.slots = MakeBuffer(device, size_t(s.slot_count) * 16, "point grid hash table");
+  s.scan = MakeBuffer(device, GridScanWords(size_t(s.slot_count) + 1, block) * 4,
+                      "point grid cell starts");
+  s.point_slots = MakeBuffer(device, n * 8, "point grid point slots");
+  s.order = MakeBuffer(device, n * 4, "point grid order");
+  s.sorted = MakeBuffer(device, n * 16, "point grid sorted points");
+  s.stats = MakeBuffer(device, 16, "point grid stats");
+  std::vector<Eigen::Vector4f> staging(n);
+  for (size_t i = 0; i < n; ++i) staging[i] << target.points[i], 1.f;
+  engine::CommandStream stream(device);
+  stream.Upload(*s.points, staging.data(), n * 16);
+  if (target.has_normals()) {
+    s.normals_buffer = MakeBuffer(device, n * 16, "point grid target normals");
+    for (size_t i = 0; i < n; ++i) staging[i] << target.normals[i], 0.f;
+    stream.Upload(*s.normals_buffer, staging.data(), n * 16);
+  }
+  if (target.has_intensities()) {
+    s.intensities_buffer = MakeBuffer(device, n * 4, "point grid target intensities");
+    stream.Upload(*s.intensities_buffer, target.intensities.data(), n * 4);
+  }
+  uint32_t occupied = 0;
+  RecordGridBuildVulkan(device, stream, s.buffers(), uint32_t(n), s.slot_count, s.cell_size_m,
+                        &occupied);
+  stream.Submit();
+  s.occupied = occupied;
+}
+
+const engine::DeviceBuffer& GridTargetPointsVulkan(const PointGrid& grid) {
+  return *grid.storage().points;
+}
+
+const engine::DeviceBuffer* GridTargetNormalsVulkan(const PointGrid& grid) {
+  return grid.storage().normals_buffer.get();
+}
+
+}  // namespace vkslam

@@ -1,0 +1,37 @@
+// Push-constant layouts of the spatial hash grid shaders (grid_*.comp, scan_*.comp,
+// voxel_*.comp, correspondence_*.comp), shared by GLSL and C++ (std430: vec4 / ivec4 members
+// only, each at a 16-byte offset; static_asserts in kernels/spatial_grid_backends.h).
+#ifndef VKSLAM_SPATIAL_GRID_LAYOUT_H
+#define VKSLAM_SPATIAL_GRID_LAYOUT_H
+
+// Grid build (grid_clear, grid_insert, grid_scatter).
+struct GridBuildPush {
+  ivec4 size;  // points, table slots S (a power of two), unused x2
+  vec4 cell;   // 1 / cell size (1/m), cell size (m), unused x2
+};
+
+// Voxel downsampling (voxel_flags, voxel_reduce).
+struct VoxelPush {
+  ivec4 size;       // points, table slots S, attribute flags (kVoxel* bits), unused
+  vec4 cell;        // 1 / voxel size (1/m), voxel size (m), unused x2
+  vec4 intensity;   // lowest intensity, intensity range (> 0), 1 / range, unused
+};
+
+// One level of the multi-block exclusive prefix scan (scan_blocks, scan_add) over uint words
+// of one buffer: `count` words from word `data`, block totals to word `sums`.
+struct ScanPush {
+  ivec4 range;  // count, data offset (words), sums offset (words), unused
+};
+
+// Correspondence and k-nearest searches (correspondence_search, correspondence_knn).
+struct SearchPush {
+  vec4 row0;    // T_target_source row 0 (r00 r01 r02 t0)
+  vec4 row1;    // row 1
+  vec4 row2;    // row 2
+  ivec4 size;   // queries, table slots S, mode (0 nearest, 1 normal shooting, 2 compatible;
+                // knn: k), flags (kSearch* bits below)
+  vec4 cell;    // 1 / cell size (1/m), cell size (m), search radius (m), radius^2 (m^2)
+  vec4 limits;  // cos(max normal angle), max intensity difference (< 0: no limit), unused x2
+};
+
+#endif
