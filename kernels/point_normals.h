@@ -42,7 +42,8 @@
 // indices.size() != N * k, an index outside [-1, N), a non-finite point, min_neighbours
 // outside [3, k], a non-finite viewpoint, epsilon outside (0, 1]. Buffers beyond the device's
 // maxStorageBufferRange (128 MiB on lavapipe: 8 M points, or N * k > 32 M indices) are refused
-// with kUnsupported naming the buffer and its size. Nothing the caller passed is modified.
+// with kUnsupported naming the buffer and its size, as is N * k beyond the int32 range.
+// Nothing the caller passed is modified.
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,5 @@
 // Vulkan path of EstimatePointNormals / EstimateGicpCovariances: upload points (as vec4) and the
 // neighbour lists, one dispatch of point_normals.comp, download what was asked: one submit.
-#include <algorithm>
-#include <cstring>
 #include <vector>
 
 #include "vkslam/engine/command_stream.h"

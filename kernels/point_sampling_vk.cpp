@@ -30,7 +30,8 @@ MaskKernel MaskKernelFor(engine::VulkanDevice& device, const char* shader, uint3
           LinearGroupsFor(KeepWords(n), wg.x)};
 }
 
-// Normals as the shaders' vec4 (w unused).
+// Vectors as the shaders' vec4: w = 0 (normals), or with flag_finite (ring points) w = 1 where
+// the point is finite and (0, 0, 0, 0) for a missing (NaN) return.
 std::vector<Eigen::Vector4f> Vec4(const Eigen::Vector3f* v, size_t n, bool flag_finite) {
   std::vector<Eigen::Vector4f> out(n);
   for (size_t i = 0; i < n; ++i) {

@@ -2,7 +2,8 @@
 # Installs what vkslam needs, builds it and runs the whole test suite:
 #   1. Release build, every test with VKSLAM_BACKEND=cpu (Vulkan tests skip: "no Vulkan here");
 #   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails;
-#   3. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
+#   3. the libFuzzer targets of the point-cloud readers, briefly (tools/fuzz.sh);
+#   4. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
 #      then every test that uses a Vulkan context on lavapipe.
 # Usage: tools/test.sh            (from anywhere; builds in build/test-*)
 set -euo pipefail
@@ -27,6 +28,9 @@ echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds 
   ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*:-*RgbdOdometry*')
 # (The odometry tests run the RGB-D kernels tested just above, dozens of times each: left out
 # of this slow pass, they ran with the plain validation layer in the pass before.)
+
+echo "== libFuzzer targets of the point-cloud readers, 10 s each (longer by hand: tools/fuzz.sh 600)"
+bash tools/fuzz.sh 10
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build, suite on both backends"
 cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZE=ON \
