@@ -21,6 +21,7 @@ add_executable(vkslam_bench
   bench_main.cpp
   bench_common.cpp
   machine_limits.cpp
+  registration_bench.cpp
 )
 set_target_properties(vkslam_bench PROPERTIES OUTPUT_NAME vkslam-bench)
 target_compile_features(vkslam_bench PRIVATE cxx_std_17)

@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench_common.h"
+#include "registration_bench.h"
 #include "machine_limits.h"
 #include "vkslam/engine/context.h"
 #include "vkslam/engine/diagnostics.h"
@@ -96,6 +97,7 @@ struct Options {
   bool peers = true;
   bool planes = true;
   bool odometry = true;
+  bool registration = true;
   std::string odometry_folder = VKSLAM_BENCH_ODOMETRY_FOLDER;
   int odometry_frames = kOdometryDefaultFrames;
   int odometry_vulkan_frames = 0;  // 0: min(odometry_frames, kOdometryVulkanDefaultFrames)
@@ -115,6 +117,7 @@ void PrintUsage() {
       "  --no-peers         skip PCL / Open3D even when built in\n"
       "  --no-planes        skip the plane-extraction rows\n"
       "  --no-odometry      skip the RGB-D odometry rows\n"
+      "  --no-registration  skip the nearest-neighbour and ICP registration rows\n"
       "  --odometry-folder PATH\n"
       "                     TUM RGB-D folder with groundtruth.txt (default %s)\n"
       "  --odometry-frames N\n"
@@ -181,6 +184,8 @@ Options ParseArgs(int argc, char** argv) {
       options.planes = false;
     } else if (arg == "--no-odometry") {
       options.odometry = false;
+    } else if (arg == "--no-registration") {
+      options.registration = false;
     } else if (arg == "--odometry-folder") {
       options.odometry_folder = value();
     } else if (arg == "--odometry-frames" || arg == "--odometry-vulkan-frames") {
@@ -617,6 +622,7 @@ class Bench {
   json accuracy_ = json::array();
   json plane_quality_ = json::array();
   json odometry_ = json::object();
+  json registration_ = json::object();
   std::vector<OdometryRow> odometry_rows_;
   // Plane label images kept for the quality comparison, keyed by "impl/kernel".
   std::map<std::string, PlaneOutput> plane_outputs_;
@@ -2078,6 +2084,7 @@ void Bench::WriteJson() const {
   out["accuracy"] = accuracy_;
   out["plane_quality"] = plane_quality_;
   out["odometry"] = odometry_;
+  out["registration"] = registration_;
   out["skipped"] = skipped_;
   std::ofstream file(options_.json_path);
   file << out.dump(2) << "\n";
@@ -2118,6 +2125,19 @@ int Bench::Run() {
   MeasurePeers();
   MeasurePlanes();
   MeasureOdometry();
+  if (options_.registration) {
+    RegistrationBenchOptions r;
+    r.test_data = VKSLAM_BENCH_TEST_DATA;
+    r.backends.clear();
+    if (options_.run_cpu) r.backends.push_back("cpu");
+    if (options_.run_vulkan) r.backends.push_back("vulkan");
+    r.runs = options_.quick ? 1 : 3;
+    r.peers = options_.peers;
+    r.quick = options_.quick;
+    registration_ = RunRegistrationBench(r);
+  } else {
+    Skip("registration", "--no-registration");
+  }
 
   std::printf("\n== Results (times in ms; GB/s = bytes_moved / median; %%BW = GB/s / bandwidth "
               "limit for the thread count)\n");

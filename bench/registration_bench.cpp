@@ -302,8 +302,8 @@ json NearestNeighbourSection(const BenchPair& p, const std::vector<std::unique_p
   for (int peer = 0; peer < 2; ++peer) {
     for (PeerLoop loop : {PeerLoop::kSerial, PeerLoop::kOpenMp}) {
       const NearestNeighbourResult r =
-          peer == 0 ? RunPclNearestNeighbours(target, source, p.max_distance_m, loop, 1, runs)
-                    : RunOpen3dNearestNeighbours(target, source, p.max_distance_m, loop, 1, runs);
+          peer == 0 ? RunPclNearestNeighbours(target, source, p.max_distance_m, loop, 0, 1, runs)
+                    : RunOpen3dNearestNeighbours(target, source, p.max_distance_m, loop, 0, 1, runs);
       size_t same = 0;
       for (size_t i = 0; i < reference.size() && i < r.index.size(); ++i) same += reference[i] == r.index[i];
       const std::string name = std::string(peer == 0 ? "pcl-kdtreeflann" : "open3d-kdtreeflann") +
@@ -404,7 +404,7 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
     return static_cast<const Row*>(nullptr);
   };
   for (const BenchPair& p : pairs) {
-    const Row* o3d = find(p.name, "open3d", "open3d-icp-point-to-plane");
+    const Row* o3d = find(p.name, "open3d", "Open3D ICP point-to-plane");
     for (const std::string& impl : names) {
       const Row* ours = find(p.name, impl, "p2l");
       if (ours && o3d && o3d->median_ms > 0) {

@@ -69,9 +69,14 @@ double RotationAngleDeg(const Eigen::Matrix3d& R) {
   return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
 }
 
+// Grid cells per search radius. Smaller cells test fewer candidates but cost more hash probes;
+// measured on the TUM pair at 1 cm (35k points, radius 5 cm, 1 thread): 0.5 / 1 / 2 / 4 cells
+// per radius took 23.6 / 20.5 / 43.4 / 173 ms per search.
+constexpr float kSearchCellsPerRadius = 1.f;
+
 // The k-NN neighbourhoods of a cloud's own points within radius_m.
 NeighbourLists Neighbours(Context& context, const PointCloud& cloud, int k, float radius_m) {
-  PointGrid grid(context, cloud, PointGridOptions{radius_m});
+  PointGrid grid(context, cloud, PointGridOptions{radius_m / kSearchCellsPerRadius});
   KNearest knn = FindKNearest(context, grid, cloud.points, k, radius_m);
   NeighbourLists lists;
   lists.k = knn.k;
@@ -272,8 +277,8 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
       result.scales.push_back(report);
       continue;
     }
-    auto grid = std::make_shared<PointGrid>(context, data.target,
-                                            PointGridOptions{scale.max_distance_m});
+    auto grid = std::make_shared<PointGrid>(
+        context, data.target, PointGridOptions{scale.max_distance_m / kSearchCellsPerRadius});
     IcpTerm term(context, data.source, grid, std::move(data.source_covariances),
                  std::move(data.target_covariances));
     const IcpTermOptions t = TermOptions(o, scale);

@@ -32,9 +32,9 @@ std::vector<Eigen::Vector4f> Homogeneous(const std::vector<Eigen::Vector3f>& v, 
 
 void ValidateCorrespondenceOptions(const PointGrid& grid, const CorrespondenceOptions& o) {
   std::ostringstream s;
-  if (!(o.max_distance_m > 0.f && o.max_distance_m <= grid.cell_size_m())) {
+  if (!(o.max_distance_m > 0.f && o.max_distance_m <= 4.f * grid.cell_size_m())) {
     s << "CorrespondenceOptions::max_distance_m = " << o.max_distance_m
-      << " must be in (0, grid cell size " << grid.cell_size_m() << "]";
+      << " must be in (0, 4 x grid cell size " << grid.cell_size_m() << "]";
   } else if (!(o.max_normal_angle_deg >= 0.f && o.max_normal_angle_deg <= 180.f)) {
     s << "CorrespondenceOptions::max_normal_angle_deg = " << o.max_normal_angle_deg
       << " must be in [0, 180]";

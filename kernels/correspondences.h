@@ -13,8 +13,11 @@
 //                    differs by at most max_intensity_difference (when both have intensities;
 //                    infinity disables the check).
 // Ties go to the smaller key, then the smaller target index, so results never depend on memory
-// order. The search is exact: it visits every cell the box q +- max_distance_m touches (at most
-// 27 for max_distance_m <= the cell size).
+// order. The search is exact: of the cells the box q +- max_distance_m touches it visits the
+// query's own cell first, then every other cell unless a lower bound of its distance from q
+// (CellLowerBound2 in spatial_grid.glsl, loosened for float rounding) exceeds the best distance
+// found so far (kNearest, kCompatible) or the radius (kNormalShooting). A cell about half the
+// radius visits far fewer points than a cell of the radius on dense clouds.
 //
 // Results (Correspondences): one entry per source point; target_index -1 and distance2 0 where
 // no target qualifies, the source point is not finite, or q lies beyond 2^25 cells.
@@ -26,7 +29,7 @@
 //
 // Errors (vkslam::Error, kInvalidArgument): a source failing CheckPointCloud(source,
 // "source cloud", {min_points = 0, finite_points = false}) (an empty source gives empty
-// results), kNormalShooting without source normals, max_distance_m not in (0, cell size],
+// results), kNormalShooting without source normals, max_distance_m not in (0, 4 x cell size],
 // max_normal_angle_deg not in [0, 180], a negative or NaN max_intensity_difference, a context
 // whose backend is not the grid's. kUnsupported when the source exceeds device buffer limits.
 #pragma once
@@ -48,7 +51,7 @@ enum class CorrespondenceMode { kNearest, kNormalShooting, kCompatible };
 
 struct CorrespondenceOptions {
   CorrespondenceMode mode = CorrespondenceMode::kNearest;
-  // Search radius, metres: in (0, grid cell size]; the search is exact within it.
+  // Search radius, metres: in (0, 4 x grid cell size]; the search is exact within it.
   float max_distance_m = 0.05f;
   // kCompatible only: largest angle between target normal and rotated source normal, degrees,
   // in [0, 180]; largest |intensity difference| (>= 0; infinity disables).

@@ -35,25 +35,38 @@ inline CellRange FindCell(const CpuGrid& grid, uint32_t mask, ivec3 cell) {
   }
 }
 
-inline bool Finite(vec3 q) { return std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z); }
+inline bool Finite(vec3 q) {
+  return std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+}
 
-// Calls visit(position, target point, distance2) for every target within radius of q.
-template <typename Visit>
-inline void ForEachWithin(const CpuGrid& grid, uint32_t mask, float inv_cell, float radius,
-                          float radius2, vec3 q, Visit&& visit) {
+// Calls visit(position, target point, distance2) for every target within radius of q in the
+// cells of the radius box that can matter: the query's own cell first when own_first, then every
+// other cell whose CellLowerBound2 does not exceed bound() (the shaders' order and pruning).
+template <typename Bound, typename Visit>
+inline void ForEachWithin(const CpuGrid& grid, uint32_t mask, float inv_cell, float cell_size,
+                          float radius, float radius2, vec3 q, bool own_first, Bound&& bound,
+                          Visit&& visit) {
+  const Eigen::Vector4f* sorted = grid.sorted.data();
+  auto visit_cell = [&](ivec3 cell) {
+    const CellRange range = FindCell(grid, mask, cell);
+    for (uint32_t k = range.begin; k < range.end; ++k) {
+      const vec3 t(sorted[k].x(), sorted[k].y(), sorted[k].z());
+      const float d2 = shader::Distance2(t, q);
+      if (d2 > radius2) continue;
+      visit(k, t, d2);
+    }
+  };
+  const ivec3 own = shader::CellOf(q, inv_cell);
+  if (own_first) visit_cell(own);
   const ivec3 lo = shader::CellOf(vec3(q.x - radius, q.y - radius, q.z - radius), inv_cell);
   const ivec3 hi = shader::CellOf(vec3(q.x + radius, q.y + radius, q.z + radius), inv_cell);
-  const Eigen::Vector4f* sorted = grid.sorted.data();
   for (int cz = lo.z; cz <= hi.z; ++cz) {
     for (int cy = lo.y; cy <= hi.y; ++cy) {
       for (int cx = lo.x; cx <= hi.x; ++cx) {
-        const CellRange range = FindCell(grid, mask, ivec3(cx, cy, cz));
-        for (uint32_t k = range.begin; k < range.end; ++k) {
-          const vec3 t(sorted[k].x(), sorted[k].y(), sorted[k].z());
-          const float d2 = shader::Distance2(t, q);
-          if (d2 > radius2) continue;
-          visit(k, t, d2);
-        }
+        const ivec3 cell(cx, cy, cz);
+        if (own_first && shader::SameCell(cell, own)) continue;
+        if (shader::CellLowerBound2(cell, q, cell_size) > bound()) continue;
+        visit_cell(cell);
       }
     }
   }
@@ -66,7 +79,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                             const Eigen::Matrix4f& T_target_source,
                             const CorrespondenceOptions& options, int threads,
                             int32_t* out_index, float* out_distance2,
-                            const float* source_intensities) {
+                            const float* source_intensities, const int32_t* previous_index) {
   const PointGrid::Storage& s = grid.storage();
   const CpuGrid& g = s.cpu;
   shader::SearchPush push{};
@@ -104,9 +117,24 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     const float source_intensity = source_intensities != nullptr ? source_intensities[i] : 0.f;
     int best = -1;
     float best_key = 0.f, best_d2 = 0.f;
-    if (Finite(q) && shader::QueryInRange(q, inv_cell) &&
-        (mode != 1 || shader::Dot3(n, n) > 0.f)) {
-      ForEachWithin(g, mask, inv_cell, radius, radius2, q, [&](uint32_t k, vec3 t, float d2) {
+    const bool usable =
+        Finite(q) && shader::QueryInRange(q, inv_cell) && (mode != 1 || shader::Dot3(n, n) > 0.f);
+    // Warm start (nearest mode): the previous pair, when still within the radius, bounds the
+    // search from the first cell on. It is a real candidate, so the result is what a cold search
+    // gives; only fewer cells are probed.
+    if (usable && mode == 0 && previous_index != nullptr && previous_index[i] >= 0 &&
+        size_t(previous_index[i]) < s.target.size()) {
+      const Eigen::Vector3f& pt = s.target.points[size_t(previous_index[i])];
+      const float d2 = shader::Distance2(vec3(pt.x(), pt.y(), pt.z()), q);
+      if (d2 <= radius2) {
+        best = previous_index[i];
+        best_key = best_d2 = d2;
+      }
+    }
+    if (usable) {
+      auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };
+      ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
+                    [&](uint32_t k, vec3 t, float d2) {
         const int j = int(order[k]);
         float key = d2;
         if (mode == 1) {
@@ -144,7 +172,9 @@ void FindKNearestCpu(const PointGrid& grid, const Eigen::Vector4f* queries, size
     float* found_d2 = out_distance2 + size_t(i) * size_t(k);
     int found = 0;
     if (Finite(q) && shader::QueryInRange(q, inv_cell)) {
-      ForEachWithin(g, mask, inv_cell, radius_m, radius2, q, [&](uint32_t pos, vec3, float d2) {
+      auto bound = [&] { return found == k ? found_d2[found - 1] : radius2; };
+      ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius_m, radius2, q, false, bound,
+                    [&](uint32_t pos, vec3, float d2) {
         const int j = int(order[pos]);
         if (found == k && !shader::Precedes(d2, j, found_d2[found - 1], found_index[found - 1])) {
           return;

@@ -225,9 +225,13 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
   NormalEquations e;
   size_t found = 0;
   if (s.context->backend() == Backend::kCpu) {
+    // The last search's pairs warm-start this one (same result, fewer cells probed): ICP moves
+    // little between iterations. s.pairs is read and written per element, in place.
+    const bool warm = s.has_pairs && options.search.mode == CorrespondenceMode::kNearest;
     FindCorrespondencesCpu(*s.target, s.source_points.data(), normals, n, s.last_T,
-                                     options.search, s.context->cpu_threads(), s.pairs.data(),
-                                     s.distance2.data());
+                           options.search, s.context->cpu_threads(), s.pairs.data(),
+                           s.distance2.data(), nullptr, warm ? s.pairs.data() : nullptr);
+    s.has_pairs = true;
     s.pairs_on_host = true;
     push.limits.y = AcceptedDistance2(s.pairs, s.distance2, options);
     for (int32_t j : s.pairs) found += j >= 0;

@@ -63,7 +63,7 @@ struct IcpTermOptions {
   IcpMetric metric = IcpMetric::kPointToPlane;
   IcpLoss loss = IcpLoss::kL2;
   float loss_scale = 0.05f;  // > 0, residual units (metres; GICP: Mahalanobis, e.g. 2)
-  CorrespondenceOptions search;       // mode and max_distance_m (<= the grid's cell size)
+  CorrespondenceOptions search;       // mode and max_distance_m (<= 4 x the grid's cell size)
   float trim_fraction = 0.f;          // [0, 1)
   float median_factor = 0.f;          // 0 (off) or > 0
   float max_normal_angle_deg = 180.f; // (0, 180]; 180 turns the test off

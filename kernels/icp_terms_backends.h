@@ -31,6 +31,7 @@ struct IcpTerm::Storage {
   std::vector<int32_t> pairs;
   std::vector<float> distance2;
   bool pairs_on_host = false;
+  bool has_pairs = false;  // CPU: s.pairs holds a search's result (warm start)
   Eigen::Matrix4f last_T = Eigen::Matrix4f::Identity();
   shader::IcpPush last_push{};
   // Vulkan: the uploaded arrays and the search results.

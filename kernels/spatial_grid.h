@@ -37,7 +37,7 @@ namespace vkslam {
 
 struct PointGridOptions {
   // Edge of a cubic cell, metres (the target's units); finite and > 0. Searches are exact
-  // within radii up to one cell (correspondences) or four cells (k nearest).
+  // within radii up to four cells.
   float cell_size_m = 0.05f;
 };
 

@@ -133,7 +133,8 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                             const Eigen::Matrix4f& T_target_source,
                             const CorrespondenceOptions& options, int threads,
                             int32_t* out_index, float* out_distance2,
-                            const float* source_intensities = nullptr);
+                            const float* source_intensities = nullptr,
+                            const int32_t* previous_index = nullptr);
 
 // k nearest within radius_m: queries vec4 (xyz, any w); results count * k (int32 / float).
 // k and radius_m must have been validated (ValidateKNearest).

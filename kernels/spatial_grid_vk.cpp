@@ -42,7 +42,8 @@ void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& st
                          const DeviceBuffer& scan, size_t count) {
   const engine::Workgroup wg = GridWorkgroup(device);
   const uint32_t block = ScanBlockWords(wg);
-  const engine::ComputeKernel& blocks = device.Kernel("scan_blocks", 1, sizeof(shader::ScanPush), wg);
+  const engine::ComputeKernel& blocks =
+      device.Kernel("scan_blocks", 1, sizeof(shader::ScanPush), wg);
   const engine::ComputeKernel& add = device.Kernel("scan_add", 1, sizeof(shader::ScanPush), wg);
   // Levels: data at `offset`, `count` words; block sums right after the data.
   struct Level {

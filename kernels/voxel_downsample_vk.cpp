@@ -100,7 +100,9 @@ void VoxelDownsampleVulkan(engine::VulkanDevice& device, const VoxelInputs& in, 
     return [&count, dst](const void* data) {
       const float* f = static_cast<const float*>(data);
       dst->resize(count);
-      for (size_t i = 0; i < count; ++i) (*dst)[i] = Eigen::Vector3f(f[4 * i], f[4 * i + 1], f[4 * i + 2]);
+      for (size_t i = 0; i < count; ++i) {
+        (*dst)[i] = Eigen::Vector3f(f[4 * i], f[4 * i + 1], f[4 * i + 2]);
+      }
     };
   };
   stream.Download(points_out, n * 16, vec3s(&out->points));

@@ -39,6 +39,8 @@ void main() {
       for (int cy = lo.y; cy <= hi.y; ++cy) {
         for (int cx = lo.x; cx <= hi.x; ++cx) {
           ivec3 cell = ivec3(cx, cy, cz);
+          float bound = found == k_wanted ? found_d2[found - 1] : radius2;
+          if (CellLowerBound2(cell, q, p.cell.y) > bound) continue;
           uint slot = CellHash(cell) & mask;
           ivec4 s = slots[slot];
           while (s.w != kGridNoOwner && !SameCell(s.xyz, cell)) {

@@ -23,6 +23,47 @@ layout(std430, binding = 9) writeonly buffer OutIndex { int out_index[]; };
 layout(std430, binding = 10) writeonly buffer OutDistance2 { float out_distance2[]; };
 layout(push_constant) uniform Push { SearchPush p; };
 
+struct Best {
+  int index;
+  float key;
+  float d2;
+};
+
+// Offers cell `cell`'s points within the radius to `best` (see main for the modes).
+Best VisitCell(ivec3 cell, vec3 q, vec3 n, float source_intensity, Best best) {
+  int mode = p.size.z;
+  int flags = p.size.w;
+  uint mask = uint(p.size.y) - 1u;
+  uint slot = CellHash(cell) & mask;
+  ivec4 s = slots[slot];
+  while (s.w != kGridNoOwner && !SameCell(s.xyz, cell)) {
+    slot = (slot + 1u) & mask;
+    s = slots[slot];
+  }
+  if (s.w == kGridNoOwner) return best;
+  uint end = starts[slot + 1u];
+  for (uint k = starts[slot]; k < end; ++k) {
+    vec3 t = sorted_points[k].xyz;
+    float d2 = Distance2(t, q);
+    if (d2 > p.cell.w) continue;
+    int j = int(order[k]);
+    float key = d2;
+    if (mode == 1) {
+      key = LineDistance2(t, q, n);
+    } else if (mode == 2) {
+      vec3 tn = (flags & kSearchTargetNormals) != 0 ? target_normals[j].xyz : vec3(0.0f);
+      float ti = (flags & kSearchTargetIntensities) != 0 ? target_intensities[j] : 0.0f;
+      if (!Compatible(tn, ti, n, source_intensity, flags, p.limits)) continue;
+    }
+    if (best.index < 0 || Precedes(key, j, best.key, best.index)) {
+      best.index = j;
+      best.key = key;
+      best.d2 = d2;
+    }
+  }
+  return best;
+}
+
 void main() {
   int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
               gl_GlobalInvocationID.x);
@@ -30,6 +71,7 @@ void main() {
   int mode = p.size.z;
   int flags = p.size.w;
   float inv_cell = p.cell.x;
+  float cell_size = p.cell.y;
   float radius = p.cell.z;
   float radius2 = p.cell.w;
   vec3 q = TransformPoint(p.row0, p.row1, p.row2, source_points[i].xyz);
@@ -38,50 +80,32 @@ void main() {
     n = RotateVector(p.row0, p.row1, p.row2, source_normals[i].xyz);
   }
   float source_intensity = (flags & kSearchSourceIntensities) != 0 ? source_intensities[i] : 0.0f;
-  int best = -1;
-  float best_key = 0.0f;
-  float best_d2 = 0.0f;
+  Best best;
+  best.index = -1;
+  best.key = 0.0f;
+  best.d2 = 0.0f;
   bool usable = !any(isnan(q)) && !any(isinf(q)) && QueryInRange(q, inv_cell) &&
                 (mode != 1 || Dot3(n, n) > 0.0f);
   if (usable) {
-    uint mask = uint(p.size.y) - 1u;
+    // The query's own cell first, then the rest of the radius box, skipping cells that cannot
+    // hold a better candidate (nearest and compatible rank by distance; normal shooting by the
+    // distance to the line, which a cell's box does not bound).
+    ivec3 own = CellOf(q, inv_cell);
+    best = VisitCell(own, q, n, source_intensity, best);
     ivec3 lo = CellOf(vec3(q.x - radius, q.y - radius, q.z - radius), inv_cell);
     ivec3 hi = CellOf(vec3(q.x + radius, q.y + radius, q.z + radius), inv_cell);
     for (int cz = lo.z; cz <= hi.z; ++cz) {
       for (int cy = lo.y; cy <= hi.y; ++cy) {
         for (int cx = lo.x; cx <= hi.x; ++cx) {
           ivec3 cell = ivec3(cx, cy, cz);
-          uint slot = CellHash(cell) & mask;
-          ivec4 s = slots[slot];
-          while (s.w != kGridNoOwner && !SameCell(s.xyz, cell)) {
-            slot = (slot + 1u) & mask;
-            s = slots[slot];
-          }
-          if (s.w == kGridNoOwner) continue;
-          uint end = starts[slot + 1u];
-          for (uint k = starts[slot]; k < end; ++k) {
-            vec3 t = sorted_points[k].xyz;
-            float d2 = Distance2(t, q);
-            if (d2 > radius2) continue;
-            int j = int(order[k]);
-            float key = d2;
-            if (mode == 1) {
-              key = LineDistance2(t, q, n);
-            } else if (mode == 2) {
-              vec3 tn = (flags & kSearchTargetNormals) != 0 ? target_normals[j].xyz : vec3(0.0f);
-              float ti = (flags & kSearchTargetIntensities) != 0 ? target_intensities[j] : 0.0f;
-              if (!Compatible(tn, ti, n, source_intensity, flags, p.limits)) continue;
-            }
-            if (best < 0 || Precedes(key, j, best_key, best)) {
-              best = j;
-              best_key = key;
-              best_d2 = d2;
-            }
-          }
+          if (SameCell(cell, own)) continue;
+          float bound = mode != 1 && best.index >= 0 ? best.key : radius2;
+          if (CellLowerBound2(cell, q, cell_size) > bound) continue;
+          best = VisitCell(cell, q, n, source_intensity, best);
         }
       }
     }
   }
-  out_index[i] = best;
-  out_distance2[i] = best < 0 ? 0.0f : best_d2;
+  out_index[i] = best.index;
+  out_distance2[i] = best.index < 0 ? 0.0f : best.d2;
 }

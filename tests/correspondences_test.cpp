@@ -47,10 +47,12 @@ struct Reference {
 };
 
 // Brute force in double: the chosen target, by the header's rules.
-Reference BruteForce(const PointCloud& target, const Eigen::Vector3f& ps, const Eigen::Vector3f* ns,
-                     const Eigen::Matrix4f& T, const CorrespondenceOptions& o, float* ps_int) {
+Reference BruteForce(const PointCloud& target, const Eigen::Vector3f& ps,
+                     const Eigen::Vector3f* ns, const Eigen::Matrix4f& T,
+                     const CorrespondenceOptions& o, float* ps_int) {
   const Eigen::Matrix4d Td = T.cast<double>();
-  const Eigen::Vector3d q = Td.topLeftCorner<3, 3>() * ps.cast<double>() + Td.topRightCorner<3, 1>();
+  const Eigen::Vector3d q =
+      Td.topLeftCorner<3, 3>() * ps.cast<double>() + Td.topRightCorner<3, 1>();
   Eigen::Vector3d n = Eigen::Vector3d::Zero();
   if (ns != nullptr) n = Td.topLeftCorner<3, 3>() * ns->cast<double>();
   const double r2 = double(o.max_distance_m) * o.max_distance_m;
@@ -65,7 +67,8 @@ Reference BruteForce(const PointCloud& target, const Eigen::Vector3f& ps, const 
       key = std::max(0.0, d2 - std::pow(v.dot(n), 2));
     } else if (o.mode == CorrespondenceMode::kCompatible) {
       if (target.normals[j].cast<double>().dot(n) < cos_max) continue;
-      if (ps_int != nullptr && std::abs(target.intensities[j] - *ps_int) > o.max_intensity_difference) {
+      if (ps_int != nullptr &&
+          std::abs(target.intensities[j] - *ps_int) > o.max_intensity_difference) {
         continue;
       }
     }
@@ -91,7 +94,7 @@ TEST_P(CorrespondencesTest, AllModesMatchBruteForce) {
     for (CorrespondenceMode mode : {CorrespondenceMode::kNearest,
                                     CorrespondenceMode::kNormalShooting,
                                     CorrespondenceMode::kCompatible}) {
-      for (float fraction : {1.f, 0.5f}) {
+      for (float fraction : {4.f, 2.5f, 1.f, 0.5f}) {  // radius in cells: the pruned box search
         CorrespondenceOptions o;
         o.mode = mode;
         o.max_distance_m = cell * fraction;
@@ -124,14 +127,16 @@ TEST_P(CorrespondencesTest, AllModesMatchBruteForce) {
             one.points = {target.points[size_t(j)]};
             one.normals = {target.normals[size_t(j)]};
             one.intensities = {target.intensities[size_t(j)]};
-            const Reference mine = BruteForce(one, source.points[i], &source.normals[i], T, only, &sj);
+            const Reference mine =
+                BruteForce(one, source.points[i], &source.normals[i], T, only, &sj);
             EXPECT_TRUE(mine.index == 0 && IsTie(mine.key, ref.key, r2))
                 << "point " << i << ": got " << j << ", brute force " << ref.index << " (keys "
                 << mine.key << " vs " << ref.key << ")";
           }
         }
         // Random normals and intensities leave about a tenth compatible.
-        EXPECT_GT(found, mode == CorrespondenceMode::kCompatible ? 20 : 100) << "cell " << cell << " mode " << int(mode);
+        EXPECT_GT(found, mode == CorrespondenceMode::kCompatible ? 20 : 100)
+            << "cell " << cell << " mode " << int(mode);
         EXPECT_LE(ties, 2) << "cell " << cell << " mode " << int(mode);
         EXPECT_EQ(c.target_index[0], -1);
       }
@@ -149,7 +154,8 @@ TEST_P(CorrespondencesTest, DuplicatesAndTiesGoToTheLowestIndex) {
                                             {NAN, 0.f, 0.f}});
   CorrespondenceOptions o;
   o.max_distance_m = 0.25f;
-  const Correspondences c = FindCorrespondences(context(), grid, source, Eigen::Matrix4f::Identity(), o);
+  const Correspondences c =
+      FindCorrespondences(context(), grid, source, Eigen::Matrix4f::Identity(), o);
   EXPECT_EQ(c.target_index, (std::vector<int32_t>{0, 1, -1, -1}));
   EXPECT_EQ(c.distance2[0], 0.f);
   EXPECT_FLOAT_EQ(c.distance2[1], 0.01f);
@@ -171,7 +177,8 @@ TEST_P(CorrespondencesTest, KNearestMatchesBruteForce) {
       for (size_t m = 0; m < queries.size(); ++m) {
         std::vector<std::pair<double, int>> all;
         for (size_t j = 0; j < target.size(); ++j) {
-          const double d2 = (target.points[j].cast<double>() - queries[m].cast<double>()).squaredNorm();
+          const double d2 =
+              (target.points[j].cast<double>() - queries[m].cast<double>()).squaredNorm();
           if (d2 <= double(radius) * radius) all.push_back({d2, int(j)});
         }
         std::sort(all.begin(), all.end());
@@ -200,9 +207,9 @@ TEST_P(CorrespondencesTest, RefusesBadInput) {
   const PointGrid grid(c, target, PointGridOptions{0.1f});
   const Eigen::Matrix4f I = Eigen::Matrix4f::Identity();
   CorrespondenceOptions o;
-  o.max_distance_m = 0.2f;
+  o.max_distance_m = 0.5f;
   ExpectError([&] { FindCorrespondences(c, grid, target, I, o); },
-              Error::Category::kInvalidArgument, "max_distance_m = 0.2");
+              Error::Category::kInvalidArgument, "max_distance_m = 0.5");
   o.max_distance_m = 0.f;
   ExpectError([&] { FindCorrespondences(c, grid, target, I, o); },
               Error::Category::kInvalidArgument, "max_distance_m = 0");

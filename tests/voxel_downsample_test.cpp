@@ -72,7 +72,8 @@ TEST_P(VoxelDownsampleTest, MatchesADoublePrecisionReference) {
     double worst = 0;
     for (size_t v = 0; v < sums.size(); ++v) {
       const Eigen::Vector3d mean = sums[v] / counts[v];
-      const double tolerance = kVoxelCentroidTolerance * voxel + 4 * 1.2e-7 * mean.cwiseAbs().maxCoeff();
+      const double tolerance =
+          kVoxelCentroidTolerance * voxel + 4 * 1.2e-7 * mean.cwiseAbs().maxCoeff();
       const double error = (out.points[v].cast<double>() - mean).cwiseAbs().maxCoeff();
       worst = std::max(worst, error / tolerance);
       ASSERT_LE(error, tolerance) << "voxel " << v << " of size " << voxel;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what vkslam needs, builds it and runs the whole test suite:
 #   1. Release build, every test with VKSLAM_BACKEND=cpu (Vulkan tests skip: "no Vulkan here");
-#   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails;
+#   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails:
+#      the tests that touch a Vulkan context, then again with GPU-assisted validation;
 #   3. the libFuzzer targets of the point-cloud readers, briefly (tools/fuzz.sh);
 #   4. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
 #      then every test that uses a Vulkan context on lavapipe.
@@ -21,13 +22,16 @@ cmake --build build/test-release -j"$jobs"
 echo "== suite, CPU backend (VKSLAM_BACKEND=cpu)"
 (cd build/test-release && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs")
 echo "== suite, Vulkan backend on $(vulkaninfo --summary 2>/dev/null | grep -m1 deviceName | sed 's/.*= //' || echo '?')"
-(cd build/test-release && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs")
+# Only the tests that touch a Vulkan context (the rest ran just above on the CPU backend) and the
+# command-line tests, whose contexts are kAuto and so take lavapipe here.
+(cd build/test-release && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" \
+  -R '(Vulkan|Parity|Engine|BackendChoice|ShaderRegistry|spirv_val|^cli\.)')
 
 echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds shader access)"
 (cd build/test-release && VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
-  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*:-*RgbdOdometry*')
-# (The odometry tests run the RGB-D kernels tested just above, dozens of times each: left out
-# of this slow pass, they ran with the plain validation layer in the pass before.)
+  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*:-*RgbdOdometry*:*IcpSynthetic*:*IcpRealData*')
+# (The odometry and whole-registration tests run the kernels tested just above, dozens of times
+# each: left out of this slow pass, they ran with the plain validation layer in the pass before.)
 
 echo "== libFuzzer targets of the point-cloud readers, 10 s each (longer by hand: tools/fuzz.sh 600)"
 bash tools/fuzz.sh 10

@@ -83,6 +83,7 @@ vec2 IcpLossWeightCost(float e2, IcpPush u) {
 // cost). inlier_d2 gets |q - s|^2 of accepted pairs (for the inlier RMSE).
 struct IcpPair {
   ResidualRow rows[3];
+  int row_count;    // rows in use: 1 (point-to-plane) or 3
   float weight;
   float cost;
   float accepted;   // 1 or 0
@@ -95,6 +96,7 @@ IcpPair IcpPairTerm(vec3 p, vec3 n_source, mat3 c_source, vec3 s, vec3 n_target,
   pair.rows[0] = NoResidual(1.0f);
   pair.rows[1] = NoResidual(0.0f);
   pair.rows[2] = NoResidual(0.0f);
+  pair.row_count = u.mode.x == 1 ? 1 : 3;
   pair.weight = 0.0f;
   pair.cost = u.limits.w;
   pair.accepted = 0.0f;
@@ -136,7 +138,7 @@ NormalSums AddIcpPair(NormalSums s, IcpPair pair) {
   ResidualRow r0 = pair.rows[0];
   r0.rotation_flag.w = pair.accepted > 0.0f ? 2.0f : 1.0f;
   s = AddResidual(s, r0, pair.weight, pair.cost);
-  if (pair.accepted > 0.0f) {
+  if (pair.accepted > 0.0f && pair.row_count == 3) {
     ResidualRow r1 = pair.rows[1];
     ResidualRow r2 = pair.rows[2];
     // The pair is counted once: the other rows add only their H, g part.

@@ -80,6 +80,22 @@ vec3 RotateVector(vec4 r0, vec4 r1, vec4 r2, vec3 n) {
               r2.x * n.x + r2.y * n.y + r2.z * n.z);
 }
 
+// A lower bound of the squared distance from q to any point of cell c (the box
+// [c * cell_size, (c + 1) * cell_size) on each axis), loosened by a slack of 1e-3 cells plus
+// 1e-6 |q| so that float rounding of the box (points are binned by floor(p * (1 / cell))) never
+// makes it exceed a true distance: a search may skip the cell when this exceeds its current
+// bound, and still finds exactly what a search of every cell finds.
+float CellLowerBound2(ivec3 c, vec3 q, float cell_size) {
+  float slack = 0.001f * cell_size + 0.000001f * (abs(q.x) + abs(q.y) + abs(q.z));
+  float lx = float(c.x) * cell_size;
+  float ly = float(c.y) * cell_size;
+  float lz = float(c.z) * cell_size;
+  float dx = max(max(lx - q.x, q.x - (lx + cell_size)) - slack, 0.0f);
+  float dy = max(max(ly - q.y, q.y - (ly + cell_size)) - slack, 0.0f);
+  float dz = max(max(lz - q.z, q.z - (lz + cell_size)) - slack, 0.0f);
+  return dx * dx + dy * dy + dz * dz;
+}
+
 // Squared distance of `t` from the line through `q` along unit `n` (normal shooting).
 float LineDistance2(vec3 t, vec3 q, vec3 n) {
   vec3 v = vec3(t.x - q.x, t.y - q.y, t.z - q.z);
