@@ -116,12 +116,18 @@ target_link_libraries(vkslam
   PRIVATE $<BUILD_INTERFACE:Vulkan::Headers> $<BUILD_INTERFACE:glm::glm>  # header-only
           OpenMP::OpenMP_CXX PNG::PNG embree Ceres::ceres Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_options(vkslam PRIVATE -Wall -Wextra)
-# The CPU twins must round like the shaders: no fused multiply-add contraction.
+# The CPU twins must round like the shaders: no fused multiply-add contraction. They are built
+# at -O3 (vectorized), except under the sanitizers, where -O3 makes a single file take minutes.
+if(VKSLAM_SANITIZE)
+  set(VKSLAM_TWIN_OPT -O1)
+else()
+  set(VKSLAM_TWIN_OPT -O3)
+endif()
 set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp kernels/planes_cpu.cpp
   kernels/rgbd_frame_cpu.cpp kernels/rgbd_alignment_cpu.cpp
   kernels/spatial_grid_cpu.cpp kernels/voxel_downsample_cpu.cpp kernels/correspondences_cpu.cpp
   kernels/point_normals_cpu.cpp kernels/point_sampling_cpu.cpp kernels/icp_terms_cpu.cpp
-  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;-O3;-Wno-unused-function;-Wno-psabi")
+  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;${VKSLAM_TWIN_OPT};-Wno-unused-function;-Wno-psabi")
 
 if(VKSLAM_BUILD_TOOLS)
   add_subdirectory(tools)

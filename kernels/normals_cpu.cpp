@@ -305,6 +305,8 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCell
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
 #define VKSLAM_VECTOR_CLONES \
   __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+#elif defined(__SANITIZE_ADDRESS__)
+#define VKSLAM_VECTOR_CLONES  // flatten would make the instrumented build take minutes
 #else
 #define VKSLAM_VECTOR_CLONES __attribute__((flatten))
 #endif

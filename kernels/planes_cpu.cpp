@@ -31,6 +31,8 @@ inline vec3 Xyz(const vec4& v) { return vec3(v.x, v.y, v.z); }
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
 #define VKSLAM_PLANES_CLONES \
   __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+#elif defined(__SANITIZE_ADDRESS__)
+#define VKSLAM_PLANES_CLONES  // flatten would make the instrumented build take minutes
 #else
 #define VKSLAM_PLANES_CLONES __attribute__((flatten))
 #endif

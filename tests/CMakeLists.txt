@@ -26,6 +26,10 @@ add_executable(vkslam_tests
   point_normals_test.cpp
   point_sampling_test.cpp
   icp_registration_test.cpp)
+# The test code itself is light at run time and heavy to compile (GoogleTest, Eigen): -O1 (it
+# comes after the build type's flags, so it wins) roughly halves its compile time; the library
+# under test keeps the build type's optimisation.
+target_compile_options(vkslam_tests PRIVATE -O1)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 # Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA

@@ -37,7 +37,9 @@ echo "== libFuzzer targets of the point-cloud readers, 10 s each (longer by hand
 bash tools/fuzz.sh 10
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build, suite on both backends"
+# -O1 with line tables only (-g1): enough for symbolized reports, and much quicker to compile.
 cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZE=ON \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DVKSLAM_BUILD_BENCH=OFF -DVKSLAM_BUILD_TOOLS=OFF
 cmake --build build/test-asan -j"$jobs" --target vkslam_tests
 # Leak checking is off: the Vulkan driver and validation layer keep process-lifetime
@@ -47,7 +49,8 @@ cmake --build build/test-asan -j"$jobs" --target vkslam_tests
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 (cd build/test-asan && VKSLAM_BACKEND=cpu ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.')
-# On Vulkan only the tests that touch a Vulkan context (the CPU ones ran just above), which
-# keeps the whole script under 20 minutes on 2 cores.
+# On Vulkan the parity tests, which run every kernel's Vulkan path next to its CPU twin, and
+# the engine tests (the per-backend tests ran on lavapipe in the release build), which keeps the
+# whole script under 20 minutes on 2 cores.
 (cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.' \
-  -R '(Vulkan|Parity|Engine|spirv_val)')
+  -R '(Parity|Engine)')
