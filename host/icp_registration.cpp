@@ -74,6 +74,28 @@ double RotationAngleDeg(const Eigen::Matrix3d& R) {
 // per radius took 23.6 / 20.5 / 43.4 / 173 ms per search.
 constexpr float kSearchCellsPerRadius = 1.f;
 
+// A target grid for the correspondence search within radius_m. Its cell is the radius, unless
+// on the CPU such a cell would hold more than kDenseCellPoints points on average (a dense scan
+// with a wide radius: the bunny at 2 cm holds ~360): then the cell shrinks as a surface's point
+// count does, with its area, to about kCellPoints per cell, and at most to radius / 8. The CPU
+// search visits the cells near the query first and skips the rest by their distance bounds;
+// the Vulkan search walks every cell of the radius box, so it keeps the radius. The answers are
+// the same with any cell. Measured on the bunny pair (1 thread, the bench's start): 64 points
+// per cell 173 ms, 12 per cell 456 ms, the radius (363 per cell) 258 ms; on the TUM pair at
+// 1 cm (15 per cell) the radius was best.
+constexpr double kDenseCellPoints = 64.0;
+constexpr double kCellPoints = 64.0;
+std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& target,
+                                            float radius_m) {
+  auto grid = std::make_shared<PointGrid>(context, target,
+                                          PointGridOptions{radius_m / kSearchCellsPerRadius});
+  const double per_cell = double(grid->size()) / double(std::max<size_t>(1, grid->occupied_cells()));
+  if (context.backend() != Backend::kCpu || per_cell <= kDenseCellPoints) return grid;
+  const float cell = std::max(radius_m / 8.f, grid->cell_size_m() *
+                                                  float(std::sqrt(kCellPoints / per_cell)));
+  return std::make_shared<PointGrid>(context, target, PointGridOptions{cell});
+}
+
 // The k-NN neighbourhoods of a cloud's own points within radius_m.
 NeighbourLists Neighbours(Context& context, const PointCloud& cloud, int k, float radius_m) {
   PointGrid grid(context, cloud, PointGridOptions{radius_m / kSearchCellsPerRadius});
@@ -171,17 +193,25 @@ HostPairs CollectPairs(IcpTerm& term, const Eigen::Isometry3d& T, const IcpTermO
   return pairs;
 }
 
-// Ceres on the pairs held fixed (one level, the pairs' normal equations per pose).
+// Ceres on the pairs held fixed (one level, the pairs' normal equations per pose). Ceres starts
+// at the pose the pairs were searched from, whose normal equations the search's evaluation
+// already holds: that one is not reduced again (Ceres' pose parameters give the pose back within
+// rounding, hence the 1e-12 tolerance).
 class FixedPairsProblem final : public DenseAlignmentProblem {
  public:
-  explicit FixedPairsProblem(IcpTerm& term) : term_(term) {}
+  FixedPairsProblem(IcpTerm& term, const Eigen::Isometry3d& T_searched,
+                    const NormalEquations& at_searched)
+      : term_(term), T_searched_(T_searched), at_searched_(at_searched) {}
   int levels() const override { return 1; }
   NormalEquations Evaluate(int, const Eigen::Isometry3d& T) override {
+    if ((T.matrix() - T_searched_.matrix()).cwiseAbs().maxCoeff() < 1e-12) return at_searched_;
     return term_.EvaluateWithLastPairs(T).equations;
   }
 
  private:
   IcpTerm& term_;
+  const Eigen::Isometry3d& T_searched_;
+  const NormalEquations& at_searched_;
 };
 
 struct Update {
@@ -191,8 +221,8 @@ struct Update {
   std::string why;
 };
 
-Update ComputeUpdate(IcpTerm& term, const Eigen::Isometry3d& T, const IcpTermOptions& t,
-                     const RegistrationOptions& o) {
+Update ComputeUpdate(IcpTerm& term, const Eigen::Isometry3d& T, const NormalEquations& at_T,
+                     const IcpTermOptions& t, const RegistrationOptions& o) {
   Update u{T, T.matrix(), true, ""};
   if (o.method == RegistrationMethod::kPointToPoint || o.method == RegistrationMethod::kAffine) {
     const HostPairs pairs = CollectPairs(term, T, t);
@@ -215,7 +245,7 @@ Update ComputeUpdate(IcpTerm& term, const Eigen::Isometry3d& T, const IcpTermOpt
     }
     return u;
   }
-  FixedPairsProblem problem(term);
+  FixedPairsProblem problem(term, T, at_T);
   DenseSolverOptions solver;
   solver.max_iterations = {o.ceres_iterations};
   solver.min_inliers = 3;
@@ -277,8 +307,7 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
       result.scales.push_back(report);
       continue;
     }
-    auto grid = std::make_shared<PointGrid>(
-        context, data.target, PointGridOptions{scale.max_distance_m / kSearchCellsPerRadius});
+    std::shared_ptr<const PointGrid> grid = SearchGrid(context, data.target, scale.max_distance_m);
     IcpTerm term(context, data.source, grid, std::move(data.source_covariances),
                  std::move(data.target_covariances));
     const IcpTermOptions t = TermOptions(o, scale);
@@ -293,7 +322,7 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
         failed = true;
         break;
       }
-      const Update update = ComputeUpdate(term, T, t, o);
+      const Update update = ComputeUpdate(term, T, eval.equations, t, o);
       if (!update.ok) {
         report.termination = "pose update failed: " + update.why;
         failed = true;

@@ -71,7 +71,7 @@ struct RegistrationOptions {
   double relative_rmse = 1e-6;
   double min_update_translation_m = 1e-6;
   double min_update_rotation_deg = 1e-5;
-  int ceres_iterations = 3;  // LM iterations per ICP iteration (p2l, GICP), >= 1
+  int ceres_iterations = 1;  // LM iterations per ICP iteration (p2l, GICP), >= 1
 };
 
 struct RegistrationScaleReport {

@@ -3,7 +3,9 @@
 // OpenMP over queries, no allocation per query.
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "vkslam/kernels/spatial_grid_backends.h"
 
@@ -23,15 +25,15 @@ struct CellRange {
 };
 
 // The positions of `cell`'s points (empty range when the cell holds none).
-inline CellRange FindCell(const CpuGrid& grid, uint32_t mask, ivec3 cell) {
-  uint32_t slot = shader::CellHash(cell) & mask;
+// (Looked up in the CPU grid's compact cell table: the same cells as the slot table.)
+inline CellRange FindCell(const CpuGrid& grid, uint32_t, ivec3 cell) {
+  const uint32_t mask = grid.cell_mask;
+  uint32_t at = shader::CellHash(cell) & mask;
   for (;;) {
-    const shader::ivec4& s = grid.slots[slot];
-    if (s.w == shader::kGridNoOwner) return {};
-    if (s.x == cell.x && s.y == cell.y && s.z == cell.z) {
-      return {grid.starts[slot], grid.starts[slot + 1]};
-    }
-    slot = (slot + 1u) & mask;
+    const CpuGrid::Cell& c = grid.cells[at];
+    if (c.end == 0) return {};
+    if (c.x == cell.x && c.y == cell.y && c.z == cell.z) return {c.begin, c.end};
+    at = (at + 1u) & mask;
   }
 }
 
@@ -72,6 +74,156 @@ inline void ForEachWithin(const CpuGrid& grid, uint32_t mask, float inv_cell, fl
   }
 }
 
+// floor(x) as an int, exact for |x| < 2^30. Baseline x86-64 (SSE2) has no rounding
+// instruction, and floorf's portable sequence was a fifth of the search's instructions.
+inline int FloorInRange(float x) {
+  const int i = int(x);
+  return float(i) > x ? i - 1 : i;
+}
+
+// Queries whose |coordinate| / cell stays below this take NearestInRings: there the rounding of
+// p * (1 / cell) stays well inside the 1e-3-cell slack of the bounds and the ring margin.
+constexpr float kRingQueryLimit = 8192.0f;
+
+// The rings NearestInRings walks for a radius: every cell with a point within the radius of a
+// query is at most ceil(radius / cell) cells from the query's own cell (plus a rounding margin).
+inline int RingsFor(float radius, float inv_cell) {
+  return int(std::ceil(radius * inv_cell + 0.002f));
+}
+
+// Nearest mode's search: the query's own cell, then the rings of cells around it (Chebyshev
+// distance 1, 2, ...), skipping every cell whose lower bound exceeds the best squared distance
+// found so far and stopping at the first ring that lies wholly beyond it. The bound of a cell is
+// the sum of per-axis terms (CellLowerBound2's, slack included), so each is computed once per
+// axis offset rather than per cell. It never skips a cell that can hold a
+// closer point, so the result is the generic walk's. best / best_d2 come in as the warm start
+// (best < 0: none) and leave as the answer. rings <= kMaxRing; |q| * inv_cell < kRingQueryLimit.
+// *others2_out gets a lower bound of the squared distance from q to every target point other
+// than the answer (the second-nearest point seen, the bound of every cell skipped, radius^2
+// beyond the rings), from which the next ICP search may certify the answer without searching.
+constexpr int kMaxRing = 16;
+inline void NearestInRings(const CpuGrid& grid, uint32_t mask, float inv_cell, float cell_size,
+                           int rings, float radius2, vec3 q, int* best_out, float* best_d2_out,
+                           float* others2_out) {
+  const float* xs = grid.sorted_x.data();
+  const float* ys = grid.sorted_y.data();
+  const float* zs = grid.sorted_z.data();
+  const uint32_t* order = grid.order.data();
+  int best = *best_out;
+  float best_d2 = best >= 0 ? *best_d2_out : radius2;
+  // CellOf(q, inv_cell), which for these queries is a plain floor.
+  const ivec3 own(FloorInRange(q.x * inv_cell), FloorInRange(q.y * inv_cell),
+                  FloorInRange(q.z * inv_cell));
+  const float slack = 0.001f * cell_size + 0.000001f * (std::abs(q.x) + std::abs(q.y) +
+                                                        std::abs(q.z));
+  // axis[a][rings + d]: squared bound along axis a of the cells at offset d from the own cell,
+  // from the query's gaps to its own cell's faces: (gap + (|d| - 1) cell - slack)^2 (CellLowerBound2
+  // up to rounding far below the slack).
+  float axis[3][2 * kMaxRing + 1];
+  const int own_c[3] = {own.x, own.y, own.z};
+  const float qc[3] = {q.x, q.y, q.z};
+  for (int a = 0; a < 3; ++a) {
+    const float low_face = float(own_c[a]) * cell_size;
+    const float below = qc[a] - low_face - slack;               // to the cells at d < 0
+    const float above = low_face + cell_size - qc[a] - slack;   // to the cells at d > 0
+    float* row = axis[a] + rings;
+    row[0] = 0.0f;
+    for (int d = 1; d <= rings; ++d) {
+      const float step = float(d - 1) * cell_size;
+      const float b = std::max(below + step, 0.0f);
+      const float t = std::max(above + step, 0.0f);
+      row[-d] = b * b;
+      row[d] = t * t;
+    }
+  }
+  // Four candidates at a time from the grid's coordinate columns (Distance2's operations in its
+  // order, so the same values). A block may run past the cell into the next positions: those
+  // are target points too (or the +inf padding), and a search over more of the target's points
+  // than it needs still finds the same nearest one.
+  const Eigen::Array4f qx(q.x, q.x, q.x, q.x), qy(q.y, q.y, q.y, q.y), qz(q.z, q.z, q.z, q.z);
+  float others2 = radius2;  // nothing beyond the rings is within the radius
+  auto visit = [&](ivec3 cell) {
+    const CellRange range = FindCell(grid, mask, cell);
+    for (uint32_t k = range.begin; k < range.end; k += 4) {
+      const Eigen::Array4f dx = Eigen::Map<const Eigen::Array4f>(xs + k) - qx;
+      const Eigen::Array4f dy = Eigen::Map<const Eigen::Array4f>(ys + k) - qy;
+      const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + k) - qz;
+      const Eigen::Array4f d2 = dx * dx + dy * dy + dz * dz;
+      const float nearest = d2.minCoeff();
+      if (nearest > best_d2) {
+        others2 = std::min(others2, nearest);
+        continue;
+      }
+      for (int lane = 0; lane < 4; ++lane) {
+        const int j = int(order[k + uint32_t(lane)]);
+        if (j == best) continue;  // the warm start's point met again
+        if (d2[lane] <= best_d2 && (best < 0 || shader::Precedes(d2[lane], j, best_d2, best))) {
+          if (best >= 0) others2 = std::min(others2, best_d2);
+          best = j;
+          best_d2 = d2[lane];
+        } else {
+          others2 = std::min(others2, d2[lane]);
+        }
+      }
+    }
+  };
+  visit(own);
+  const float* ax = axis[0] + rings;
+  const float* ay = axis[1] + rings;
+  const float* az = axis[2] + rings;
+  for (int r = 1; r <= rings; ++r) {
+    const float ring_bound = std::min({ax[-r], ax[r], ay[-r], ay[r], az[-r], az[r]});
+    if (ring_bound > best_d2) {  // this ring and every one beyond it
+      others2 = std::min(others2, ring_bound);
+      break;
+    }
+    for (int dz = -r; dz <= r; ++dz) {
+      const float bz = az[dz];
+      if (bz > best_d2) {
+        others2 = std::min(others2, bz);
+        continue;
+      }
+      const bool z_face = dz == -r || dz == r;
+      for (int dy = -r; dy <= r; ++dy) {
+        const float byz = bz + ay[dy];
+        if (byz > best_d2) {
+          others2 = std::min(others2, byz);
+          continue;
+        }
+        const bool face = z_face || dy == -r || dy == r;
+        // Off the z and y faces only the two x faces belong to ring r.
+        const int step = face ? 1 : 2 * r;
+        for (int dx = -r; dx <= r; dx += step) {
+          const float bound = byz + ax[dx];
+          if (bound > best_d2) {
+            others2 = std::min(others2, bound);
+            continue;
+          }
+          visit(ivec3(own.x + dx, own.y + dy, own.z + dz));
+        }
+      }
+    }
+  }
+  *best_out = best;
+  *best_d2_out = best >= 0 ? best_d2 : 0.f;
+  *others2_out = others2;
+}
+
+// Whether the last search's answer j is still the nearest: every other target point was at
+// least sqrt(others2) from the last query position, so it is at least that minus the query's
+// motion m from the new one; j is certainly nearer when |q - t_j| < sqrt(others2) - m (less a
+// margin for float rounding). Returns the bound for the new position, or a negative value when
+// the answer is not certain and the query has to be searched.
+inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec3 q_last,
+                             float cell_size) {
+  if (!(d2 <= radius2) || !(others2 > 0.f)) return -1.f;
+  const float margin = 1e-4f * cell_size + 4e-6f * (std::abs(q.x) + std::abs(q.y) +
+                                                    std::abs(q.z));
+  const float lower = std::sqrt(others2) - std::sqrt(shader::Distance2(q, q_last)) - margin;
+  if (!(lower > 0.f) || !(std::sqrt(d2) < lower)) return -1.f;
+  return lower * lower;
+}
+
 }  // namespace
 
 void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
@@ -79,7 +231,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                             const Eigen::Matrix4f& T_target_source,
                             const CorrespondenceOptions& options, int threads,
                             int32_t* out_index, float* out_distance2,
-                            const float* source_intensities, const int32_t* previous_index) {
+                            const float* source_intensities, const NearestWarmStart* warm) {
   const PointGrid::Storage& s = grid.storage();
   const CpuGrid& g = s.cpu;
   shader::SearchPush push{};
@@ -105,6 +257,19 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const Eigen::Vector4f* target_n = s.normals.data();
   const float* target_i = s.target.intensities.data();
   const uint32_t* order = g.order.data();
+  const int rings = RingsFor(radius, inv_cell);
+  const bool ring_search = mode == 0 && rings <= kMaxRing;
+  const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
+  const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;
+  float* out_others2 = warm != nullptr ? warm->out_others2 : nullptr;
+  shader::vec4 l0(0.f), l1(0.f), l2(0.f);
+  if (previous_others2 != nullptr) {
+    shader::SearchPush last{};
+    SetTransformRows(warm->T_previous, &last);
+    l0 = last.row0;
+    l1 = last.row1;
+    l2 = last.row2;
+  }
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 256) if (count > 2048)
   for (int64_t i = 0; i < int64_t(count); ++i) {
     const Eigen::Vector4f& p = source_points[i];
@@ -122,6 +287,8 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     // Warm start (nearest mode): the previous pair, when still within the radius, bounds the
     // search from the first cell on. It is a real candidate, so the result is what a cold search
     // gives; only fewer cells are probed.
+    float others2 = 0.f;  // no certificate for the next search unless the ring search gives one
+    bool certified = false;
     if (usable && mode == 0 && previous_index != nullptr && previous_index[i] >= 0 &&
         size_t(previous_index[i]) < s.target.size()) {
       const Eigen::Vector3f& pt = s.target.points[size_t(previous_index[i])];
@@ -130,8 +297,22 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
         best = previous_index[i];
         best_key = best_d2 = d2;
       }
+      if (previous_others2 != nullptr) {
+        const vec3 q_last = shader::TransformPoint(l0, l1, l2, vec3(p.x(), p.y(), p.z()));
+        const float bound =
+            CertifiedOthers(d2, radius2, previous_others2[i], q, q_last, s.cell_size_m);
+        certified = bound >= 0.f;
+        if (certified) others2 = bound;
+      }
     }
-    if (usable) {
+    if (certified) {
+      // best is the previous answer, certainly still the nearest.
+    } else if (usable && ring_search &&
+        std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}) * inv_cell < kRingQueryLimit) {
+      NearestInRings(g, mask, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
+                     &others2);
+      best_key = best_d2;
+    } else if (usable) {
       auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };
       ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
                     [&](uint32_t k, vec3 t, float d2) {
@@ -154,6 +335,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     }
     out_index[i] = best;
     out_distance2[i] = best < 0 ? 0.f : best_d2;
+    if (out_others2 != nullptr) out_others2[i] = best < 0 ? 0.f : others2;
   }
 }
 

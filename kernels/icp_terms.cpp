@@ -218,6 +218,7 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
   if (!T.matrix().allFinite()) Invalid("IcpTerm::Evaluate: T_target_source is not finite");
   const size_t n = s.source_points.size();
   shader::IcpPush push = MakePush(T, options, n);
+  const Eigen::Matrix4f T_previous = s.last_T;
   s.last_T = T.matrix().cast<float>();
   const bool host_rule = options.trim_fraction > 0.f || options.median_factor > 0.f;
   const Eigen::Vector4f* normals = s.source_normals.empty() ? nullptr : s.source_normals.data();
@@ -225,13 +226,24 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
   NormalEquations e;
   size_t found = 0;
   if (s.context->backend() == Backend::kCpu) {
-    // The last search's pairs warm-start this one (same result, fewer cells probed): ICP moves
-    // little between iterations. s.pairs is read and written per element, in place.
-    const bool warm = s.has_pairs && options.search.mode == CorrespondenceMode::kNearest;
+    // The last search's pairs warm-start this one, and certify most of its answers outright
+    // once ICP moves little between iterations (the same result, far fewer cells probed).
+    // s.pairs and s.others2 are read and written per element, in place.
+    const bool nearest = options.search.mode == CorrespondenceMode::kNearest;
+    NearestWarmStart warm;
+    if (nearest) {
+      s.others2.resize(n, 0.f);
+      const bool same_search = s.has_pairs && s.pairs_radius_m == options.search.max_distance_m;
+      warm.previous_index = same_search ? s.pairs.data() : nullptr;
+      warm.previous_others2 = same_search ? s.others2.data() : nullptr;
+      warm.T_previous = T_previous;
+      warm.out_others2 = s.others2.data();
+    }
     FindCorrespondencesCpu(*s.target, s.source_points.data(), normals, n, s.last_T,
                            options.search, s.context->cpu_threads(), s.pairs.data(),
-                           s.distance2.data(), nullptr, warm ? s.pairs.data() : nullptr);
-    s.has_pairs = true;
+                           s.distance2.data(), nullptr, nearest ? &warm : nullptr);
+    s.has_pairs = nearest;
+    s.pairs_radius_m = options.search.max_distance_m;
     s.pairs_on_host = true;
     push.limits.y = AcceptedDistance2(s.pairs, s.distance2, options);
     for (int32_t j : s.pairs) found += j >= 0;

@@ -32,6 +32,9 @@ struct IcpTerm::Storage {
   std::vector<float> distance2;
   bool pairs_on_host = false;
   bool has_pairs = false;  // CPU: s.pairs holds a search's result (warm start)
+  // CPU, nearest mode: the last search's radius and bounds (NearestWarmStart::out_others2).
+  float pairs_radius_m = 0.f;
+  std::vector<float> others2;
   Eigen::Matrix4f last_T = Eigen::Matrix4f::Identity();
   shader::IcpPush last_push{};
   // Vulkan: the uploaded arrays and the search results.

@@ -25,30 +25,87 @@ using shader::vec4;
 vec3 Xyz(const Eigen::Vector4f& v) { return vec3(v.x(), v.y(), v.z()); }
 vec4 V4(const Eigen::Vector4f& v) { return vec4(v.x(), v.y(), v.z(), v.w()); }
 
+// AddIcpPair's sums kept as an 8x8 float outer-product accumulator: entry (i, j) of
+// sum (w v) v^T over v = (dr/dv, dr/dw, r, 0) is exactly the products AddResidual adds
+// (w a_i) a_j, (w a_i) r, ..., summed in the same order, so the NormalSums are the same bits;
+// the columns run as SIMD lanes rather than 32 scalar sums that spill (checked against
+// AddIcpPair in the tests: IcpTermTest.BlockSumsEqualAddIcpPair).
+struct PairSums {
+  Eigen::Matrix<float, 8, 8> outer = Eigen::Matrix<float, 8, 8>::Zero();
+  float cost = 0.f, used = 0.f, candidates = 0.f, inlier_d2 = 0.f;
+
+  // m += (w v) v^T, column by column (columns 0..6; row / column 7 stay zero).
+  static void AddOuter(float w, const Eigen::Matrix<float, 8, 1>& v, Eigen::Matrix<float, 8, 8>& m) {
+    const Eigen::Matrix<float, 8, 1> wv = w * v;
+    for (int c = 0; c < 7; ++c) m.col(c) += wv * v(c);
+  }
+
+  static Eigen::Matrix<float, 8, 1> Row(const shader::ResidualRow& r) {
+    Eigen::Matrix<float, 8, 1> v;
+    v << r.translation_r.x, r.translation_r.y, r.translation_r.z, r.rotation_flag.x,
+        r.rotation_flag.y, r.rotation_flag.z, r.translation_r.w, 0.f;
+    return v;
+  }
+
+  void Add(const shader::IcpPair& pair) {
+    const float used_pair = pair.accepted > 0.0f ? 1.0f : 0.0f;
+    const float ww = pair.weight * used_pair;
+    const Eigen::Matrix<float, 8, 1> v0 = Row(pair.rows[0]);
+    AddOuter(ww, v0, outer);
+    cost = cost + used_pair * pair.cost;
+    used = used + used_pair;
+    candidates = candidates + 1.0f;
+    if (pair.accepted > 0.0f && pair.row_count == 3) {
+      const Eigen::Matrix<float, 8, 1> v1 = Row(pair.rows[1]);
+      const Eigen::Matrix<float, 8, 1> v2 = Row(pair.rows[2]);
+      // AddIcpPair sums the two extra rows first, then adds them (AddSums).
+      Eigen::Matrix<float, 8, 8> extra = Eigen::Matrix<float, 8, 8>::Zero();
+      AddOuter(pair.weight, v1, extra);
+      AddOuter(pair.weight, v2, extra);
+      outer += extra;
+    } else if (pair.accepted <= 0.0f) {
+      cost = cost + pair.cost;
+    }
+    inlier_d2 = inlier_d2 + pair.inlier_d2;
+  }
+
+  shader::NormalSums Sums() const {
+    const auto& m = outer;
+    shader::NormalSums s;
+    s.s0 = vec4(m(0, 0), m(0, 1), m(0, 2), m(0, 3));
+    s.s1 = vec4(m(0, 4), m(0, 5), m(1, 1), m(1, 2));
+    s.s2 = vec4(m(1, 3), m(1, 4), m(1, 5), m(2, 2));
+    s.s3 = vec4(m(2, 3), m(2, 4), m(2, 5), m(3, 3));
+    s.s4 = vec4(m(3, 4), m(3, 5), m(4, 4), m(4, 5));
+    s.s5 = vec4(m(5, 5), m(0, 6), m(1, 6), m(2, 6));
+    s.s6 = vec4(m(3, 6), m(4, 6), m(5, 6), cost);
+    s.s7 = vec4(used, candidates, inlier_d2, 0.0f);
+    return s;
+  }
+};
+
 shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& u, int begin,
                             int end) {
   const bool normals = u.mode.x == 1 || u.mode.z == 1;
   const bool gicp = u.mode.x == 2;
-  shader::NormalSums sum = shader::ZeroSums();
+  PairSums sum;
+  shader::mat3 c_source(0.0f), c_target(0.0f);  // stay zero unless GICP
   for (int i = begin; i < end; ++i) {
     const int j = s.pairs[i];
     const bool found = j >= 0;
     const int jj = found ? j : 0;
     const vec3 n_source = u.mode.z == 1 ? Xyz(s.source_normals[i]) : vec3(0.0f);
     const vec3 n_target = normals && found ? Xyz(s.target_normals[jj]) : vec3(0.0f);
-    shader::mat3 c_source(0.0f), c_target(0.0f);
     if (gicp && found) {
       c_source = shader::SymmetricFromPacked(V4(s.source_covariances[2 * i]),
                                              V4(s.source_covariances[2 * i + 1]));
       c_target = shader::SymmetricFromPacked(V4(s.target_covariances[2 * jj]),
                                              V4(s.target_covariances[2 * jj + 1]));
     }
-    const shader::IcpPair pair =
-        shader::IcpPairTerm(Xyz(s.source_points[i]), n_source, c_source,
-                            Xyz(s.target_points[jj]), n_target, c_target, found, u);
-    sum = shader::AddIcpPair(sum, pair);
+    sum.Add(shader::IcpPairTerm(Xyz(s.source_points[i]), n_source, c_source,
+                                Xyz(s.target_points[jj]), n_target, c_target, found, u));
   }
-  return sum;
+  return sum.Sums();
 }
 
 void AddInto(const shader::NormalSums& s, double* total) {

@@ -80,11 +80,22 @@ void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& st
 struct CpuGrid {
   std::vector<shader::ivec4> slots;
   std::vector<uint32_t> starts;
-  std::vector<uint32_t> order;
+  std::vector<uint32_t> order;  // N + kGridColumnPadding entries (the padding 0)
   std::vector<Eigen::Vector4f> sorted;
+  // sorted's coordinates as columns, padded with +inf, for searches that test four at a time.
+  std::vector<float> sorted_x, sorted_y, sorted_z;
+  // The occupied cells again in a table sized for them rather than for the points (a few per
+  // cell, not two slots per point), so the CPU searches' probes stay in cache. Same hash.
+  struct Cell {
+    int32_t x, y, z;
+    uint32_t begin, end;  // positions in sorted / order; end == 0: an empty entry
+  };
+  std::vector<Cell> cells;
+  uint32_t cell_mask = 0;
   std::vector<shader::uvec2> point_slots;
   size_t occupied = 0;
 };
+constexpr size_t kGridColumnPadding = 3;
 void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m, int threads,
                   CpuGrid* grid);
 
@@ -127,6 +138,21 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
                                  const engine::DeviceBuffer& out_index,
                                  const engine::DeviceBuffer& out_distance2,
                                  const engine::DeviceBuffer* source_intensities = nullptr);
+// What ICP's last nearest-mode search over the same grid, source and radius leaves to the next
+// one on the CPU (results are those of a cold search; only the work differs):
+//   previous_index     its answers (-1 none), a warm start that bounds the search at once;
+//   previous_others2   per query, a lower bound of the squared distance from the last query
+//                      position (T_previous p) to every target point but the answer, or 0:
+//                      where the query has moved less than the margin this leaves, the answer
+//                      is certainly unchanged and the query is not searched;
+//   out_others2        where this search writes its own bounds (may alias previous_others2).
+// previous_others2 / out_others2 may be null.
+struct NearestWarmStart {
+  const int32_t* previous_index = nullptr;
+  const float* previous_others2 = nullptr;
+  Eigen::Matrix4f T_previous = Eigen::Matrix4f::Identity();
+  float* out_others2 = nullptr;
+};
 // The CPU twin; source_normals / source_intensities may be null (as above).
 void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
                             const Eigen::Vector4f* source_normals, size_t count,
@@ -134,7 +160,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                             const CorrespondenceOptions& options, int threads,
                             int32_t* out_index, float* out_distance2,
                             const float* source_intensities = nullptr,
-                            const int32_t* previous_index = nullptr);
+                            const NearestWarmStart* warm = nullptr);
 
 // k nearest within radius_m: queries vec4 (xyz, any w); results count * k (int32 / float).
 // k and radius_m must have been validated (ValidateKNearest).

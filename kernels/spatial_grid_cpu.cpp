@@ -3,6 +3,8 @@
 // index and each cell's points are in increasing index order.
 #include <omp.h>
 
+#include <limits>
+
 #include "vkslam/kernels/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -49,14 +51,33 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
     start = running;
     running += count;
   }
-  grid->order.resize(points.size());
+  uint32_t cell_slots = 64;
+  while (cell_slots < 2 * grid->occupied) cell_slots *= 2;
+  grid->cells.assign(cell_slots, CpuGrid::Cell{0, 0, 0, 0, 0});
+  grid->cell_mask = cell_slots - 1u;
+  for (uint32_t slot = 0; slot < slot_count; ++slot) {
+    const shader::ivec4& c = grid->slots[slot];
+    if (c.w == shader::kGridNoOwner) continue;
+    uint32_t at = shader::CellHash(shader::ivec3(c.x, c.y, c.z)) & grid->cell_mask;
+    while (grid->cells[at].end != 0) at = (at + 1u) & grid->cell_mask;
+    grid->cells[at] = {c.x, c.y, c.z, grid->starts[slot], grid->starts[slot + 1]};
+  }
+  const size_t padded = points.size() + kGridColumnPadding;
+  const float inf = std::numeric_limits<float>::infinity();
+  grid->order.assign(padded, 0u);
   grid->sorted.resize(points.size());
+  grid->sorted_x.assign(padded, inf);
+  grid->sorted_y.assign(padded, inf);
+  grid->sorted_z.assign(padded, inf);
   for (int64_t i = 0; i < n; ++i) {
     const shader::uvec2 slot_rank = grid->point_slots[size_t(i)];
     const uint32_t position = grid->starts[slot_rank.x] + slot_rank.y;
     grid->order[position] = uint32_t(i);
     const Eigen::Vector3f& p = points[size_t(i)];
     grid->sorted[position] = Eigen::Vector4f(p.x(), p.y(), p.z(), 1.f);
+    grid->sorted_x[position] = p.x();
+    grid->sorted_y[position] = p.y();
+    grid->sorted_z[position] = p.z();
   }
 }
 

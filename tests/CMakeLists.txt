@@ -25,7 +25,8 @@ add_executable(vkslam_tests
   correspondences_test.cpp
   point_normals_test.cpp
   point_sampling_test.cpp
-  icp_registration_test.cpp)
+  icp_registration_test.cpp
+  icp_search_reduce_test.cpp)
 # The test code itself is light at run time and heavy to compile (GoogleTest, Eigen): -O1 (it
 # comes after the build type's flags, so it wins) roughly halves its compile time; the library
 # under test keeps the build type's optimisation.

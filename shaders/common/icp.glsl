@@ -149,8 +149,8 @@ NormalSums AddIcpPair(NormalSums s, IcpPair pair) {
     extra = AddResidual(extra, r2, pair.weight, 0.0f);
     extra.s7 = vec4(0.0f);
     s = AddSums(s, extra);
-  } else {
-    s.s6.w = s.s6.w + pair.cost;
+  } else if (pair.accepted <= 0.0f) {
+    s.s6.w = s.s6.w + pair.cost;  // an unpaired point's truncated cost (AddResidual adds 0)
   }
   s.s7.z = s.s7.z + pair.inlier_d2;
   return s;
