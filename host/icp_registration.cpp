@@ -71,8 +71,10 @@ double RotationAngleDeg(const Eigen::Matrix3d& R) {
 
 // Grid cells per search radius. Smaller cells test fewer candidates but cost more hash probes;
 // measured on the TUM pair at 1 cm (35k points, radius 5 cm, 1 thread): 0.5 / 1 / 2 / 4 cells
-// per radius took 23.6 / 20.5 / 43.4 / 173 ms per search.
-constexpr float kSearchCellsPerRadius = 1.f;
+// per radius took 23.6 / 20.5 / 43.4 / 173 ms per search (the box walk), and 0.7 / 1 / 1.5 / 2
+// cost 1.10 / 1.00 / 1.02 / 1.13 of the instructions of a whole registration with the CPU ring
+// search. A cell a hair over the radius keeps every point within the radius in the first ring.
+constexpr float kSearchCellsPerRadius = 0.99f;
 
 // A target grid for the correspondence search within radius_m. Its cell is the radius, unless
 // on the CPU such a cell would hold more than kDenseCellPoints points on average (a dense scan

@@ -71,7 +71,10 @@ struct RegistrationOptions {
   double relative_rmse = 1e-6;
   double min_update_translation_m = 1e-6;
   double min_update_rotation_deg = 1e-5;
-  int ceres_iterations = 1;  // LM iterations per ICP iteration (p2l, GICP), >= 1
+  // LM iterations per ICP iteration on the pairs held fixed (p2l, GICP), >= 1. One, as Open3D
+  // takes one Gauss-Newton step: more did not lower the ICP iteration count on the tests' and
+  // bench's pairs, and each costs a reduction.
+  int ceres_iterations = 1;
 };
 
 struct RegistrationScaleReport {
