@@ -79,21 +79,22 @@ constexpr float kSearchCellsPerRadius = 0.99f;
 // A target grid for the correspondence search within radius_m. Its cell is the radius, unless
 // on the CPU such a cell would hold more than kDenseCellPoints points on average (a dense scan
 // with a wide radius: the bunny at 2 cm holds ~360): then the cell shrinks as a surface's point
-// count does, with its area, to about kCellPoints per cell, and at most to radius / 8. The CPU
-// search visits the cells near the query first and skips the rest by their distance bounds;
-// the Vulkan search walks every cell of the radius box, so it keeps the radius. The answers are
-// the same with any cell. Measured on the bunny pair (1 thread, the bench's start): 64 points
-// per cell 173 ms, 12 per cell 456 ms, the radius (363 per cell) 258 ms; on the TUM pair at
-// 1 cm (15 per cell) the radius was best.
+// count does, with its area, to about kCellPoints per cell, and at most to radius / 4 (the
+// searches accept a radius of up to 4 cells). The CPU search visits the cells near the query
+// first and skips the rest by their distance bounds; the Vulkan search walks every cell of the
+// radius box, so it keeps the radius. The answers are the same with any cell. Measured on the
+// bunny pair (1 thread, the bench's start): 64 points per cell 173 ms, 12 per cell 456 ms, the
+// radius (363 per cell) 258 ms; on the TUM pair at 1 cm (15 per cell) the radius was best.
 constexpr double kDenseCellPoints = 64.0;
 constexpr double kCellPoints = 64.0;
 std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& target,
                                             float radius_m) {
   auto grid = std::make_shared<PointGrid>(context, target,
                                           PointGridOptions{radius_m / kSearchCellsPerRadius});
-  const double per_cell = double(grid->size()) / double(std::max<size_t>(1, grid->occupied_cells()));
+  const double per_cell =
+      double(grid->size()) / double(std::max<size_t>(1, grid->occupied_cells()));
   if (context.backend() != Backend::kCpu || per_cell <= kDenseCellPoints) return grid;
-  const float cell = std::max(radius_m / 8.f, grid->cell_size_m() *
+  const float cell = std::max(radius_m / 3.99f, grid->cell_size_m() *
                                                   float(std::sqrt(kCellPoints / per_cell)));
   return std::make_shared<PointGrid>(context, target, PointGridOptions{cell});
 }
