@@ -161,6 +161,7 @@ IcpTermOptions TermOptions(const RegistrationOptions& o, const RegistrationScale
   t.search.mode = o.correspondence;
   t.search.max_distance_m = scale.max_distance_m;
   t.search.max_normal_angle_deg = o.max_normal_angle_deg < 180.f ? o.max_normal_angle_deg : 30.f;
+  t.search.max_intensity_difference = o.max_intensity_difference;
   t.trim_fraction = o.trim_fraction;
   t.median_factor = o.median_factor;
   t.max_normal_angle_deg = o.max_normal_angle_deg;

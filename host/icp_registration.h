@@ -30,6 +30,7 @@
 // T_initial with converged = false and the reason in termination.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -63,6 +64,9 @@ struct RegistrationOptions {
   float trim_fraction = 0.f;
   float median_factor = 0.f;
   float max_normal_angle_deg = 180.f;
+  // kCompatible: largest |intensity difference| of a pair (colours compare as luminance,
+  // MatchingIntensities); infinity: no intensity test.
+  float max_intensity_difference = INFINITY;
   int normal_neighbours = 20;    // k of the k-NN normals / covariances, in [3, 64]
   float normal_radius_m = 0.f;   // <= 0: 2 x the scale's voxel size, or max_distance_m if 0
   float gicp_epsilon = 1e-3f;

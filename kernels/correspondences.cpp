@@ -74,8 +74,10 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
     Invalid("source cloud: has no normals (kNormalShooting needs them)");
   }
   const bool use_normals = source.has_normals() && options.mode != CorrespondenceMode::kNearest;
-  const bool use_intensities =
-      source.has_intensities() && options.mode == CorrespondenceMode::kCompatible;
+  const std::vector<float> source_intensities = options.mode == CorrespondenceMode::kCompatible
+                                                     ? MatchingIntensities(source)
+                                                     : std::vector<float>();
+  const bool use_intensities = !source_intensities.empty();
   Correspondences out;
   const size_t n = source.size();
   out.target_index.resize(n);
@@ -84,7 +86,7 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
   const std::vector<Eigen::Vector4f> points = Homogeneous(source.points, 1.f);
   const std::vector<Eigen::Vector4f> normals =
       use_normals ? Homogeneous(source.normals, 0.f) : std::vector<Eigen::Vector4f>();
-  const float* intensities = use_intensities ? source.intensities.data() : nullptr;
+  const float* intensities = use_intensities ? source_intensities.data() : nullptr;
   if (context.backend() == Backend::kCpu) {
     FindCorrespondencesCpu(grid, points.data(), use_normals ? normals.data() : nullptr, n,
                            T_target_source, options, context.cpu_threads(),

@@ -10,8 +10,9 @@
 //   kCompatible      smallest |t - q|^2 among the targets whose normal makes at most
 //                    max_normal_angle_deg with R n_s (checked when both clouds have normals; a
 //                    zero normal on either side is then incompatible) and whose intensity
-//                    differs by at most max_intensity_difference (when both have intensities;
-//                    infinity disables the check).
+//                    differs by at most max_intensity_difference (when both have intensities,
+//                    or colours, compared as luminance: MatchingIntensities; infinity disables
+//                    the check).
 // Ties go to the smaller key, then the smaller target index, so results never depend on memory
 // order. The search is exact: of the cells the box q +- max_distance_m touches it visits the
 // query's own cell first, then every other cell unless a lower bound of its distance from q

@@ -243,7 +243,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const float radius2 = radius * radius;
   const int mode = int(options.mode);
   const bool target_normals = !s.normals.empty();
-  const bool target_intensities = s.target.has_intensities();
+  const bool target_intensities = !s.intensities.empty();
   int flags = 0;
   if (target_normals) flags |= shader::kSearchTargetNormals;
   if (target_intensities) flags |= shader::kSearchTargetIntensities;
@@ -255,7 +255,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                                 : options.max_intensity_difference,
                             0.f, 0.f);
   const Eigen::Vector4f* target_n = s.normals.data();
-  const float* target_i = s.target.intensities.data();
+  const float* target_i = s.intensities.data();
   const uint32_t* order = g.order.data();
   const int rings = RingsFor(radius, inv_cell);
   const bool ring_search = mode == 0 && rings <= kMaxRing;

@@ -164,6 +164,7 @@ IcpTerm::IcpTerm(Context& context, const PointCloud& source,
   s.source_points = Homogeneous(source.points, 1.f);
   if (source.has_normals()) s.source_normals = Homogeneous(source.normals, 0.f);
   s.source_covariances = PackCovariances(source_covariances);
+  s.source_intensities = MatchingIntensities(source);
   s.target_points = Homogeneous(s.target->target().points, 1.f);
   if (s.target->target().has_normals()) {
     s.target_normals = Homogeneous(s.target->target().normals, 0.f);
@@ -183,6 +184,10 @@ IcpTerm::IcpTerm(Context& context, const PointCloud& source,
     if (!s.source_covariances.empty()) {
       s.device_source_covariances = make(s.source_covariances, "icp source covariances");
     }
+    if (!s.source_intensities.empty()) {
+      s.device_source_intensities =
+          std::make_unique<engine::DeviceBuffer>(device, n * 4, "icp source intensities");
+    }
     if (!s.target_covariances.empty()) {
       s.device_target_covariances = make(s.target_covariances, "icp target covariances");
     }
@@ -191,6 +196,9 @@ IcpTerm::IcpTerm(Context& context, const PointCloud& source,
     s.device_dummy = std::make_unique<engine::DeviceBuffer>(device, 32, "icp unused binding");
     engine::CommandStream stream(device);
     stream.Upload(*s.device_source_points, s.source_points.data(), n * 16);
+    if (s.device_source_intensities) {
+      stream.Upload(*s.device_source_intensities, s.source_intensities.data(), n * 4);
+    }
     if (s.device_source_normals) stream.Upload(*s.device_source_normals, s.source_normals.data(), n * 16);
     if (s.device_source_covariances) {
       stream.Upload(*s.device_source_covariances, s.source_covariances.data(), n * 32);
@@ -222,6 +230,9 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
   s.last_T = T.matrix().cast<float>();
   const bool host_rule = options.trim_fraction > 0.f || options.median_factor > 0.f;
   const Eigen::Vector4f* normals = s.source_normals.empty() ? nullptr : s.source_normals.data();
+  // Intensities (or colour luminance) take part only in the compatible-point search.
+  const bool compatible = options.search.mode == CorrespondenceMode::kCompatible;
+  const float* intensities = s.source_intensities.empty() ? nullptr : s.source_intensities.data();
   double inlier_d2 = 0.0;
   NormalEquations e;
   size_t found = 0;
@@ -241,7 +252,8 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
     }
     FindCorrespondencesCpu(*s.target, s.source_points.data(), normals, n, s.last_T,
                            options.search, s.context->cpu_threads(), s.pairs.data(),
-                           s.distance2.data(), nullptr, nearest ? &warm : nullptr);
+                           s.distance2.data(), compatible ? intensities : nullptr,
+                           nearest ? &warm : nullptr);
     s.has_pairs = nearest;
     s.pairs_radius_m = options.search.max_distance_m;
     s.pairs_on_host = true;
@@ -254,8 +266,9 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
     {
       engine::CommandStream stream(device);
       RecordCorrespondencesVulkan(stream, *s.target, *s.device_source_points,
-                                            s.device_source_normals.get(), uint32_t(n), s.last_T,
-                                            options.search, *s.device_pairs, *s.device_distance2);
+                                  s.device_source_normals.get(), uint32_t(n), s.last_T,
+                                  options.search, *s.device_pairs, *s.device_distance2,
+                                  compatible ? s.device_source_intensities.get() : nullptr);
       if (host_rule) {
         stream.Download(*s.device_pairs, s.pairs.data(), n * 4);
         stream.Download(*s.device_distance2, s.distance2.data(), n * 4);

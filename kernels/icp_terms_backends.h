@@ -24,6 +24,7 @@ struct IcpTerm::Storage {
   std::vector<Eigen::Vector4f> source_points;
   std::vector<Eigen::Vector4f> source_normals;      // empty without normals
   std::vector<Eigen::Vector4f> source_covariances;  // 2 per point, empty without
+  std::vector<float> source_intensities;            // MatchingIntensities(source)
   std::vector<Eigen::Vector4f> target_normals;      // CPU copy of the grid cloud's normals
   std::vector<Eigen::Vector4f> target_points;
   std::vector<Eigen::Vector4f> target_covariances;
@@ -38,6 +39,7 @@ struct IcpTerm::Storage {
   Eigen::Matrix4f last_T = Eigen::Matrix4f::Identity();
   shader::IcpPush last_push{};
   // Vulkan: the uploaded arrays and the search results.
+  std::unique_ptr<engine::DeviceBuffer> device_source_intensities;  // null without
   std::unique_ptr<engine::DeviceBuffer> device_source_points, device_source_normals,
       device_source_covariances, device_target_covariances, device_pairs, device_distance2,
       device_dummy;

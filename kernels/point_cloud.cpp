@@ -86,4 +86,14 @@ void CheckPointCloud(const PointCloud& cloud, const std::string& what,
   }
 }
 
+std::vector<float> MatchingIntensities(const PointCloud& cloud) {
+  if (cloud.has_intensities() || !cloud.has_colours()) return cloud.intensities;
+  std::vector<float> luminance(cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f& c = cloud.colours[i];
+    luminance[i] = 0.299f * c.x() + 0.587f * c.y() + 0.114f * c.z();
+  }
+  return luminance;
+}
+
 }  // namespace vkslam

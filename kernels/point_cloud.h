@@ -59,4 +59,9 @@ struct PointCloudRequirements {
 void CheckPointCloud(const PointCloud& cloud, const std::string& what,
                      const PointCloudRequirements& requirements = {});
 
+// What a compatible-point search compares between two points: the cloud's intensities, or for a
+// cloud with colours and no intensities their luminance 0.299 r + 0.587 g + 0.114 b (ITU-R
+// BT.601), or nothing (empty).
+std::vector<float> MatchingIntensities(const PointCloud& cloud);
+
 }  // namespace vkslam

@@ -63,6 +63,7 @@ PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGrid
   CheckGridCoordinates(target.points, options.cell_size_m, "target cloud");
   Storage& s = *storage_;
   s.target = target;
+  s.intensities = MatchingIntensities(target);
   s.backend = context.backend();
   s.cell_size_m = options.cell_size_m;
   s.slot_count = GridSlotsFor(target.size());

@@ -108,6 +108,7 @@ struct PointGrid::Storage {
   // CPU backend
   CpuGrid cpu;
   std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
+  std::vector<float> intensities;        // MatchingIntensities(target), both backends
   // Vulkan backend
   engine::VulkanDevice* device = nullptr;
   std::unique_ptr<engine::DeviceBuffer> points, slots, scan, point_slots, order, sorted, stats;

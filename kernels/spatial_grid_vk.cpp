@@ -132,9 +132,9 @@ void BuildPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* stor
     for (size_t i = 0; i < n; ++i) staging[i] << target.normals[i], 0.f;
     stream.Upload(*s.normals_buffer, staging.data(), n * 16);
   }
-  if (target.has_intensities()) {
+  if (!s.intensities.empty()) {
     s.intensities_buffer = MakeBuffer(device, n * 4, "point grid target intensities");
-    stream.Upload(*s.intensities_buffer, target.intensities.data(), n * 4);
+    stream.Upload(*s.intensities_buffer, s.intensities.data(), n * 4);
   }
   uint32_t occupied = 0;
   RecordGridBuildVulkan(device, stream, s.buffers(), uint32_t(n), s.slot_count, s.cell_size_m,

@@ -8,10 +8,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <random>
 
 #include "test_support.h"
 #include "vkslam/kernels/correspondences.h"
+#include "vkslam/kernels/icp_terms.h"
 #include "vkslam/kernels/spatial_grid.h"
 
 namespace vkslam::testing {
@@ -142,6 +144,47 @@ TEST_P(CorrespondencesTest, AllModesMatchBruteForce) {
       }
     }
   }
+}
+
+// Clouds with colours and no intensities compare their luminance (MatchingIntensities), in the
+// search and in an ICP term; intensities, where a cloud has them, take precedence.
+TEST_P(CorrespondencesTest, CompatibleComparesColourLuminance) {
+  PointCloud target;  // a line of points 1 cm apart, alternately black and white
+  for (int j = 0; j < 20; ++j) {
+    target.points.emplace_back(0.01f * float(j), 0.f, 0.f);
+    const float c = j % 2 == 0 ? 0.f : 1.f;
+    target.colours.emplace_back(c, c, c);
+    target.normals.emplace_back(0.f, 0.f, 1.f);  // all compatible: only colour decides
+  }
+  target.width = 20;
+  PointCloud source;  // 1 mm from each black point, in a pale blue (luminance 0.94)
+  for (int j = 0; j < 20; j += 2) {
+    source.points.emplace_back(0.01f * float(j) + 0.001f, 0.002f, 0.f);
+    source.colours.emplace_back(0.9f, 0.95f, 1.f);
+    source.normals.emplace_back(0.f, 0.f, 1.f);
+  }
+  source.width = 10;
+  auto grid = std::make_shared<PointGrid>(context(), target, PointGridOptions{0.05f});
+  CorrespondenceOptions o;
+  o.mode = CorrespondenceMode::kCompatible;
+  o.max_distance_m = 0.05f;
+  o.max_intensity_difference = 0.1f;
+  const Eigen::Matrix4f I = Eigen::Matrix4f::Identity();
+  const Correspondences by_colour = FindCorrespondences(context(), *grid, source, I, o);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(by_colour.target_index[size_t(i)], 2 * i + 1) << i;
+  IcpTerm term(context(), source, grid);
+  IcpTermOptions t;
+  t.metric = IcpMetric::kPointToPoint;
+  t.search = o;
+  term.Evaluate(Eigen::Isometry3d::Identity(), t);
+  EXPECT_EQ(term.LastCorrespondences().target_index, by_colour.target_index);
+  PointCloud dark = source;  // its intensities (0) win over its colours: the black points
+  dark.intensities.assign(10, 0.f);
+  const Correspondences by_intensity = FindCorrespondences(context(), *grid, dark, I, o);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(by_intensity.target_index[size_t(i)], 2 * i) << i;
+  o.max_intensity_difference = INFINITY;  // no test: the nearest
+  const Correspondences nearest = FindCorrespondences(context(), *grid, source, I, o);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(nearest.target_index[size_t(i)], 2 * i) << i;
 }
 
 TEST_P(CorrespondencesTest, DuplicatesAndTiesGoToTheLowestIndex) {

@@ -124,6 +124,9 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
   c->add_option("--trim", a->trim, "drop this fraction of the farthest pairs, [0, 1)");
   c->add_option("--median-factor", a->median_factor, "drop pairs beyond this x median distance");
   c->add_option("--max-normal-angle", a->max_normal_angle, "drop pairs whose normals differ more (deg)");
+  c->add_option("--max-intensity-difference", a->max_intensity_difference,
+                "--correspondence compatible: largest intensity (or colour luminance, [0, 1]) "
+                "difference of a pair");
   return c;
 }
 
@@ -143,6 +146,7 @@ int RunRegisterCommand(const RegisterArgs& a) {
   o.trim_fraction = a.trim;
   o.median_factor = a.median_factor;
   o.max_normal_angle_deg = a.max_normal_angle;
+  o.max_intensity_difference = a.max_intensity_difference;
   o.scales.clear();
   const size_t scales = std::max<size_t>({size_t(1), a.voxels.size(), a.distances.size()});
   if ((!a.voxels.empty() && a.voxels.size() != scales) ||

@@ -7,6 +7,7 @@
 // its listing to stdout.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -106,6 +107,7 @@ struct RegisterArgs {
   float trim = 0.f;
   float median_factor = 0.f;
   float max_normal_angle = 180.f;
+  float max_intensity_difference = INFINITY;
 };
 CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* args);
 int RunRegisterCommand(const RegisterArgs& args);
