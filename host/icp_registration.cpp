@@ -76,7 +76,7 @@ double RotationAngleDeg(const Eigen::Matrix3d& R) {
 // search. A cell a hair over the radius keeps every point within the radius in the first ring.
 constexpr float kSearchCellsPerRadius = 0.99f;
 
-// A target grid for the correspondence search within radius_m. Its cell is the radius, unless
+// A target grid for the correspondence and k-NN searches within radius_m. Its cell is the radius, unless
 // on the CPU such a cell would hold more than kDenseCellPoints points on average (a dense scan
 // with a wide radius: the bunny at 2 cm holds ~360): then the cell shrinks as a surface's point
 // count does, with its area, to about kCellPoints per cell, and at most to radius / 4 (the
@@ -101,8 +101,8 @@ std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& 
 
 // The k-NN neighbourhoods of a cloud's own points within radius_m.
 NeighbourLists Neighbours(Context& context, const PointCloud& cloud, int k, float radius_m) {
-  PointGrid grid(context, cloud, PointGridOptions{radius_m / kSearchCellsPerRadius});
-  KNearest knn = FindKNearest(context, grid, cloud.points, k, radius_m);
+  const std::shared_ptr<const PointGrid> grid = SearchGrid(context, cloud, radius_m);
+  KNearest knn = FindKNearest(context, *grid, cloud.points, k, radius_m);
   NeighbourLists lists;
   lists.k = knn.k;
   lists.indices = std::move(knn.indices);

@@ -62,12 +62,44 @@ inline void ForEachWithin(const CpuGrid& grid, uint32_t mask, float inv_cell, fl
   if (own_first) visit_cell(own);
   const ivec3 lo = shader::CellOf(vec3(q.x - radius, q.y - radius, q.z - radius), inv_cell);
   const ivec3 hi = shader::CellOf(vec3(q.x + radius, q.y + radius, q.z + radius), inv_cell);
+  // CellLowerBound2 is a sum of per-axis terms: computed once per axis cell, they let whole
+  // planes and rows of the box be skipped (the terms are CellLowerBound2's; only the order of
+  // the sum differs, by rounding far below the bound's slack).
+  constexpr int kMaxSpan = 16;  // radius <= 4 cells: the box spans at most 10 per axis
+  if (hi.x - lo.x >= kMaxSpan || hi.y - lo.y >= kMaxSpan || hi.z - lo.z >= kMaxSpan) {
+    for (int cz = lo.z; cz <= hi.z; ++cz) {
+      for (int cy = lo.y; cy <= hi.y; ++cy) {
+        for (int cx = lo.x; cx <= hi.x; ++cx) {
+          const ivec3 cell(cx, cy, cz);
+          if (own_first && shader::SameCell(cell, own)) continue;
+          if (shader::CellLowerBound2(cell, q, cell_size) > bound()) continue;
+          visit_cell(cell);
+        }
+      }
+    }
+    return;
+  }
+  const float slack = 0.001f * cell_size + 0.000001f * (std::abs(q.x) + std::abs(q.y) +
+                                                        std::abs(q.z));
+  auto axis_term = [&](int c, float x) {
+    const float l = float(c) * cell_size;
+    const float e = std::max(std::max(l - x, x - (l + cell_size)) - slack, 0.0f);
+    return e * e;
+  };
+  float bx[kMaxSpan], by[kMaxSpan], bz[kMaxSpan];
+  for (int c = lo.x; c <= hi.x; ++c) bx[c - lo.x] = axis_term(c, q.x);
+  for (int c = lo.y; c <= hi.y; ++c) by[c - lo.y] = axis_term(c, q.y);
+  for (int c = lo.z; c <= hi.z; ++c) bz[c - lo.z] = axis_term(c, q.z);
   for (int cz = lo.z; cz <= hi.z; ++cz) {
+    const float tz = bz[cz - lo.z];
+    if (tz > bound()) continue;
     for (int cy = lo.y; cy <= hi.y; ++cy) {
+      const float tyz = tz + by[cy - lo.y];
+      if (tyz > bound()) continue;
       for (int cx = lo.x; cx <= hi.x; ++cx) {
         const ivec3 cell(cx, cy, cz);
         if (own_first && shader::SameCell(cell, own)) continue;
-        if (shader::CellLowerBound2(cell, q, cell_size) > bound()) continue;
+        if (tyz + bx[cx - lo.x] > bound()) continue;
         visit_cell(cell);
       }
     }
@@ -355,7 +387,7 @@ void FindKNearestCpu(const PointGrid& grid, const Eigen::Vector4f* queries, size
     int found = 0;
     if (Finite(q) && shader::QueryInRange(q, inv_cell)) {
       auto bound = [&] { return found == k ? found_d2[found - 1] : radius2; };
-      ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius_m, radius2, q, false, bound,
+      ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius_m, radius2, q, true, bound,
                     [&](uint32_t pos, vec3, float d2) {
         const int j = int(order[pos]);
         if (found == k && !shader::Precedes(d2, j, found_d2[found - 1], found_index[found - 1])) {
