@@ -104,6 +104,10 @@ add_library(vkslam
   kernels/icp_terms_cpu.cpp
   kernels/icp_terms_vk.cpp
   host/icp_registration.cpp
+  host/triangle_mesh.cpp
+  host/embree_triangles.cpp
+  host/mesh_raycaster.cpp
+  host/mesh_registration.cpp
   $<TARGET_OBJECTS:vkslam_embedded_shaders>
 )
 add_library(vkslam::vkslam ALIAS vkslam)
@@ -156,6 +160,7 @@ install(FILES kernels/camera.h kernels/image.h kernels/normals.h kernels/pyramid
 install(FILES host/image_io.h host/ply_writer.h host/synthetic_scene.h host/plane_extraction.h
   host/trajectory.h host/trajectory_evaluation.h host/tum_dataset.h host/dense_pose_solver.h
   host/rgbd_odometry.h host/point_cloud_io.h host/closed_form_registration.h host/icp_registration.h
+  host/triangle_mesh.h host/mesh_raycaster.h host/mesh_registration.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/host)
 install(EXPORT vkslamTargets NAMESPACE vkslam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)
 configure_package_config_file(vkslamConfig.cmake.in ${CMAKE_BINARY_DIR}/vkslamConfig.cmake

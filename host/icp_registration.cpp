@@ -12,6 +12,7 @@
 #include "vkslam/engine/error.h"
 #include "vkslam/host/closed_form_registration.h"
 #include "vkslam/host/dense_pose_solver.h"
+#include "vkslam/host/icp_registration_support.h"
 #include "vkslam/kernels/point_normals.h"
 #include "vkslam/kernels/spatial_grid.h"
 #include "vkslam/kernels/voxel_downsample.h"
@@ -23,7 +24,11 @@ namespace {
   throw Error(Error::Category::kInvalidArgument, message);
 }
 
-void CheckOptions(const RegistrationOptions& o) {
+}  // namespace
+
+namespace internal {
+
+void CheckRegistrationOptions(const RegistrationOptions& o) {
   if (o.scales.empty()) Invalid("RegistrationOptions::scales is empty");
   for (size_t i = 0; i < o.scales.size(); ++i) {
     const RegistrationScale& s = o.scales[i];
@@ -54,7 +59,7 @@ void CheckOptions(const RegistrationOptions& o) {
   }
 }
 
-void CheckRigid(const Eigen::Isometry3d& T) {
+void CheckRigidPose(const Eigen::Isometry3d& T) {
   const Eigen::Matrix4d& m = T.matrix();
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
   if (!m.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() >
@@ -108,6 +113,82 @@ NeighbourLists Neighbours(Context& context, const PointCloud& cloud, int k, floa
   lists.indices = std::move(knn.indices);
   return lists;
 }
+
+void RunScaleIterations(const RegistrationScale& scale, const RegistrationOptions& o,
+                        const std::function<LoopEvaluation(const Eigen::Isometry3d&)>& evaluate,
+                        const std::function<LoopUpdate(const Eigen::Isometry3d&)>& update,
+                        Eigen::Isometry3d* T, Eigen::Matrix4d* affine,
+                        RegistrationScaleReport report, RegistrationResult* result) {
+  LoopEvaluation eval = evaluate(*T);
+  report.termination = "max_iterations reached";
+  bool converged = false, failed = false;
+  for (int it = 0; it < scale.max_iterations; ++it) {
+    if (eval.pairs < 6) {
+      report.termination = "too few pairs (" + std::to_string(eval.pairs) + ") within " +
+                            std::to_string(scale.max_distance_m) + " m";
+      failed = true;
+      break;
+    }
+    const LoopUpdate u = update(*T);
+    if (!u.failure.empty()) {
+      report.termination = "pose update failed: " + u.failure;
+      failed = true;
+      break;
+    }
+    const Eigen::Isometry3d step = u.T * T->inverse();
+    *T = u.T;
+    *affine = u.affine;
+    ++report.iterations;
+    const LoopEvaluation next = evaluate(*T);
+    const bool small_change = std::abs(next.fitness - eval.fitness) < o.relative_fitness &&
+                              std::abs(next.inlier_rmse - eval.inlier_rmse) < o.relative_rmse;
+    const bool small_step = step.translation().norm() < o.min_update_translation_m &&
+                            RotationAngleDeg(step.linear()) < o.min_update_rotation_deg;
+    eval = next;
+    if (small_change || small_step) {
+      report.termination = small_change ? "relative fitness and RMSE change below tolerance"
+                                         : "update below tolerance";
+      converged = true;
+      break;
+    }
+  }
+  report.fitness = eval.fitness;
+  report.inlier_rmse = eval.inlier_rmse;
+  result->iterations += report.iterations;
+  result->fitness = eval.fitness;
+  result->inlier_rmse = eval.inlier_rmse;
+  result->converged = converged;
+  result->failed = failed;
+  result->termination = report.termination;
+  result->scales.push_back(report);
+}
+
+DenseSolverOptions IcpStepSolverOptions(int ceres_iterations) {
+  DenseSolverOptions solver;
+  solver.max_iterations = {ceres_iterations};
+  solver.min_inliers = 3;
+  solver.min_inlier_ratio = 0.0;
+  solver.max_translation_m = std::numeric_limits<double>::infinity();
+  solver.max_rotation_deg = std::numeric_limits<double>::infinity();
+  solver.min_eigenvalue_ratio = 0.0;
+  return solver;
+}
+
+void SkipScale(RegistrationScaleReport report, const std::string& why, RegistrationResult* result) {
+  report.termination = why;
+  result->failed = true;
+  result->converged = false;
+  result->termination = why;
+  result->scales.push_back(report);
+}
+
+}  // namespace internal
+
+using internal::Neighbours;
+using internal::RotationAngleDeg;
+using internal::SearchGrid;
+
+namespace {
 
 // One scale's clouds with what the method needs.
 struct ScaleData {
@@ -250,13 +331,7 @@ Update ComputeUpdate(IcpTerm& term, const Eigen::Isometry3d& T, const NormalEqua
     return u;
   }
   FixedPairsProblem problem(term, T, at_T);
-  DenseSolverOptions solver;
-  solver.max_iterations = {o.ceres_iterations};
-  solver.min_inliers = 3;
-  solver.min_inlier_ratio = 0.0;
-  solver.max_translation_m = std::numeric_limits<double>::infinity();
-  solver.max_rotation_deg = std::numeric_limits<double>::infinity();
-  solver.min_eigenvalue_ratio = 0.0;
+  const DenseSolverOptions solver = internal::IcpStepSolverOptions(o.ceres_iterations);
   const DenseSolveResult r = SolveDenseAlignment(problem, T, solver);
   if (r.failed) return {T, T.matrix(), false, r.message};
   u.T = r.T_current_reference;
@@ -287,12 +362,12 @@ RegistrationMethod ParseRegistrationMethod(const std::string& text) {
 RegistrationResult Register(Context& context, const PointCloud& source, const PointCloud& target,
                             const Eigen::Isometry3d& T_initial, const RegistrationOptions& o) {
   const auto start = std::chrono::steady_clock::now();
-  CheckOptions(o);
+  internal::CheckRegistrationOptions(o);
   PointCloudRequirements req;
   req.min_points = 3;
   CheckPointCloud(source, "source cloud", req);
   CheckPointCloud(target, "target cloud", req);
-  CheckRigid(T_initial);
+  internal::CheckRigidPose(T_initial);
 
   RegistrationResult result;
   Eigen::Isometry3d T = T_initial;
@@ -304,61 +379,24 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
     report.source_points = data.source.size();
     report.target_points = data.target.size();
     if (data.source.size() < 3 || data.target.size() < 3) {
-      report.termination = "fewer than 3 points after downsampling";
-      result.failed = true;
-      result.converged = false;
-      result.termination = report.termination;
-      result.scales.push_back(report);
+      internal::SkipScale(report, "fewer than 3 points after downsampling", &result);
       continue;
     }
     std::shared_ptr<const PointGrid> grid = SearchGrid(context, data.target, scale.max_distance_m);
     IcpTerm term(context, data.source, grid, std::move(data.source_covariances),
                  std::move(data.target_covariances));
     const IcpTermOptions t = TermOptions(o, scale);
-    IcpEvaluation eval = term.Evaluate(T, t);
-    report.termination = "max_iterations reached";
-    bool converged = false;
-    bool failed = false;
-    for (int it = 0; it < scale.max_iterations; ++it) {
-      if (eval.equations.count < 6) {
-        report.termination = "too few pairs (" + std::to_string(eval.equations.count) +
-                             ") within " + std::to_string(scale.max_distance_m) + " m";
-        failed = true;
-        break;
-      }
-      const Update update = ComputeUpdate(term, T, eval.equations, t, o);
-      if (!update.ok) {
-        report.termination = "pose update failed: " + update.why;
-        failed = true;
-        break;
-      }
-      const Eigen::Isometry3d step = update.T * T.inverse();
-      T = update.T;
-      affine = update.affine;
-      ++report.iterations;
-      const IcpEvaluation next = term.Evaluate(T, t);
-      const bool small_change = std::abs(next.fitness - eval.fitness) < o.relative_fitness &&
-                                std::abs(next.inlier_rmse - eval.inlier_rmse) < o.relative_rmse;
-      const bool small_step = step.translation().norm() < o.min_update_translation_m &&
-                              RotationAngleDeg(step.linear()) < o.min_update_rotation_deg;
-      eval = next;
-      if (small_change || small_step) {
-        report.termination = small_change ? "relative fitness and RMSE change below tolerance"
-                                          : "update below tolerance";
-        converged = true;
-        break;
-      }
-    }
-    report.fitness = eval.fitness;
-    report.inlier_rmse = eval.inlier_rmse;
-    result.iterations += report.iterations;
-    result.fitness = eval.fitness;
-    result.inlier_rmse = eval.inlier_rmse;
-    result.converged = converged;
-    result.failed = failed;
-    result.termination = report.termination;
+    IcpEvaluation eval;
+    const auto evaluate = [&](const Eigen::Isometry3d& pose) {
+      eval = term.Evaluate(pose, t);
+      return internal::LoopEvaluation{eval.equations.count, eval.fitness, eval.inlier_rmse};
+    };
+    const auto update = [&](const Eigen::Isometry3d& pose) {
+      const Update u = ComputeUpdate(term, pose, eval.equations, t, o);
+      return internal::LoopUpdate{u.T, u.affine, u.ok ? std::string() : u.why};
+    };
+    internal::RunScaleIterations(scale, o, evaluate, update, &T, &affine, report, &result);
     result.information = eval.equations.H;
-    result.scales.push_back(report);
   }
   result.T_target_source = T;
   result.affine = affine;

@@ -585,11 +585,12 @@ float PlyTokenValue(std::string_view token, ScalarType type, size_t line,
   return value;
 }
 
-PointCloud ParsePlyAscii(const PlyHeader& header, LineReader* lines, const Source& source) {
+// Walks the ASCII lines of elements [begin, end) (one line per instance; the loop ends at the
+// latest with the file).
+void SkipAsciiElements(const PlyHeader& header, size_t begin, size_t end, LineReader* lines,
+                       const Source& source) {
   std::string_view line;
-  std::vector<std::string_view> tokens;
-  for (size_t e = 0; e < header.vertex; ++e) {
-    // One line per instance: the loop ends at the latest with the file.
+  for (size_t e = begin; e < end; ++e) {
     const PlyElement& element = header.elements[e];
     for (uint64_t i = 0; i < element.count; ++i) {
       if (!lines->Next(&line)) {
@@ -599,6 +600,12 @@ PointCloud ParsePlyAscii(const PlyHeader& header, LineReader* lines, const Sourc
       }
     }
   }
+}
+
+PointCloud ParsePlyAscii(const PlyHeader& header, LineReader* lines, const Source& source) {
+  std::string_view line;
+  std::vector<std::string_view> tokens;
+  SkipAsciiElements(header, 0, header.vertex, lines, source);
 
   const PlyElement& vertex = header.elements[header.vertex];
   // Each value takes at least one character and one separator (the last one may lack it).
@@ -721,8 +728,9 @@ void WalkBinaryInstance(const PlyElement& element, uint64_t index, const uint8_t
   }
 }
 
+// *end: the byte after the vertex data.
 PointCloud ParsePlyBinary(const PlyHeader& header, const uint8_t* data, size_t size,
-                          size_t body, const Source& source) {
+                          size_t body, const Source& source, size_t* end = nullptr) {
   const bool file_little = header.format == PlyFormat::kBinaryLittleEndian;
   const bool swap = file_little != kHostLittleEndian;
   size_t pos = body;
@@ -778,8 +786,179 @@ PointCloud ParsePlyBinary(const PlyHeader& header, const uint8_t* data, size_t s
       }
       builder.Add(values.data());
     }
+    pos += size_t(vertex.count * stride);
   }
+  if (end != nullptr) *end = pos;
   return builder.Finish(int(vertex.count), 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// PLY faces (ParsePlyMesh)
+
+// The face element and its vertex index list.
+struct FacePlan {
+  size_t element = 0;
+  size_t indices = 0;  // property index of vertex_indices / vertex_index
+};
+
+FacePlan MakeFacePlan(const PlyHeader& header, const Source& source) {
+  FacePlan plan;
+  bool found = false;
+  for (size_t e = 0; e < header.elements.size() && !found; ++e) {
+    if (header.elements[e].name == "face") {
+      plan.element = e;
+      found = true;
+    }
+  }
+  if (!found) source.FailLine(header.end_header_line, "no 'element face' in the header (a mesh needs one)");
+  const PlyElement& face = header.elements[plan.element];
+  if (plan.element < header.vertex) {
+    source.FailLine(face.line, "element face comes before element vertex; faces are read only "
+                               "after the vertices");
+  }
+  for (size_t k = 0; k < face.properties.size(); ++k) {
+    const PlyProperty& p = face.properties[k];
+    if (p.name != "vertex_indices" && p.name != "vertex_index") continue;
+    if (!p.is_list || !IsInteger(p.type)) {
+      source.FailLine(p.line, "face property " + Quoted(p.name) +
+                                  " must be a list of an integer type");
+    }
+    plan.indices = k;
+    return plan;
+  }
+  source.FailLine(face.line, "element face has no list property 'vertex_indices' (or "
+                             "'vertex_index')");
+}
+
+// Appends face `f`'s polygon as a triangle fan (v0, v_i, v_i+1) after checking its indices;
+// `fail` throws, naming the line or byte.
+template <typename Fail>
+void AddPolygon(const std::vector<int64_t>& polygon, uint64_t f, uint64_t vertices,
+                std::vector<std::array<uint32_t, 3>>* triangles, Fail fail) {
+  if (polygon.size() < 3) {
+    fail("face " + Str(f) + " has " + Str(polygon.size()) + " vertex indices; a face needs at "
+         "least 3");
+  }
+  for (const int64_t v : polygon) {
+    if (v < 0 || uint64_t(v) >= vertices) {
+      fail("face " + Str(f) + ": vertex index " + std::to_string(v) + " is out of range (the "
+           "file has " + Str(vertices) + " vertices)");
+    }
+  }
+  for (size_t i = 1; i + 1 < polygon.size(); ++i) {
+    triangles->push_back({uint32_t(polygon[0]), uint32_t(polygon[i]), uint32_t(polygon[i + 1])});
+  }
+}
+
+void ReadPlyFacesAscii(const PlyHeader& header, const FacePlan& plan, LineReader* lines,
+                       const Source& source, std::vector<std::array<uint32_t, 3>>* triangles) {
+  SkipAsciiElements(header, header.vertex + 1, plan.element, lines, source);
+  std::string_view line;
+  const PlyElement& face = header.elements[plan.element];
+  const uint64_t vertices = header.elements[header.vertex].count;
+  std::vector<std::string_view> tokens;
+  std::vector<int64_t> polygon;
+  for (uint64_t f = 0; f < face.count; ++f) {
+    if (!lines->Next(&line)) {
+      source.FailLine(lines->line_number(), "file ends after " + Str(f) + " of the " +
+                                                Str(face.count) + " faces");
+    }
+    const size_t n = lines->line_number();
+    const auto fail = [&](const std::string& what) { source.FailLine(n, what); };
+    Split(line, false, &tokens);
+    size_t t = 0;
+    for (size_t k = 0; k < face.properties.size(); ++k) {
+      const PlyProperty& property = face.properties[k];
+      if (t >= tokens.size()) {
+        fail("face " + Str(f) + " ends after " + Str(tokens.size()) + " values; property " +
+             Quoted(property.name) + " (line " + Str(property.line) + ") has none");
+      }
+      if (!property.is_list) {
+        ++t;
+        continue;
+      }
+      uint64_t items = 0;
+      if (!ParseUint64(tokens[t], &items)) {
+        fail("list length " + Quoted(tokens[t]) + " of property " + Quoted(property.name) +
+             " is not a non-negative integer");
+      }
+      ++t;
+      if (items > tokens.size() - t) {
+        fail("list " + Quoted(property.name) + " of face " + Str(f) + " declares " + Str(items) +
+             " items, the line holds " + Str(tokens.size() - t) + " more values");
+      }
+      if (k == plan.indices) {
+        polygon.clear();
+        for (uint64_t i = 0; i < items; ++i) {
+          int64_t v = 0;
+          if (!ParseInt64(tokens[t + size_t(i)], &v)) {
+            fail("vertex index " + Quoted(tokens[t + size_t(i)]) + " of face " + Str(f) +
+                 " is not an integer");
+          }
+          polygon.push_back(v);
+        }
+        AddPolygon(polygon, f, vertices, triangles, fail);
+      }
+      t += size_t(items);
+    }
+    if (t != tokens.size()) {
+      fail("face " + Str(f) + " has " + Str(tokens.size()) + " values; its properties take " +
+           Str(t));
+    }
+  }
+}
+
+void ReadPlyFacesBinary(const PlyHeader& header, const FacePlan& plan, const uint8_t* data,
+                        size_t size, size_t pos, const Source& source,
+                        std::vector<std::array<uint32_t, 3>>* triangles) {
+  const bool swap = (header.format == PlyFormat::kBinaryLittleEndian) != kHostLittleEndian;
+  for (size_t e = header.vertex + 1; e < plan.element; ++e) {
+    const PlyElement& element = header.elements[e];
+    for (uint64_t i = 0; i < element.count; ++i) {
+      WalkBinaryInstance(element, i, data, size, swap, nullptr, nullptr, &pos, source);
+    }
+  }
+  const PlyElement& face = header.elements[plan.element];
+  const uint64_t vertices = header.elements[header.vertex].count;
+  if (face.count > 0 && face.count > (size - pos) / face.MinBinaryStride()) {
+    source.FailByte(pos, TruncatedBody(face.count, face.MinBinaryStride(), "face data", pos,
+                                       size));
+  }
+  std::vector<int64_t> polygon;
+  for (uint64_t f = 0; f < face.count; ++f) {
+    for (size_t k = 0; k < face.properties.size(); ++k) {
+      const PlyProperty& property = face.properties[k];
+      const size_t start = pos;
+      const auto fail = [&](const std::string& what) { source.FailByte(start, what); };
+      const size_t head = SizeOf(property.is_list ? property.count_type : property.type);
+      if (head > size - start) {
+        fail(TruncatedBody(1, head, "property " + Quoted(property.name) + " of face " + Str(f),
+                           start, size));
+      }
+      pos += head;
+      if (!property.is_list) continue;
+      bool negative = false;
+      const uint64_t items = LoadListLength(data + start, property.count_type, swap, &negative);
+      if (negative) fail("negative list length for " + Quoted(property.name) + " in face " + Str(f));
+      const size_t item_bytes = SizeOf(property.type);
+      if (items > (size - pos) / item_bytes) {
+        fail(TruncatedBody(items, item_bytes, "list " + Quoted(property.name) + " of face " +
+                                                  Str(f), pos, size));
+      }
+      if (k == plan.indices) {
+        polygon.clear();
+        for (uint64_t i = 0; i < items; ++i) {
+          bool below_zero = false;
+          const uint64_t v = LoadListLength(data + pos + size_t(i) * item_bytes, property.type,
+                                            swap, &below_zero);
+          constexpr uint64_t kMax = uint64_t(std::numeric_limits<int64_t>::max());
+          polygon.push_back(below_zero ? -1 : int64_t(std::min(v, kMax)));
+        }
+        AddPolygon(polygon, f, vertices, triangles, fail);
+      }
+      pos += size_t(items) * item_bytes;
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1211,6 +1390,25 @@ PointCloud ParsePly(const uint8_t* data, size_t size, const std::string& name_fo
   return ParsePlyBinary(header, data, size, lines.offset(), source);
 }
 
+TriangleMesh ParsePlyMesh(const uint8_t* data, size_t size, const std::string& name_for_messages) {
+  const Source source("PLY", name_for_messages);
+  CheckData(data, size, source);
+  const std::string_view text = AsText(data, size);
+  LineReader lines(text.data(), text.data() + text.size());
+  const PlyHeader header = ParsePlyHeader(&lines, source);
+  const FacePlan plan = MakeFacePlan(header, source);
+  TriangleMesh mesh;
+  if (header.format == PlyFormat::kAscii) {
+    mesh.vertices = ParsePlyAscii(header, &lines, source);
+    ReadPlyFacesAscii(header, plan, &lines, source, &mesh.triangles);
+  } else {
+    size_t end = 0;
+    mesh.vertices = ParsePlyBinary(header, data, size, lines.offset(), source, &end);
+    ReadPlyFacesBinary(header, plan, data, size, end, source, &mesh.triangles);
+  }
+  return mesh;
+}
+
 PointCloud ParsePcd(const uint8_t* data, size_t size, const std::string& name_for_messages) {
   const Source source("PCD", name_for_messages);
   CheckData(data, size, source);
@@ -1303,6 +1501,11 @@ PointCloud ParseXyz(const uint8_t* data, size_t size, const std::string& name_fo
 PointCloud ReadPly(const std::string& path) {
   const std::vector<uint8_t> bytes = ReadFileBytes(path, "PLY");
   return ParsePly(bytes.data(), bytes.size(), path);
+}
+
+TriangleMesh ReadPlyMesh(const std::string& path) {
+  const std::vector<uint8_t> bytes = ReadFileBytes(path, "PLY");
+  return ParsePlyMesh(bytes.data(), bytes.size(), path);
 }
 
 PointCloud ReadPcd(const std::string& path) {

@@ -37,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "vkslam/host/triangle_mesh.h"
 #include "vkslam/kernels/point_cloud.h"
 
 namespace vkslam {
@@ -59,6 +60,18 @@ namespace vkslam {
 // "nan" / "inf" accepted. Vertex counts above 2^31 - 1 are refused.
 PointCloud ReadPly(const std::string& path);
 PointCloud ParsePly(const uint8_t* data, size_t size, const std::string& name_for_messages);
+
+// A PLY mesh: the vertices as ReadPly reads them, and the triangles of the "element face" after
+// the vertex element, from its list property "vertex_indices" (or "vertex_index"; any integer
+// count and item type; other face properties are skipped). A polygon of n >= 3 vertices becomes
+// the fan (v0, v_i, v_i+1), n - 2 triangles. Elements between vertex and face are walked;
+// elements after the faces are not read. Errors, naming the line or byte as above: no face
+// element, faces declared before the vertices, no vertex index list or one of a non-integer
+// type, a face with fewer than 3 indices, an index that is negative or not below the vertex
+// count, a truncated face list. Triangles may be degenerate (repeated or collinear vertices):
+// the ray casts never hit them.
+TriangleMesh ReadPlyMesh(const std::string& path);
+TriangleMesh ParsePlyMesh(const uint8_t* data, size_t size, const std::string& name_for_messages);
 
 // --- PCD (Point Cloud Library), v0.7 headers and older ones (VERSION .5 / 0.6, or no VERSION,
 // COUNT or VIEWPOINT line: COUNT defaults to 1, HEIGHT to 1, POINTS to WIDTH * HEIGHT; when

@@ -5,12 +5,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <random>
 #include <sstream>
 #include <string>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/host/embree_triangles.h"
 
 namespace vkslam {
 namespace {
@@ -231,95 +233,25 @@ void ValidateBox(const char* where, const Eigen::Vector3d& centre,
   RequireRotation(where, "rotation", rotation);
 }
 
-std::string RtcErrorName(RTCError e) {
-  switch (e) {
-    case RTC_ERROR_NONE: return "none";
-    case RTC_ERROR_UNKNOWN: return "unknown";
-    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
-    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
-    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
-    case RTC_ERROR_CANCELLED: return "cancelled";
-  }
-  return "code " + Str(int(e));
-}
-
 // Embree objects built from the geometry on first use after a change.
 struct EmbreeState {
   std::mutex mutex;
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
+  std::unique_ptr<internal::EmbreeTriangles> triangles;
   bool dirty = true;
-
-  EmbreeState() = default;
-  EmbreeState(const EmbreeState&) = delete;
-  EmbreeState& operator=(const EmbreeState&) = delete;
-  ~EmbreeState() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
-
-  void ThrowIfError(const char* step) {
-    const RTCError e = rtcGetDeviceError(device);
-    if (e != RTC_ERROR_NONE) {
-      Fail(Error::Category::kDevice, std::string("Embree ") + step + " failed: " + RtcErrorName(e));
-    }
-  }
 
   // Builds the scene if the geometry changed since the last build; returns the committed
   // scene. The lock makes concurrent first renders build once.
   RTCScene Committed(const Geometry& g) {
     std::lock_guard<std::mutex> lock(mutex);
-    if (!dirty && scene) return scene;
-    if (!device) {
-      device = rtcNewDevice(nullptr);
-      if (!device) {
-        Fail(Error::Category::kDevice,
-             "Embree rtcNewDevice failed: " + RtcErrorName(rtcGetDeviceError(nullptr)));
-      }
-    }
-    if (scene) {
-      rtcReleaseScene(scene);
-      scene = nullptr;
-    }
-    RTCScene s = rtcNewScene(device);
-    if (!s) {
-      ThrowIfError("rtcNewScene");
-      Fail(Error::Category::kDevice, "Embree rtcNewScene returned no scene");
-    }
-    // ROBUST makes Embree use its robust (watertight) triangle test: rays through the shared
-    // edges of adjacent faces, e.g. into a room's corners, do not slip through.
-    rtcSetSceneFlags(s, RTC_SCENE_FLAG_ROBUST);
-    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
-        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), g.vertices.size()));
-    auto* ib = static_cast<uint32_t*>(
-        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                3 * sizeof(uint32_t), g.triangles.size()));
-    if (!vb || !ib) {
-      rtcReleaseGeometry(geom);
-      rtcReleaseScene(s);
-      ThrowIfError("rtcSetNewGeometryBuffer");
-      Fail(Error::Category::kDevice, "Embree rtcSetNewGeometryBuffer returned no buffer");
-    }
+    if (!dirty && triangles) return triangles->scene();
+    triangles.reset();
+    std::vector<std::array<float, 3>> vertices(g.vertices.size());
     for (size_t i = 0; i < g.vertices.size(); ++i) {
-      for (int k = 0; k < 3; ++k) vb[3 * i + k] = float(g.vertices[i][k]);
+      for (int k = 0; k < 3; ++k) vertices[i][size_t(k)] = float(g.vertices[i][k]);
     }
-    for (size_t i = 0; i < g.triangles.size(); ++i) {
-      for (int k = 0; k < 3; ++k) ib[3 * i + k] = g.triangles[i][k];
-    }
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(s, geom);
-    rtcReleaseGeometry(geom);
-    rtcCommitScene(s);
-    const RTCError e = rtcGetDeviceError(device);
-    if (e != RTC_ERROR_NONE) {
-      rtcReleaseScene(s);
-      Fail(Error::Category::kDevice, "Embree scene build failed: " + RtcErrorName(e));
-    }
-    scene = s;
+    triangles = std::make_unique<internal::EmbreeTriangles>(vertices, g.triangles);
     dirty = false;
-    return scene;
+    return triangles->scene();
   }
 };
 
@@ -598,22 +530,9 @@ RenderedFrame Render(const SyntheticScene& scene, const Eigen::Isometry3d& T_wor
     for (int u = 0; u < w; ++u) {
       // Camera-frame direction with z = 1, so the hit distance along it is the depth z.
       const Eigen::Vector3d dir = R * Eigen::Vector3d((u - cx) / fx, (v - cy) / fy, 1.0);
-      RTCRayHit rh;
-      rh.ray.org_x = float(origin.x());
-      rh.ray.org_y = float(origin.y());
-      rh.ray.org_z = float(origin.z());
-      rh.ray.dir_x = float(dir.x());
-      rh.ray.dir_y = float(dir.y());
-      rh.ray.dir_z = float(dir.z());
-      rh.ray.tnear = 0.f;
-      rh.ray.tfar = std::numeric_limits<float>::infinity();
-      rh.ray.time = 0.f;
-      rh.ray.mask = 0xffffffffu;
-      rh.ray.id = 0;
-      rh.ray.flags = 0;
-      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+      const float org[3] = {float(origin.x()), float(origin.y()), float(origin.z())};
+      const float dir_f[3] = {float(dir.x()), float(dir.y()), float(dir.z())};
+      RTCRayHit rh = internal::MakeRayHit(org, dir_f, std::numeric_limits<float>::infinity());
       rtcIntersect1(rtc_scene, &context, &rh);
       const double depth_noise = kinect ? StandardNormal(depth_rng) : 0.0;
       const double intensity_noise_draw = intensity_noise ? StandardNormal(intensity_rng) : 0.0;

@@ -57,6 +57,8 @@ constexpr double kIcpParityRelative = 1e-4;
 // The IRLS weight rho'(e) / e of `loss` at scale k for a pair with squared residual norm e2
 // (the shaders' function, for host-side solvers such as the closed-form point-to-point fit).
 float IcpLossWeight(IcpLoss loss, float k, float e2);
+// Its cost 2 rho(e) (L2: e2), the term NormalEquations::cost sums.
+float IcpLossCost(IcpLoss loss, float k, float e2);
 
 // Rejected with Error (kInvalidArgument) naming the field when outside the ranges given.
 struct IcpTermOptions {

@@ -144,4 +144,11 @@ float IcpLossWeight(IcpLoss loss, float k, float e2) {
   return shader::IcpLossWeightCost(e2, u).x;
 }
 
+float IcpLossCost(IcpLoss loss, float k, float e2) {
+  shader::IcpPush u{};
+  u.mode = shader::ivec4(0, int(loss), 0, 0);
+  u.limits = shader::vec4(k, 0.0f, 0.0f, 0.0f);
+  return shader::IcpLossWeightCost(e2, u).y;
+}
+
 }  // namespace vkslam

@@ -22,17 +22,9 @@ namespace vkslam {
 namespace {
 
 using testing::BackendTest;
+using testing::Compare;
+using testing::PoseError;
 using testing::ParityTest;
-
-// Rotation angle (deg) and translation (m) of T_a^-1 T_b.
-struct PoseError {
-  double rotation_deg;
-  double translation_m;
-};
-PoseError Compare(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  const Eigen::Isometry3d d = a.inverse() * b;
-  return {Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, d.translation().norm()};
-}
 
 Eigen::Isometry3d MakePose(const Eigen::Vector3d& axis, double angle_deg, const Eigen::Vector3d& t) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

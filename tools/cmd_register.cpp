@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "json_file.h"
 #include "vkslam/engine/error.h"
 #include "vkslam/host/icp_registration.h"
+#include "vkslam/host/mesh_registration.h"
 #include "vkslam/host/point_cloud_io.h"
 
 namespace vkslam {
@@ -127,14 +129,27 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
   c->add_option("--max-intensity-difference", a->max_intensity_difference,
                 "--correspondence compatible: largest intensity (or colour luminance, [0, 1]) "
                 "difference of a pair");
+  c->add_flag("--mesh", a->target_mesh,
+              "TARGET is a PLY mesh (element face): pairs are Embree ray casts along the source "
+              "normals (normal shooting onto the surface); methods p2l, p2p, affine");
   return c;
 }
 
 int RunRegisterCommand(const RegisterArgs& a) {
   const PointCloud source = ReadPointCloud(a.source_path);
-  const PointCloud target = ReadPointCloud(a.target_path);
-  std::fprintf(stderr, "source %s: %zu points; target %s: %zu points\n", a.source_path.c_str(),
-               source.size(), a.target_path.c_str(), target.size());
+  PointCloud target;
+  std::unique_ptr<MeshRaycaster> mesh;
+  if (a.target_mesh) {
+    const TriangleMesh target_mesh = ReadPlyMesh(a.target_path);
+    mesh = std::make_unique<MeshRaycaster>(target_mesh);
+    std::fprintf(stderr, "source %s: %zu points; target mesh %s: %zu vertices, %zu triangles\n",
+                 a.source_path.c_str(), source.size(), a.target_path.c_str(),
+                 target_mesh.vertices.size(), target_mesh.triangles.size());
+  } else {
+    target = ReadPointCloud(a.target_path);
+    std::fprintf(stderr, "source %s: %zu points; target %s: %zu points\n", a.source_path.c_str(),
+                 source.size(), a.target_path.c_str(), target.size());
+  }
   Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();
   if (!a.init_path.empty()) T_init = RigidFromMatrix(ReadMatrix(a.init_path), "--init " + a.init_path);
 
@@ -143,6 +158,14 @@ int RunRegisterCommand(const RegisterArgs& a) {
   o.loss = ParseLoss(a.loss);
   o.loss_scale = a.loss_scale;
   o.correspondence = ParseMode(a.correspondence);
+  if (a.target_mesh) {
+    if (a.correspondence != "nearest" && a.correspondence != "normal-shooting") {
+      throw Error(Error::Category::kInvalidArgument,
+                  "--mesh finds pairs by normal shooting; --correspondence " + a.correspondence +
+                      " does not apply");
+    }
+    o.correspondence = CorrespondenceMode::kNormalShooting;
+  }
   o.trim_fraction = a.trim;
   o.median_factor = a.median_factor;
   o.max_normal_angle_deg = a.max_normal_angle;
@@ -165,13 +188,15 @@ int RunRegisterCommand(const RegisterArgs& a) {
   }
 
   Context context(ParseBackend(a.backend));
-  const RegistrationResult r = Register(context, source, target, T_init, o);
+  const RegistrationResult r = mesh ? RegisterToMesh(context, source, *mesh, T_init, o)
+                                    : Register(context, source, target, T_init, o);
 
   for (size_t i = 0; i < r.scales.size(); ++i) {
     const RegistrationScaleReport& s = r.scales[i];
-    std::fprintf(stderr, "scale %zu (voxel %.4g m, max distance %.4g m): %zu / %zu points, "
+    std::fprintf(stderr, "scale %zu (voxel %.4g m, max distance %.4g m): %zu points / %zu %s, "
                  "%d iterations, fitness %.4f, RMSE %.6f m: %s\n", i, o.scales[i].voxel_size_m,
-                 o.scales[i].max_distance_m, s.source_points, s.target_points, s.iterations,
+                 o.scales[i].max_distance_m, s.source_points, s.target_points,
+                 mesh ? "triangles" : "points", s.iterations,
                  s.fitness, s.inlier_rmse, s.termination.c_str());
   }
   const Eigen::Matrix4d T = r.T_target_source.matrix();
@@ -206,6 +231,7 @@ int RunRegisterCommand(const RegisterArgs& a) {
     Json j;
     j["source"] = a.source_path;
     j["target"] = a.target_path;
+    j["target_is_mesh"] = a.target_mesh;
     j["method"] = RegistrationMethodName(o.method);
     j["backend"] = BackendName(context.backend());
     j["device"] = context.device_name();

@@ -108,6 +108,8 @@ struct RegisterArgs {
   float median_factor = 0.f;
   float max_normal_angle = 180.f;
   float max_intensity_difference = INFINITY;
+  // TARGET is a PLY mesh: pairs are Embree ray casts along the source normals.
+  bool target_mesh = false;
 };
 CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* args);
 int RunRegisterCommand(const RegisterArgs& args);

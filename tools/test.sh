@@ -29,7 +29,7 @@ echo "== suite, Vulkan backend on $(vulkaninfo --summary 2>/dev/null | grep -m1 
 
 echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds shader access)"
 (cd build/test-release && VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
-  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*:-*RgbdOdometry*:*IcpSynthetic*:*IcpRealData*')
+  ./tests/vkslam_tests --gtest_brief=1 --gtest_filter='*Vulkan*:*Parity*:EngineTest*:-*RgbdOdometry*:*IcpSynthetic*:*IcpRealData*:*MeshRegistration*')
 # (The odometry and whole-registration tests run the kernels tested just above, dozens of times
 # each: left out of this slow pass, they ran with the plain validation layer in the pass before.)
 

@@ -1,4 +1,4 @@
-// libFuzzer target: ParsePly on arbitrary bytes. Only vkslam::Error may escape the parser;
+// libFuzzer target: ParsePly and ParsePlyMesh on arbitrary bytes. Only vkslam::Error may escape the parser;
 // a returned cloud must satisfy the layout rules and read back identically after EncodePly in
 // all three encodings (colours within the writer's 1/255 quantization).
 #include <cmath>
@@ -48,7 +48,24 @@ void CheckRoundTrip(const vkslam::PointCloud& cloud, vkslam::PlyEncoding encodin
 
 }  // namespace
 
+// ParsePlyMesh on the same bytes: its vertices are ParsePly's, every index is in range.
+void CheckMesh(const uint8_t* data, size_t size) {
+  vkslam::TriangleMesh mesh;
+  try {
+    mesh = vkslam::ParsePlyMesh(data, size, "fuzz.ply");
+  } catch (const vkslam::Error&) {
+    return;
+  }
+  vkslam::fuzz::CheckLayout(mesh.vertices);
+  for (const auto& t : mesh.triangles) {
+    for (uint32_t v : t) {
+      if (v >= mesh.vertices.size()) __builtin_trap();
+    }
+  }
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  CheckMesh(data, size);
   vkslam::PointCloud cloud;
   try {
     cloud = vkslam::ParsePly(data, size, "fuzz.ply");
