@@ -24,17 +24,32 @@ struct CellRange {
   uint32_t begin = 0, end = 0;
 };
 
-// The positions of `cell`'s points (empty range when the cell holds none).
-// (Looked up in the CPU grid's compact cell table: the same cells as the slot table.)
-inline CellRange FindCell(const CpuGrid& grid, uint32_t, ivec3 cell) {
+// `cell`'s entry in the CPU grid's compact cell table, or null when the cell holds no point.
+inline const CpuGrid::Cell* FindCellEntry(const CpuGrid& grid, ivec3 cell) {
   const uint32_t mask = grid.cell_mask;
   uint32_t at = shader::CellHash(cell) & mask;
   for (;;) {
     const CpuGrid::Cell& c = grid.cells[at];
-    if (c.end == 0) return {};
-    if (c.x == cell.x && c.y == cell.y && c.z == cell.z) return {c.begin, c.end};
+    if (c.end == 0) return nullptr;
+    if (c.x == cell.x && c.y == cell.y && c.z == cell.z) return &c;
     at = (at + 1u) & mask;
   }
+}
+
+// A lower bound of the squared distance from q to the points of a cell: to their bounding box,
+// each axis gap less `slack` (float rounding of the distances it is compared with).
+inline float BoxLowerBound2(const CpuGrid::Cell& c, vec3 q, float slack) {
+  const float gx = std::max(std::max(c.lo[0] - q.x, q.x - c.hi[0]) - slack, 0.f);
+  const float gy = std::max(std::max(c.lo[1] - q.y, q.y - c.hi[1]) - slack, 0.f);
+  const float gz = std::max(std::max(c.lo[2] - q.z, q.z - c.hi[2]) - slack, 0.f);
+  return gx * gx + gy * gy + gz * gz;
+}
+
+// The positions of `cell`'s points (empty range when the cell holds none).
+// (Looked up in the CPU grid's compact cell table: the same cells as the slot table.)
+inline CellRange FindCell(const CpuGrid& grid, uint32_t, ivec3 cell) {
+  const CpuGrid::Cell* c = FindCellEntry(grid, cell);
+  return c == nullptr ? CellRange{} : CellRange{c->begin, c->end};
 }
 
 inline bool Finite(vec3 q) {
@@ -131,10 +146,11 @@ inline int RingsFor(float radius, float inv_cell) {
 // closer point, so the result is the generic walk's. best / best_d2 come in as the warm start
 // (best < 0: none) and leave as the answer. rings <= kMaxRing; |q| * inv_cell < kRingQueryLimit.
 // *others2_out gets a lower bound of the squared distance from q to every target point other
-// than the answer (the second-nearest point seen, the bound of every cell skipped, radius^2
-// beyond the rings), from which the next ICP search may certify the answer without searching.
+// than the answer (the second-nearest point seen, the bound of every cell skipped, the distance
+// to the faces of the ring box beyond it; with no answer, of every target point), from which
+// the next ICP search may certify the answer, or that there is none, without searching.
 constexpr int kMaxRing = 16;
-inline void NearestInRings(const CpuGrid& grid, uint32_t mask, float inv_cell, float cell_size,
+inline void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size,
                            int rings, float radius2, vec3 q, int* best_out, float* best_d2_out,
                            float* others2_out) {
   const float* xs = grid.sorted_x.data();
@@ -154,10 +170,13 @@ inline void NearestInRings(const CpuGrid& grid, uint32_t mask, float inv_cell, f
   float axis[3][2 * kMaxRing + 1];
   const int own_c[3] = {own.x, own.y, own.z};
   const float qc[3] = {q.x, q.y, q.z};
+  float box_gap = INFINITY;  // from q to the outside of the ring box, less the slack
   for (int a = 0; a < 3; ++a) {
     const float low_face = float(own_c[a]) * cell_size;
     const float below = qc[a] - low_face - slack;               // to the cells at d < 0
     const float above = low_face + cell_size - qc[a] - slack;   // to the cells at d > 0
+    box_gap = std::min({box_gap, below + float(rings) * cell_size,
+                        above + float(rings) * cell_size});
     float* row = axis[a] + rings;
     row[0] = 0.0f;
     for (int d = 1; d <= rings; ++d) {
@@ -173,10 +192,16 @@ inline void NearestInRings(const CpuGrid& grid, uint32_t mask, float inv_cell, f
   // are target points too (or the +inf padding), and a search over more of the target's points
   // than it needs still finds the same nearest one.
   const Eigen::Array4f qx(q.x, q.x, q.x, q.x), qy(q.y, q.y, q.y, q.y), qz(q.z, q.z, q.z, q.z);
-  float others2 = radius2;  // nothing beyond the rings is within the radius
+  float others2 = box_gap > 0.f ? box_gap * box_gap : 0.f;  // every point beyond the rings
   auto visit = [&](ivec3 cell) {
-    const CellRange range = FindCell(grid, mask, cell);
-    for (uint32_t k = range.begin; k < range.end; k += 4) {
+    const CpuGrid::Cell* entry = FindCellEntry(grid, cell);
+    if (entry == nullptr) return;
+    const float box = BoxLowerBound2(*entry, q, slack);
+    if (box > best_d2) {
+      others2 = std::min(others2, box);
+      return;
+    }
+    for (uint32_t k = entry->begin; k < entry->end; k += 4) {
       const Eigen::Array4f dx = Eigen::Map<const Eigen::Array4f>(xs + k) - qx;
       const Eigen::Array4f dy = Eigen::Map<const Eigen::Array4f>(ys + k) - qy;
       const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + k) - qz;
@@ -246,12 +271,19 @@ inline void NearestInRings(const CpuGrid& grid, uint32_t mask, float inv_cell, f
 // motion m from the new one; j is certainly nearer when |q - t_j| < sqrt(others2) - m (less a
 // margin for float rounding). Returns the bound for the new position, or a negative value when
 // the answer is not certain and the query has to be searched.
-inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec3 q_last,
-                             float cell_size) {
-  if (!(d2 <= radius2) || !(others2 > 0.f)) return -1.f;
+// sqrt(others2) less the query's motion and the rounding margin: a lower bound of the distance
+// from q to the points others2 bounded from q_last (<= 0: none).
+inline float CertifiedLower(float others2, vec3 q, vec3 q_last, float cell_size) {
+  if (!(others2 > 0.f)) return 0.f;
   const float margin = 1e-4f * cell_size + 4e-6f * (std::abs(q.x) + std::abs(q.y) +
                                                     std::abs(q.z));
-  const float lower = std::sqrt(others2) - std::sqrt(shader::Distance2(q, q_last)) - margin;
+  return std::sqrt(others2) - std::sqrt(shader::Distance2(q, q_last)) - margin;
+}
+
+inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec3 q_last,
+                             float cell_size) {
+  if (!(d2 <= radius2)) return -1.f;
+  const float lower = CertifiedLower(others2, q, q_last, cell_size);
   if (!(lower > 0.f) || !(std::sqrt(d2) < lower)) return -1.f;
   return lower * lower;
 }
@@ -321,7 +353,14 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     // gives; only fewer cells are probed.
     float others2 = 0.f;  // no certificate for the next search unless the ring search gives one
     bool certified = false;
-    if (usable && mode == 0 && previous_index != nullptr && previous_index[i] >= 0 &&
+    if (usable && mode == 0 && previous_index != nullptr && previous_index[i] < 0 &&
+        previous_others2 != nullptr) {
+      // No target point was within the radius, and every one was at least sqrt(others2) away.
+      const vec3 q_last = shader::TransformPoint(l0, l1, l2, vec3(p.x(), p.y(), p.z()));
+      const float lower = CertifiedLower(previous_others2[i], q, q_last, s.cell_size_m);
+      certified = lower > 0.f && lower * lower > radius2;
+      if (certified) others2 = lower * lower;
+    } else if (usable && mode == 0 && previous_index != nullptr && previous_index[i] >= 0 &&
         size_t(previous_index[i]) < s.target.size()) {
       const Eigen::Vector3f& pt = s.target.points[size_t(previous_index[i])];
       const float d2 = shader::Distance2(vec3(pt.x(), pt.y(), pt.z()), q);
@@ -341,7 +380,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
       // best is the previous answer, certainly still the nearest.
     } else if (usable && ring_search &&
         std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}) * inv_cell < kRingQueryLimit) {
-      NearestInRings(g, mask, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
+      NearestInRings(g, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
                      &others2);
       best_key = best_d2;
     } else if (usable) {
@@ -367,7 +406,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     }
     out_index[i] = best;
     out_distance2[i] = best < 0 ? 0.f : best_d2;
-    if (out_others2 != nullptr) out_others2[i] = best < 0 ? 0.f : others2;
+    if (out_others2 != nullptr) out_others2[i] = others2;
   }
 }
 

@@ -5,6 +5,8 @@
 
 #include <limits>
 
+#include <algorithm>
+
 #include "vkslam/kernels/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -53,14 +55,15 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
   }
   uint32_t cell_slots = 64;
   while (cell_slots < 2 * grid->occupied) cell_slots *= 2;
-  grid->cells.assign(cell_slots, CpuGrid::Cell{0, 0, 0, 0, 0});
+  grid->cells.assign(cell_slots, CpuGrid::Cell{0, 0, 0, 0, 0, {0, 0, 0}, {0, 0, 0}});
   grid->cell_mask = cell_slots - 1u;
   for (uint32_t slot = 0; slot < slot_count; ++slot) {
     const shader::ivec4& c = grid->slots[slot];
     if (c.w == shader::kGridNoOwner) continue;
     uint32_t at = shader::CellHash(shader::ivec3(c.x, c.y, c.z)) & grid->cell_mask;
     while (grid->cells[at].end != 0) at = (at + 1u) & grid->cell_mask;
-    grid->cells[at] = {c.x, c.y, c.z, grid->starts[slot], grid->starts[slot + 1]};
+    grid->cells[at] = {c.x, c.y, c.z, grid->starts[slot], grid->starts[slot + 1], {0, 0, 0},
+                       {0, 0, 0}};
   }
   const size_t padded = points.size() + kGridColumnPadding;
   const float inf = std::numeric_limits<float>::infinity();
@@ -78,6 +81,15 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
     grid->sorted_x[position] = p.x();
     grid->sorted_y[position] = p.y();
     grid->sorted_z[position] = p.z();
+  }
+  for (CpuGrid::Cell& c : grid->cells) {
+    if (c.end == 0) continue;
+    const float* columns[3] = {grid->sorted_x.data(), grid->sorted_y.data(), grid->sorted_z.data()};
+    for (int a = 0; a < 3; ++a) {
+      const auto [lo, hi] = std::minmax_element(columns[a] + c.begin, columns[a] + c.end);
+      c.lo[a] = *lo;
+      c.hi[a] = *hi;
+    }
   }
 }
 
