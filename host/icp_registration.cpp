@@ -81,15 +81,17 @@ double RotationAngleDeg(const Eigen::Matrix3d& R) {
 // search. A cell a hair over the radius keeps every point within the radius in the first ring.
 constexpr float kSearchCellsPerRadius = 0.99f;
 
-// A target grid for the correspondence and k-NN searches within radius_m. Its cell is the radius, unless
-// on the CPU such a cell would hold more than kDenseCellPoints points on average (a dense scan
-// with a wide radius: the bunny at 2 cm holds ~360): then the cell shrinks as a surface's point
-// count does, with its area, to about kCellPoints per cell, and at most to radius / 4 (the
-// searches accept a radius of up to 4 cells). The CPU search visits the cells near the query
-// first and skips the rest by their distance bounds; the Vulkan search walks every cell of the
-// radius box, so it keeps the radius. The answers are the same with any cell. Measured on the
-// bunny pair (1 thread, the bench's start): 64 points per cell 173 ms, 12 per cell 456 ms, the
-// radius (363 per cell) 258 ms; on the TUM pair at 1 cm (15 per cell) the radius was best.
+// A target grid for the correspondence and k-NN searches within radius_m. Its cell is the
+// radius, unless such a cell would hold more than kDenseCellPoints points on average (a dense
+// scan with a wide radius: the bunny at 2 cm holds ~360): then the cell shrinks as a surface's
+// point count does, with its area, to about kCellPoints per cell, and at most to radius / 4 (the
+// searches accept a radius of up to 4 cells). Both backends' searches visit the query's own cell
+// first and skip cells by their distance bounds, so a finer grid costs mostly bound tests; the
+// answers are the same with any cell. Measured on the bunny pair (CPU, 1 thread, the bench's
+// start): 64 points per cell 173 ms, 12 per cell 456 ms, the radius (363 per cell) 258 ms; in
+// instructions with the cells' bounding boxes, 16 / 32 / 64 / 128 / 256 points per cell cost
+// 1.28 / 1.16 / 1 / 1.20 / 1.67; on lavapipe, GICP on the bunny test (its k-NN covariances)
+// went from 705 to 550 ms. On the TUM pair at 1 cm (15 per cell) the radius was best.
 constexpr double kDenseCellPoints = 64.0;
 constexpr double kCellPoints = 64.0;
 std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& target,
@@ -98,7 +100,7 @@ std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& 
                                           PointGridOptions{radius_m / kSearchCellsPerRadius});
   const double per_cell =
       double(grid->size()) / double(std::max<size_t>(1, grid->occupied_cells()));
-  if (context.backend() != Backend::kCpu || per_cell <= kDenseCellPoints) return grid;
+  if (per_cell <= kDenseCellPoints) return grid;
   const float cell = std::max(radius_m / 3.99f, grid->cell_size_m() *
                                                   float(std::sqrt(kCellPoints / per_cell)));
   return std::make_shared<PointGrid>(context, target, PointGridOptions{cell});
