@@ -29,40 +29,54 @@ vec4 V4(const Eigen::Vector4f& v) { return vec4(v.x(), v.y(), v.z(), v.w()); }
 // sum (w v) v^T over v = (dr/dv, dr/dw, r, 0) is exactly the products AddResidual adds
 // (w a_i) a_j, (w a_i) r, ..., summed in the same order, so the NormalSums are the same bits;
 // the columns run as SIMD lanes rather than 32 scalar sums that spill (checked against
-// AddIcpPair in the tests: IcpTermTest.BlockSumsEqualAddIcpPair).
+// AddIcpPair in the tests: IcpCpuReductionTest.EqualsTheShaderSumsBitForBit).
 struct PairSums {
-  Eigen::Matrix<float, 8, 8> outer = Eigen::Matrix<float, 8, 8>::Zero();
+  // outer[c][r] = entry (r, c); plain arrays so that each column is one vector operation of the
+  // widest kind the clone of SumBlock has (AVX: all 8 rows at once).
+  using Vec8 = float[8];
+  float outer[8][8] = {};
   float cost = 0.f, used = 0.f, candidates = 0.f, inlier_d2 = 0.f;
 
   // m += (w v) v^T, column by column (columns 0..6; row / column 7 stay zero).
-  static void AddOuter(float w, const Eigen::Matrix<float, 8, 1>& v, Eigen::Matrix<float, 8, 8>& m) {
-    const Eigen::Matrix<float, 8, 1> wv = w * v;
-    for (int c = 0; c < 7; ++c) m.col(c) += wv * v(c);
+  static void AddOuter(float w, const Vec8& v, float (&m)[8][8]) {
+    float wv[8];
+    for (int r = 0; r < 8; ++r) wv[r] = w * v[r];
+    for (int c = 0; c < 7; ++c) {
+      for (int r = 0; r < 8; ++r) m[c][r] += wv[r] * v[c];
+    }
   }
 
-  static Eigen::Matrix<float, 8, 1> Row(const shader::ResidualRow& r) {
-    Eigen::Matrix<float, 8, 1> v;
-    v << r.translation_r.x, r.translation_r.y, r.translation_r.z, r.rotation_flag.x,
-        r.rotation_flag.y, r.rotation_flag.z, r.translation_r.w, 0.f;
-    return v;
+  static void Row(const shader::ResidualRow& r, Vec8& v) {
+    v[0] = r.translation_r.x;
+    v[1] = r.translation_r.y;
+    v[2] = r.translation_r.z;
+    v[3] = r.rotation_flag.x;
+    v[4] = r.rotation_flag.y;
+    v[5] = r.rotation_flag.z;
+    v[6] = r.translation_r.w;
+    v[7] = 0.f;
   }
 
   void Add(const shader::IcpPair& pair) {
     const float used_pair = pair.accepted > 0.0f ? 1.0f : 0.0f;
     const float ww = pair.weight * used_pair;
-    const Eigen::Matrix<float, 8, 1> v0 = Row(pair.rows[0]);
+    float v0[8];
+    Row(pair.rows[0], v0);
     AddOuter(ww, v0, outer);
     cost = cost + used_pair * pair.cost;
     used = used + used_pair;
     candidates = candidates + 1.0f;
     if (pair.accepted > 0.0f && pair.row_count == 3) {
-      const Eigen::Matrix<float, 8, 1> v1 = Row(pair.rows[1]);
-      const Eigen::Matrix<float, 8, 1> v2 = Row(pair.rows[2]);
+      float v1[8], v2[8];
+      Row(pair.rows[1], v1);
+      Row(pair.rows[2], v2);
       // AddIcpPair sums the two extra rows first, then adds them (AddSums).
-      Eigen::Matrix<float, 8, 8> extra = Eigen::Matrix<float, 8, 8>::Zero();
+      float extra[8][8] = {};
       AddOuter(pair.weight, v1, extra);
       AddOuter(pair.weight, v2, extra);
-      outer += extra;
+      for (int c = 0; c < 8; ++c) {
+        for (int r = 0; r < 8; ++r) outer[c][r] += extra[c][r];
+      }
     } else if (pair.accepted <= 0.0f) {
       cost = cost + pair.cost;
     }
@@ -70,7 +84,7 @@ struct PairSums {
   }
 
   shader::NormalSums Sums() const {
-    const auto& m = outer;
+    const auto m = [this](int r, int c) { return outer[c][r]; };
     shader::NormalSums s;
     s.s0 = vec4(m(0, 0), m(0, 1), m(0, 2), m(0, 3));
     s.s1 = vec4(m(0, 4), m(0, 5), m(1, 1), m(1, 2));
@@ -84,6 +98,9 @@ struct PairSums {
   }
 };
 
+// Cloned for AVX-512, AVX2 and baseline x86-64 (picked at load time); the same operations in
+// the same order in each, so the same sums.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
 shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& u, int begin,
                             int end) {
   const bool normals = u.mode.x == 1 || u.mode.z == 1;
