@@ -149,10 +149,12 @@ inline int RingsFor(float radius, float inv_cell) {
 // than the answer (the second-nearest point seen, the bound of every cell skipped, the distance
 // to the faces of the ring box beyond it; with no answer, of every target point), from which
 // the next ICP search may certify the answer, or that there is none, without searching.
+// Cloned for AVX-512, AVX2 and baseline x86-64 (the same operations in each; a few per cent
+// faster than the baseline build in a perf profile).
 constexpr int kMaxRing = 16;
-inline void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size,
-                           int rings, float radius2, vec3 q, int* best_out, float* best_d2_out,
-                           float* others2_out) {
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size, int rings,
+                    float radius2, vec3 q, int* best_out, float* best_d2_out, float* others2_out) {
   const float* xs = grid.sorted_x.data();
   const float* ys = grid.sorted_y.data();
   const float* zs = grid.sorted_z.data();
