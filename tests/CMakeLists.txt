@@ -32,6 +32,9 @@ add_executable(vkslam_tests
 # comes after the build type's flags, so it wins) roughly halves its compile time; the library
 # under test keeps the build type's optimisation.
 target_compile_options(vkslam_tests PRIVATE -O1)
+# Every test file parses GoogleTest and Eigen: parsed once into a precompiled header instead.
+target_precompile_headers(vkslam_tests PRIVATE <gtest/gtest.h> <gmock/gmock.h> <Eigen/Core>
+                          <Eigen/Geometry> <string> <vector>)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 # Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA
