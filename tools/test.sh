@@ -3,7 +3,8 @@
 #   1. Release build, every test with VKSLAM_BACKEND=cpu (Vulkan tests skip: "no Vulkan here");
 #   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails:
 #      the tests that touch a Vulkan context, then again with GPU-assisted validation;
-#   3. the libFuzzer targets of the point-cloud readers, briefly (tools/fuzz.sh);
+#   3. the libFuzzer targets of the point-cloud readers, briefly (tools/fuzz.sh), while step 4
+#      compiles;
 #   4. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
 #      then every test that uses a Vulkan context on lavapipe.
 # Usage: tools/test.sh            (from anywhere; builds in build/test-*)
@@ -33,8 +34,12 @@ echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds 
 # (The odometry and whole-registration tests run the kernels tested just above, dozens of times
 # each: left out of this slow pass, they ran with the plain validation layer in the pass before.)
 
-echo "== libFuzzer targets of the point-cloud readers, 10 s each (longer by hand: tools/fuzz.sh 600)"
-bash tools/fuzz.sh 10
+echo "== libFuzzer targets of the point-cloud readers, 10 s each (longer by hand: tools/fuzz.sh 600),"
+echo "   in the background while the sanitizer build below compiles (its report follows the build)"
+mkdir -p build
+bash tools/fuzz.sh 10 > build/test-fuzz.log 2>&1 &
+fuzz_pid=$!
+trap 'kill "$fuzz_pid" 2>/dev/null || true' EXIT  # a failing build below stops it too
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build, suite on both backends"
 # -O1 with line tables only (-g1): enough for symbolized reports, and much quicker to compile.
@@ -42,6 +47,15 @@ cmake -S . -B build/test-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVKSLAM_SANITIZ
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DVKSLAM_BUILD_BENCH=OFF -DVKSLAM_BUILD_TOOLS=OFF
 cmake --build build/test-asan -j"$jobs" --target vkslam_tests
+
+echo "== libFuzzer report"
+fuzz_status=0
+wait "$fuzz_pid" || fuzz_status=$?
+cat build/test-fuzz.log
+if [ "$fuzz_status" -ne 0 ]; then
+  echo "tools/fuzz.sh failed (exit $fuzz_status): see above" >&2
+  exit "$fuzz_status"
+fi
 # Leak checking is off: the Vulkan driver and validation layer keep process-lifetime
 # allocations that LeakSanitizer reports; our own objects are covered by ASan's other checks.
 # The install test is left out here: it links a plain application against the instrumented
