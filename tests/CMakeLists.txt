@@ -32,11 +32,6 @@ add_executable(vkslam_tests
 # comes after the build type's flags, so it wins) roughly halves its compile time; the library
 # under test keeps the build type's optimisation.
 target_compile_options(vkslam_tests PRIVATE -O1)
-if(VKSLAM_SANITIZE)
-  # The sanitizer reports that matter name the library's frames; the test code's own debug
-  # information is most of what its heavy (GoogleTest, Eigen) files cost to compile there.
-  target_compile_options(vkslam_tests PRIVATE -g0)
-endif()
 # Every test file parses GoogleTest and Eigen: parsed once into a precompiled header instead.
 target_precompile_headers(vkslam_tests PRIVATE <gtest/gtest.h> <gmock/gmock.h> <Eigen/Core>
                           <Eigen/Geometry> <string> <vector>)
