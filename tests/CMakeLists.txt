@@ -32,6 +32,14 @@ add_executable(vkslam_tests
 # comes after the build type's flags, so it wins) roughly halves its compile time; the library
 # under test keeps the build type's optimisation.
 target_compile_options(vkslam_tests PRIVATE -O1)
+if(VKSLAM_SANITIZE)
+  # The sanitizer build checks the library in full. In the test code, whose templates
+  # (GoogleTest matchers, Eigen, Ceres' test utilities) are most of that build's compile time,
+  # UBSan's pointer checks (dynamic type, null, alignment, object size) are left out: they
+  # doubled its compile time. ASan and UBSan's arithmetic checks stay on there too.
+  target_compile_options(vkslam_tests PRIVATE -fno-sanitize=vptr,null,alignment,object-size)
+  target_compile_definitions(vkslam_tests PRIVATE VKSLAM_SANITIZER_BUILD)
+endif()
 # Every test file parses GoogleTest and Eigen: parsed once into a precompiled header instead.
 target_precompile_headers(vkslam_tests PRIVATE <gtest/gtest.h> <gmock/gmock.h> <Eigen/Core>
                           <Eigen/Geometry> <string> <vector>)

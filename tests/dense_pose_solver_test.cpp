@@ -19,7 +19,9 @@
 #include <Eigen/Geometry>
 #include <ceres/crs_matrix.h>
 #include <ceres/gradient_checker.h>
+#ifndef VKSLAM_SANITIZER_BUILD
 #include <ceres/manifold_test_utils.h>
+#endif
 #include <ceres/problem.h>
 #include <ceres/sized_cost_function.h>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -169,6 +171,9 @@ TEST(Se3Manifold, JacobiansMatchCentralDifferences) {
   }
 }
 
+// Ceres' invariant macro is half of this file's compile time in the sanitizer build (24 of 53 s):
+// it runs in the release build only (pure host math, which the sanitizers add little to).
+#ifndef VKSLAM_SANITIZER_BUILD
 TEST(Se3Manifold, SatisfiesCeresManifoldInvariants) {
   using namespace ceres;  // the matchers and the macro of manifold_test_utils.h are unqualified
   std::mt19937 rng(5);
@@ -183,6 +188,7 @@ TEST(Se3Manifold, SatisfiesCeresManifoldInvariants) {
     EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(manifold, x, delta, y, kTolerance);
   }
 }
+#endif
 
 // r = T p - q with the kernels' Jacobian d r(exp(delta) T) / d delta = [I, -[T p]x], given to
 // Ceres in ambient coordinates through AmbientJacobianFromTangent, as the compressed cost does.
