@@ -36,13 +36,9 @@ inline const CpuGrid::Cell* FindCellEntry(const CpuGrid& grid, ivec3 cell) {
   }
 }
 
-// A lower bound of the squared distance from q to the points of a cell: to their bounding box,
-// each axis gap less `slack` (float rounding of the distances it is compared with).
-inline float BoxLowerBound2(const CpuGrid::Cell& c, vec3 q, float slack) {
-  const float gx = std::max(std::max(c.lo[0] - q.x, q.x - c.hi[0]) - slack, 0.f);
-  const float gy = std::max(std::max(c.lo[1] - q.y, q.y - c.hi[1]) - slack, 0.f);
-  const float gz = std::max(std::max(c.lo[2] - q.z, q.z - c.hi[2]) - slack, 0.f);
-  return gx * gx + gy * gy + gz * gz;
+// shader::BoxLowerBound2 of a cell's box lo..hi (as float[3]).
+inline float BoxLowerBound2(const float* lo, const float* hi, vec3 q, float slack) {
+  return shader::BoxLowerBound2(vec3(lo[0], lo[1], lo[2]), vec3(hi[0], hi[1], hi[2]), q, slack);
 }
 
 // The positions of `cell`'s points (empty range when the cell holds none).
@@ -198,7 +194,7 @@ void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size, int ri
   auto visit = [&](ivec3 cell) {
     const CpuGrid::Cell* entry = FindCellEntry(grid, cell);
     if (entry == nullptr) return;
-    const float box = BoxLowerBound2(*entry, q, slack);
+    const float box = BoxLowerBound2(entry->lo, entry->hi, q, slack);
     if (box > best_d2) {
       others2 = std::min(others2, box);
       return;
@@ -268,20 +264,15 @@ void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size, int ri
   *others2_out = others2;
 }
 
-// Whether the last search's answer j is still the nearest: every other target point was at
-// least sqrt(others2) from the last query position, so it is at least that minus the query's
-// motion m from the new one; j is certainly nearer when |q - t_j| < sqrt(others2) - m (less a
-// margin for float rounding). Returns the bound for the new position, or a negative value when
-// the answer is not certain and the query has to be searched.
-// sqrt(others2) less the query's motion and the rounding margin: a lower bound of the distance
-// from q to the points others2 bounded from q_last (<= 0: none).
+// shader::CertifiedLower for a query that moved from q_last to q.
 inline float CertifiedLower(float others2, vec3 q, vec3 q_last, float cell_size) {
-  if (!(others2 > 0.f)) return 0.f;
-  const float margin = 1e-4f * cell_size + 4e-6f * (std::abs(q.x) + std::abs(q.y) +
-                                                    std::abs(q.z));
-  return std::sqrt(others2) - std::sqrt(shader::Distance2(q, q_last)) - margin;
+  return shader::CertifiedLower(others2, std::sqrt(shader::Distance2(q, q_last)), q, cell_size);
 }
 
+// Whether the last search's answer j is still the nearest: every other target point is at least
+// CertifiedLower from q, so j is certainly nearer when |q - t_j| is below that. Returns the bound
+// for the new position, or a negative value when the answer is not certain and the query has to
+// be searched.
 inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec3 q_last,
                              float cell_size) {
   if (!(d2 <= radius2)) return -1.f;

@@ -12,6 +12,8 @@ using engine::Access;
 
 constexpr int kFlagTargetNormals = 1, kFlagTargetIntensities = 2, kFlagSourceNormals = 4,
               kFlagSourceIntensities = 8;  // kSearch* in spatial_grid.glsl
+constexpr int kNearestCertify = 0, kNearestSearchQueued = 1,
+              kNearestSearchAll = 2;  // kNearest* in spatial_grid.glsl
 
 // Stands in for an absent optional buffer (a binding always needs one).
 const engine::DeviceBuffer& Placeholder(engine::VulkanDevice& device) {
@@ -67,6 +69,57 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
                    {&out_index, Access::kWrite},
                    {&out_distance2, Access::kWrite}},
                   push, g.x, g.y);
+}
+
+void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
+                         const engine::DeviceBuffer& source_points, uint32_t count,
+                         const Eigen::Matrix4f& T_target_source,
+                         const Eigen::Matrix4f& T_previous, float radius_m, bool warm,
+                         const engine::DeviceBuffer& pairs, const engine::DeviceBuffer& distance2,
+                         const engine::DeviceBuffer& others2, const engine::DeviceBuffer& queue) {
+  const PointGrid::Storage& s = grid.storage();
+  engine::VulkanDevice& device = *s.device;
+  const engine::Workgroup wg = GridWorkgroup(device);
+  const engine::ComputeKernel& nearest =
+      device.Kernel("correspondence_nearest", 11, sizeof(shader::NearestPush), wg);
+  shader::SearchPush rows{};
+  SetTransformRows(T_target_source, &rows);
+  shader::SearchPush motion{};
+  SetTransformRows(T_target_source - T_previous, &motion);
+  shader::NearestPush push{};
+  push.row0 = rows.row0;
+  push.row1 = rows.row1;
+  push.row2 = rows.row2;
+  push.motion0 = motion.row0;
+  push.motion1 = motion.row1;
+  push.motion2 = motion.row2;
+  push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, radius_m, radius_m * radius_m);
+  const GridGroups g = GridGroupsFor(count, wg.x);
+  auto dispatch = [&](int phase) {
+    push.size = shader::ivec4(int(count), int(s.slot_count), phase, 0);
+    stream.Dispatch(nearest,
+                    {{s.slots.get(), Access::kRead},
+                     {s.scan.get(), Access::kRead},
+                     {s.order.get(), Access::kRead},
+                     {s.sorted.get(), Access::kRead},
+                     {s.boxes.get(), Access::kRead},
+                     {s.points.get(), Access::kRead},
+                     {&source_points, Access::kRead},
+                     {&pairs, Access::kReadWrite},
+                     {&distance2, Access::kWrite},
+                     {&others2, Access::kReadWrite},
+                     {&queue, Access::kReadWrite}},
+                    push, g.x, g.y);
+  };
+  if (!warm) {
+    dispatch(kNearestSearchAll);
+    return;
+  }
+  const uint32_t empty = 0;
+  stream.Upload(queue, &empty, sizeof(empty));
+  dispatch(kNearestCertify);
+  // Over every query again: the invocations past the queue's length return at once.
+  dispatch(kNearestSearchQueued);
 }
 
 void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,

@@ -265,10 +265,27 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
     float sums[32];
     {
       engine::CommandStream stream(device);
-      RecordCorrespondencesVulkan(stream, *s.target, *s.device_source_points,
-                                  s.device_source_normals.get(), uint32_t(n), s.last_T,
-                                  options.search, *s.device_pairs, *s.device_distance2,
-                                  compatible ? s.device_source_intensities.get() : nullptr);
+      if (options.search.mode == CorrespondenceMode::kNearest) {
+        // Warm-started and certified on the device as on the CPU (the same answers).
+        if (!s.device_others2) {
+          s.device_others2 = std::make_unique<engine::DeviceBuffer>(device, n * 4,
+                                                                    "icp search bounds");
+          s.device_queue = std::make_unique<engine::DeviceBuffer>(device, (n + 1) * 4,
+                                                                  "icp search queue");
+        }
+        const bool warm = s.has_pairs && s.pairs_radius_m == options.search.max_distance_m;
+        RecordNearestVulkan(stream, *s.target, *s.device_source_points, uint32_t(n), s.last_T,
+                            T_previous, options.search.max_distance_m, warm, *s.device_pairs,
+                            *s.device_distance2, *s.device_others2, *s.device_queue);
+        s.has_pairs = true;
+      } else {
+        RecordCorrespondencesVulkan(stream, *s.target, *s.device_source_points,
+                                    s.device_source_normals.get(), uint32_t(n), s.last_T,
+                                    options.search, *s.device_pairs, *s.device_distance2,
+                                    compatible ? s.device_source_intensities.get() : nullptr);
+        s.has_pairs = false;
+      }
+      s.pairs_radius_m = options.search.max_distance_m;
       if (host_rule) {
         stream.Download(*s.device_pairs, s.pairs.data(), n * 4);
         stream.Download(*s.device_distance2, s.distance2.data(), n * 4);
@@ -316,9 +333,14 @@ IcpEvaluation IcpTerm::EvaluateWithLastPairs(const Eigen::Isometry3d& T) {
   NormalEquations e;
   if (s.context->backend() == Backend::kCpu || s.pairs_on_host) {
     // Drop what the host rule rejected once, so the fixed set is exactly the accepted pairs.
+    // A dropped pair's search bound (others2) leaves its point out, so it must not certify
+    // that the next search finds no pair: zeroed, that query is searched again.
     if (s.pairs_on_host) {
       for (size_t i = 0; i < n; ++i) {
-        if (s.pairs[i] >= 0 && !(s.distance2[i] <= original_limit)) s.pairs[i] = -1;
+        if (s.pairs[i] >= 0 && !(s.distance2[i] <= original_limit)) {
+          s.pairs[i] = -1;
+          if (i < s.others2.size()) s.others2[i] = 0.f;
+        }
       }
     }
   }
@@ -329,7 +351,11 @@ IcpEvaluation IcpTerm::EvaluateWithLastPairs(const Eigen::Isometry3d& T) {
     engine::VulkanDevice& device = *s.context->vulkan();
     float sums[32];
     engine::CommandStream stream(device);
-    if (s.pairs_on_host) stream.Upload(*s.device_pairs, s.pairs.data(), n * 4);
+    // The dropped pairs leave the device's search bounds behind: the next search starts cold.
+    if (s.pairs_on_host) {
+      stream.Upload(*s.device_pairs, s.pairs.data(), n * 4);
+      s.has_pairs = false;
+    }
     internal::RecordIcpReduceVulkan(stream, s, push, sums);
     stream.Submit();
     double values[32];

@@ -32,8 +32,9 @@ struct IcpTerm::Storage {
   std::vector<int32_t> pairs;
   std::vector<float> distance2;
   bool pairs_on_host = false;
-  bool has_pairs = false;  // CPU: s.pairs holds a search's result (warm start)
-  // CPU, nearest mode: the last search's radius and bounds (NearestWarmStart::out_others2).
+  // s.pairs (CPU) or device_pairs / device_others2 (Vulkan) hold a nearest search's result and
+  // bounds (the warm start of the next), at radius pairs_radius_m.
+  bool has_pairs = false;
   float pairs_radius_m = 0.f;
   std::vector<float> others2;
   Eigen::Matrix4f last_T = Eigen::Matrix4f::Identity();
@@ -43,6 +44,7 @@ struct IcpTerm::Storage {
   std::unique_ptr<engine::DeviceBuffer> device_source_points, device_source_normals,
       device_source_covariances, device_target_covariances, device_pairs, device_distance2,
       device_dummy;
+  std::unique_ptr<engine::DeviceBuffer> device_others2, device_queue;  // nearest mode only
 };
 
 namespace internal {

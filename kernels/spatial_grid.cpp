@@ -72,6 +72,7 @@ PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGrid
     BuildPointGridVulkan(*s.device, &s);
   } else {
     BuildGridCpu(target.points, options.cell_size_m, context.cpu_threads(), &s.cpu);
+    BuildSearchLayoutCpu(context.cpu_threads(), &s.cpu);
     s.occupied = s.cpu.occupied;
     if (target.has_normals()) {
       s.normals.resize(target.size());

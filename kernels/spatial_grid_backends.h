@@ -33,6 +33,8 @@ static_assert(sizeof(VoxelPush) == 48 && offsetof(VoxelPush, intensity) == 32);
 static_assert(sizeof(ScanPush) == 16);
 static_assert(sizeof(SearchPush) == 96 && offsetof(SearchPush, size) == 48 &&
               offsetof(SearchPush, cell) == 64 && offsetof(SearchPush, limits) == 80);
+static_assert(sizeof(NearestPush) == 128 && offsetof(NearestPush, size) == 96 &&
+              offsetof(NearestPush, cell) == 112);
 static_assert(sizeof(ivec4) == 16 && sizeof(vec4) == 16 && sizeof(uvec2) == 8);
 }  // namespace shader
 
@@ -76,14 +78,17 @@ void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& st
                          const engine::DeviceBuffer& scan, size_t count);
 
 // The CPU grid: the same table, built serially in index order (so each cell's points are in
-// increasing index order).
+// increasing index order in `order` / `sorted`).
 struct CpuGrid {
   std::vector<shader::ivec4> slots;
   std::vector<uint32_t> starts;
-  std::vector<uint32_t> order;  // N + kGridColumnPadding entries (the padding 0)
+  std::vector<uint32_t> order;  // N + kGridColumnPadding entries (the padding 0): target index
+                                // at each sorted position
   std::vector<Eigen::Vector4f> sorted;
-  // sorted's coordinates as columns, padded with +inf, for searches that test four at a time.
-  std::vector<float> sorted_x, sorted_y, sorted_z;
+  std::vector<shader::uvec2> point_slots;
+  size_t occupied = 0;
+
+  // The search layout (BuildSearchLayoutCpu; the correspondence searches only).
   // The occupied cells again in a table sized for them rather than for the points (a few per
   // cell, not two slots per point), so the CPU searches' probes stay in cache. Same hash.
   struct Cell {
@@ -95,12 +100,15 @@ struct CpuGrid {
   };
   std::vector<Cell> cells;
   uint32_t cell_mask = 0;
-  std::vector<shader::uvec2> point_slots;
-  size_t occupied = 0;
+  // sorted's coordinates as columns (N + kGridColumnPadding entries, padded with +inf), for
+  // searches that test four at a time.
+  std::vector<float> sorted_x, sorted_y, sorted_z;
 };
 constexpr size_t kGridColumnPadding = 3;
 void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m, int threads,
                   CpuGrid* grid);
+// The search layout of a grid BuildGridCpu built.
+void BuildSearchLayoutCpu(int threads, CpuGrid* grid);
 
 struct PointGrid::Storage {
   PointCloud target;
@@ -117,6 +125,7 @@ struct PointGrid::Storage {
   std::unique_ptr<engine::DeviceBuffer> points, slots, scan, point_slots, order, sorted, stats;
   std::unique_ptr<engine::DeviceBuffer> normals_buffer;      // vec4, null without normals
   std::unique_ptr<engine::DeviceBuffer> intensities_buffer;  // float, null without intensities
+  std::unique_ptr<engine::DeviceBuffer> boxes;  // grid_cell_boxes.comp's (2 vec4 per position)
 
   DeviceGridBuffers buffers() const {
     return {points.get(), slots.get(), scan.get(), point_slots.get(), order.get(),
@@ -157,6 +166,16 @@ struct NearestWarmStart {
   Eigen::Matrix4f T_previous = Eigen::Matrix4f::Identity();
   float* out_others2 = nullptr;
 };
+// The Vulkan nearest search of ICP (correspondence_nearest.comp) with the same warm start, on
+// the device: `pairs` / `others2` (count entries each) hold the last search's answers and bounds
+// when `warm`, and receive this one's; T_previous is the last search's pose. `queue` holds
+// count + 1 words.
+void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
+                         const engine::DeviceBuffer& source_points, uint32_t count,
+                         const Eigen::Matrix4f& T_target_source,
+                         const Eigen::Matrix4f& T_previous, float radius_m, bool warm,
+                         const engine::DeviceBuffer& pairs, const engine::DeviceBuffer& distance2,
+                         const engine::DeviceBuffer& others2, const engine::DeviceBuffer& queue);
 // The CPU twin; source_normals / source_intensities may be null (as above).
 void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
                             const Eigen::Vector4f* source_normals, size_t count,

@@ -1,11 +1,12 @@
 // CPU twin of the grid build (grid_*.comp): the same cells, hash and table layout, built
 // serially in index order (cells computed in parallel), so every slot's owner is its lowest
-// index and each cell's points are in increasing index order.
+// index and each cell's points are in increasing index order; and the CPU searches' own layout
+// of the same cells (BuildSearchLayoutCpu).
 #include <omp.h>
 
-#include <limits>
-
 #include <algorithm>
+#include <limits>
+#include <vector>
 
 #include "vkslam/kernels/spatial_grid_backends.h"
 
@@ -53,6 +54,19 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
     start = running;
     running += count;
   }
+  grid->order.assign(points.size() + kGridColumnPadding, 0u);
+  grid->sorted.resize(points.size());
+  for (int64_t i = 0; i < n; ++i) {
+    const shader::uvec2 slot_rank = grid->point_slots[size_t(i)];
+    const uint32_t position = grid->starts[slot_rank.x] + slot_rank.y;
+    grid->order[position] = uint32_t(i);
+    const Eigen::Vector3f& p = points[size_t(i)];
+    grid->sorted[position] = Eigen::Vector4f(p.x(), p.y(), p.z(), 1.f);
+  }
+}
+
+void BuildSearchLayoutCpu(int threads, CpuGrid* grid) {
+  const uint32_t slot_count = uint32_t(grid->slots.size());
   uint32_t cell_slots = 64;
   while (cell_slots < 2 * grid->occupied) cell_slots *= 2;
   grid->cells.assign(cell_slots, CpuGrid::Cell{0, 0, 0, 0, 0, {0, 0, 0}, {0, 0, 0}});
@@ -65,26 +79,25 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
     grid->cells[at] = {c.x, c.y, c.z, grid->starts[slot], grid->starts[slot + 1], {0, 0, 0},
                        {0, 0, 0}};
   }
-  const size_t padded = points.size() + kGridColumnPadding;
+  const size_t n = grid->sorted.size();
+  const size_t padded = n + kGridColumnPadding;
   const float inf = std::numeric_limits<float>::infinity();
-  grid->order.assign(padded, 0u);
-  grid->sorted.resize(points.size());
   grid->sorted_x.assign(padded, inf);
   grid->sorted_y.assign(padded, inf);
   grid->sorted_z.assign(padded, inf);
-  for (int64_t i = 0; i < n; ++i) {
-    const shader::uvec2 slot_rank = grid->point_slots[size_t(i)];
-    const uint32_t position = grid->starts[slot_rank.x] + slot_rank.y;
-    grid->order[position] = uint32_t(i);
-    const Eigen::Vector3f& p = points[size_t(i)];
-    grid->sorted[position] = Eigen::Vector4f(p.x(), p.y(), p.z(), 1.f);
-    grid->sorted_x[position] = p.x();
-    grid->sorted_y[position] = p.y();
-    grid->sorted_z[position] = p.z();
+  for (size_t k = 0; k < n; ++k) {
+    const Eigen::Vector4f& p = grid->sorted[k];
+    grid->sorted_x[k] = p.x();
+    grid->sorted_y[k] = p.y();
+    grid->sorted_z[k] = p.z();
   }
-  for (CpuGrid::Cell& c : grid->cells) {
+  const int64_t cells = int64_t(grid->cells.size());
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) if (n > 20000)
+  for (int64_t e = 0; e < cells; ++e) {
+    CpuGrid::Cell& c = grid->cells[size_t(e)];
     if (c.end == 0) continue;
-    const float* columns[3] = {grid->sorted_x.data(), grid->sorted_y.data(), grid->sorted_z.data()};
+    const float* columns[3] = {grid->sorted_x.data(), grid->sorted_y.data(),
+                               grid->sorted_z.data()};
     for (int a = 0; a < 3; ++a) {
       const auto [lo, hi] = std::minmax_element(columns[a] + c.begin, columns[a] + c.end);
       c.lo[a] = *lo;

@@ -139,6 +139,20 @@ void BuildPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* stor
   uint32_t occupied = 0;
   RecordGridBuildVulkan(device, stream, s.buffers(), uint32_t(n), s.slot_count, s.cell_size_m,
                         &occupied);
+  s.boxes = MakeBuffer(device, n * 32, "point grid cell boxes");
+  const engine::Workgroup wg = GridWorkgroup(device);
+  const engine::ComputeKernel& boxes =
+      device.Kernel("grid_cell_boxes", 4, sizeof(shader::GridBuildPush), wg);
+  shader::GridBuildPush push{};
+  push.size = shader::ivec4(int(n), int(s.slot_count), 0, 0);
+  push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, 0.f, 0.f);
+  const GridGroups over_slots = GridGroupsFor(s.slot_count, wg.x);
+  stream.Dispatch(boxes,
+                  {{s.slots.get(), Access::kRead},
+                   {s.scan.get(), Access::kRead},
+                   {s.sorted.get(), Access::kRead},
+                   {s.boxes.get(), Access::kWrite}},
+                  push, over_slots.x, over_slots.y);
   stream.Submit();
   s.occupied = occupied;
 }

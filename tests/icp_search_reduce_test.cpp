@@ -182,6 +182,42 @@ TEST_P(IcpWarmSearchTest, SearchesAlongAnIcpPathEqualColdSearches) {
   }
   EXPECT_GT(pairs, path.size() * 4000);  // the clouds overlap: most points have a pair
 }
+
+// A pair that trimming drops, while Ceres' fixed-pair evaluations run, must not vanish from the
+// next search: the target points here are each alone within the radius of their source point
+// (a far-off sparse row), so a search bound that leaves the dropped pair's point out would
+// certify that nothing is within the radius.
+TEST_P(IcpWarmSearchTest, PairsDroppedByTrimmingAreSearchedAgain) {
+  std::vector<Eigen::Vector3f> target_points = Surface(6000, 1);
+  std::vector<Eigen::Vector3f> source_points = Surface(5000, 2);
+  // Source points at cell centres (cells of 0.08 m), each 0.075 m from its target point: every
+  // cell next to the query's is nearer than that pair, so the search visits all of them, finds
+  // them empty, and bounds every other point by the next ring, beyond the radius.
+  for (int k = 0; k < 40; ++k) {
+    const Eigen::Vector3f centre(0.08f * (63.5f + 6.f * float(k)), 0.08f * 63.5f, 0.08f * 63.5f);
+    source_points.push_back(centre);
+    target_points.push_back(centre - Eigen::Vector3f(0.f, 0.f, 0.075f));
+  }
+  const PointCloud target = MakePointCloud(std::move(target_points));
+  const PointCloud source = MakePointCloud(std::move(source_points));
+  auto grid = std::make_shared<PointGrid>(context(), target, PointGridOptions{0.08f});
+  IcpTerm term(context(), source, grid);
+  IcpTermOptions o;
+  o.metric = IcpMetric::kPointToPoint;
+  o.search.max_distance_m = 0.08f;
+  o.trim_fraction = 0.05f;  // the 40 far pairs are among the longest
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int k = 0; k < 4; ++k) {
+    T.translation() = Eigen::Vector3d(0.0, 0.0, -0.0005 * k);
+    const IcpEvaluation e = term.Evaluate(T, o);
+    term.EvaluateWithLastPairs(T);
+    const Correspondences cold =
+        FindCorrespondences(context(), *grid, source, T.matrix().cast<float>(), o.search);
+    size_t cold_found = 0;
+    for (int32_t j : cold.target_index) cold_found += j >= 0;
+    EXPECT_EQ(e.found, cold_found) << "evaluation " << k;
+  }
+}
 VKSLAM_INSTANTIATE_BACKENDS(IcpWarmSearchTest);
 
 }  // namespace

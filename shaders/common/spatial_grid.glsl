@@ -19,6 +19,10 @@ const int kSearchTargetNormals = 1;
 const int kSearchTargetIntensities = 2;
 const int kSearchSourceNormals = 4;
 const int kSearchSourceIntensities = 8;
+// Phases of the warm nearest search (NearestPush::size.z).
+const int kNearestCertify = 0;       // certify the last answers, queue the rest
+const int kNearestSearchQueued = 1;  // search the queued queries, warm-started
+const int kNearestSearchAll = 2;     // search every query, cold
 // Voxel attributes (GridBuildPush::size.z).
 const int kVoxelNormals = 1;
 const int kVoxelColours = 2;
@@ -94,6 +98,26 @@ float CellLowerBound2(ivec3 c, vec3 q, float cell_size) {
   float dy = max(max(ly - q.y, q.y - (ly + cell_size)) - slack, 0.0f);
   float dz = max(max(lz - q.z, q.z - (lz + cell_size)) - slack, 0.0f);
   return dx * dx + dy * dy + dz * dz;
+}
+
+// The lower bound of squared distance from q to the points inside the box lo..hi (a cell's
+// points' box), each axis gap less `slack` as in CellLowerBound2.
+float BoxLowerBound2(vec3 lo, vec3 hi, vec3 q, float slack) {
+  float gx = max(max(lo.x - q.x, q.x - hi.x) - slack, 0.0f);
+  float gy = max(max(lo.y - q.y, q.y - hi.y) - slack, 0.0f);
+  float gz = max(max(lo.z - q.z, q.z - hi.z) - slack, 0.0f);
+  return gx * gx + gy * gy + gz * gz;
+}
+
+// The warm search's certificate. A nearest search also leaves others2, a lower bound of the
+// squared distance from its query to every target point other than its answer (to every point
+// when it found none). After the query has moved by `motion`, those points are at least
+// sqrt(others2) - motion away, less a margin for the float rounding of both queries. Returns
+// that distance (<= 0: nothing is certain).
+float CertifiedLower(float others2, float motion, vec3 q, float cell_size) {
+  if (!(others2 > 0.0f)) return 0.0f;
+  float margin = 0.0001f * cell_size + 0.000004f * (abs(q.x) + abs(q.y) + abs(q.z));
+  return sqrt(others2) - motion - margin;
 }
 
 // Squared distance of `t` from the line through `q` along unit `n` (normal shooting).

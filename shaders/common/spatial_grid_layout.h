@@ -34,4 +34,17 @@ struct SearchPush {
   vec4 limits;  // cos(max normal angle), max intensity difference (< 0: no limit), unused x2
 };
 
+// The warm nearest search of ICP (correspondence_nearest): 128 bytes, the push-constant size
+// every device offers.
+struct NearestPush {
+  vec4 row0;     // T_target_source row 0 (r00 r01 r02 t0)
+  vec4 row1;     // row 1
+  vec4 row2;     // row 2
+  vec4 motion0;  // (T_target_source - the last search's T) row 0: a query's motion is these
+  vec4 motion1;  //   rows times (p, 1)
+  vec4 motion2;
+  ivec4 size;    // queries, table slots S, phase (kNearest* below), unused
+  vec4 cell;     // 1 / cell size (1/m), cell size (m), search radius (m), radius^2 (m^2)
+};
+
 #endif
