@@ -67,23 +67,33 @@ void VisitCell(ivec3 cell, vec3 q, float slack, inout Search s) {
   }
 }
 
+// Squared distance bound along one axis from a query to the cells at offset d from its own cell,
+// from its gaps to the own cell's faces less the slack (below: to the cells at d < 0, above: at
+// d > 0): CellLowerBound2's per-axis term, up to rounding far below the slack.
+float AxisBound2(int d, float below, float above, float cell_size) {
+  if (d == 0) return 0.0f;
+  float gap = max((d < 0 ? below : above) + float(abs(d) - 1) * cell_size, 0.0f);
+  return gap * gap;
+}
+
 // The nearest target point within the radius of q, from `s` (the warm start or nothing): the
 // query's own cell, then the rings of cells around it (Chebyshev distance 1, 2, ... up to the
 // rings that can hold a point within the radius), stopping at the first ring wholly beyond the
-// best so far, as the CPU twin does.
+// best so far and skipping planes, rows and cells of a ring by their per-axis bounds, as the
+// CPU twin does.
 void SearchNearest(vec3 q, inout Search s) {
   float inv_cell = p.cell.x;
   float cell_size = p.cell.y;
   int rings = int(ceil(p.cell.z * inv_cell + 0.002f));
   float slack = 0.001f * cell_size + 0.000001f * (abs(q.x) + abs(q.y) + abs(q.z));
   ivec3 own = CellOf(q, inv_cell);
+  vec3 below = vec3(q.x - float(own.x) * cell_size - slack, q.y - float(own.y) * cell_size - slack,
+                    q.z - float(own.z) * cell_size - slack);
+  vec3 above = vec3(float(own.x + 1) * cell_size - q.x - slack,
+                    float(own.y + 1) * cell_size - q.y - slack,
+                    float(own.z + 1) * cell_size - q.z - slack);
   // The nearest face of the own cell; ring r's cells are at least (r - 1) cells beyond it.
-  float face = min(min(min(q.x - float(own.x) * cell_size,
-                           float(own.x + 1) * cell_size - q.x),
-                       min(q.y - float(own.y) * cell_size,
-                           float(own.y + 1) * cell_size - q.y)),
-                   min(q.z - float(own.z) * cell_size, float(own.z + 1) * cell_size - q.z)) -
-               slack;
+  float face = min(min(min(below.x, above.x), min(below.y, above.y)), min(below.z, above.z));
   float beyond = max(face + float(rings) * cell_size, 0.0f);  // every point past the rings
   s.others2 = beyond * beyond;
   VisitCell(own, q, slack, s);
@@ -95,19 +105,27 @@ void SearchNearest(vec3 q, inout Search s) {
       break;
     }
     for (int dz = -r; dz <= r; ++dz) {
+      float bz = AxisBound2(dz, below.z, above.z, cell_size);
+      if (bz > (s.best >= 0 ? s.best_d2 : p.cell.w)) {
+        s.others2 = min(s.others2, bz);
+        continue;
+      }
+      bool z_face = dz == -r || dz == r;
       for (int dy = -r; dy <= r; ++dy) {
-        bool shell = dz == -r || dz == r || dy == -r || dy == r;
+        float byz = bz + AxisBound2(dy, below.y, above.y, cell_size);
+        if (byz > (s.best >= 0 ? s.best_d2 : p.cell.w)) {
+          s.others2 = min(s.others2, byz);
+          continue;
+        }
         // Off the z and y faces only the two x faces belong to ring r.
-        int step = shell ? 1 : 2 * r;
+        int step = z_face || dy == -r || dy == r ? 1 : 2 * r;
         for (int dx = -r; dx <= r; dx += step) {
-          ivec3 cell = ivec3(own.x + dx, own.y + dy, own.z + dz);
-          float bound = s.best >= 0 ? s.best_d2 : p.cell.w;
-          float lower = CellLowerBound2(cell, q, cell_size);
-          if (lower > bound) {
-            s.others2 = min(s.others2, lower);
+          float bound = byz + AxisBound2(dx, below.x, above.x, cell_size);
+          if (bound > (s.best >= 0 ? s.best_d2 : p.cell.w)) {
+            s.others2 = min(s.others2, bound);
             continue;
           }
-          VisitCell(cell, q, slack, s);
+          VisitCell(ivec3(own.x + dx, own.y + dy, own.z + dz), q, slack, s);
         }
       }
     }
