@@ -130,7 +130,7 @@ void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
   engine::VulkanDevice& device = *s.device;
   const engine::Workgroup wg = GridWorkgroup(device);
   const engine::ComputeKernel& knn =
-      device.Kernel("correspondence_knn", 7, sizeof(shader::SearchPush), wg);
+      device.Kernel("correspondence_knn", 8, sizeof(shader::SearchPush), wg);
   shader::SearchPush push{};
   push.size = shader::ivec4(int(count), int(s.slot_count), k, 0);
   push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, radius_m, radius_m * radius_m);
@@ -142,7 +142,8 @@ void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                    {s.sorted.get(), Access::kRead},
                    {&queries, Access::kRead},
                    {&out_index, Access::kWrite},
-                   {&out_distance2, Access::kWrite}},
+                   {&out_distance2, Access::kWrite},
+                   {s.boxes.get(), Access::kRead}},
                   push, g.x, g.y);
 }
 
