@@ -34,7 +34,7 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
   engine::VulkanDevice& device = *s.device;
   const engine::Workgroup wg = GridWorkgroup(device);
   const engine::ComputeKernel& search =
-      device.Kernel("correspondence_search", 11, sizeof(shader::SearchPush), wg);
+      device.Kernel("correspondence_search", 12, sizeof(shader::SearchPush), wg);
   shader::SearchPush push{};
   SetTransformRows(T_target_source, &push);
   int flags = 0;
@@ -67,7 +67,8 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
                    {sn, Access::kRead},
                    {si, Access::kRead},
                    {&out_index, Access::kWrite},
-                   {&out_distance2, Access::kWrite}},
+                   {&out_distance2, Access::kWrite},
+                   {s.boxes.get(), Access::kRead}},
                   push, g.x, g.y);
 }
 

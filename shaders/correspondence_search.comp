@@ -5,7 +5,8 @@
 // compatible (2); ties by target index. Bindings: 0 slots (ivec4), 1 scan words (starts),
 // 2 order (uint), 3 sorted target points (vec4), 4 target normals (vec4), 5 target intensities
 // (float), 6 source points (vec4), 7 source normals (vec4), 8 source intensities (float),
-// 9 out index (int, -1 none), 10 out distance2 (float). Push: SearchPush.
+// 9 out index (int, -1 none), 10 out distance2 (float), 11 cell boxes (vec4 x 2 at each cell's
+// first position, grid_cell_boxes.comp). Push: SearchPush.
 // Dispatch: one invocation per source point, 1-D folded into rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
@@ -21,6 +22,7 @@ layout(std430, binding = 7) readonly buffer SourceNormals { vec4 source_normals[
 layout(std430, binding = 8) readonly buffer SourceIntensities { float source_intensities[]; };
 layout(std430, binding = 9) writeonly buffer OutIndex { int out_index[]; };
 layout(std430, binding = 10) writeonly buffer OutDistance2 { float out_distance2[]; };
+layout(std430, binding = 11) readonly buffer Boxes { vec4 boxes[]; };
 layout(push_constant) uniform Push { SearchPush p; };
 
 struct Best {
@@ -29,7 +31,8 @@ struct Best {
   float d2;
 };
 
-// Offers cell `cell`'s points within the radius to `best` (see main for the modes).
+// Offers cell `cell`'s points within the radius to `best` (see main for the modes), unless the
+// box of its points is beyond the bound (as the cell's extent is in main).
 Best VisitCell(ivec3 cell, vec3 q, vec3 n, float source_intensity, Best best) {
   int mode = p.size.z;
   int flags = p.size.w;
@@ -41,8 +44,14 @@ Best VisitCell(ivec3 cell, vec3 q, vec3 n, float source_intensity, Best best) {
     s = slots[slot];
   }
   if (s.w == kGridNoOwner) return best;
+  uint begin = starts[slot];
+  float slack = 0.001f * p.cell.y + 0.000001f * (abs(q.x) + abs(q.y) + abs(q.z));
+  float bound = mode != 1 && best.index >= 0 ? best.key : p.cell.w;
+  if (BoxLowerBound2(boxes[2u * begin].xyz, boxes[2u * begin + 1u].xyz, q, slack) > bound) {
+    return best;
+  }
   uint end = starts[slot + 1u];
-  for (uint k = starts[slot]; k < end; ++k) {
+  for (uint k = begin; k < end; ++k) {
     vec3 t = sorted_points[k].xyz;
     float d2 = Distance2(t, q);
     if (d2 > p.cell.w) continue;
