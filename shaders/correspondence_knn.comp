@@ -1,9 +1,10 @@
 #version 450
 // k nearest target points within a radius (kernels/correspondences.h, FindKNearest): per
 // query, the k smallest (distance2, index) pairs among the grid cells the radius box touches,
-// kept sorted by insertion: the query's own cell first, then the rest of the box, skipping a
-// cell when its extent or the box of its points (grid_cell_boxes.comp) is beyond the k-th
-// distance so far. Bindings: 0 slots (ivec4), 1 scan words (starts), 2 order (uint), 3 sorted
+// kept sorted by insertion: the query's own cell first, then the rings of cells around it,
+// skipping a cell when its extent or the box of its points (grid_cell_boxes.comp) is beyond the
+// k-th distance so far (the CPU twin, FindKNearestCpu, walks the radius box: the same cells
+// that can matter, so the same answers). Bindings: 0 slots (ivec4), 1 scan words (starts), 2 order (uint), 3 sorted
 // target points (vec4), 4 queries (vec4), 5 out indices (int, k per query, -1 padded), 6 out
 // distance2 (float, k per query, 0 padded), 7 cell boxes (vec4 x 2 at each cell's first
 // position). Push: SearchPush (rows unused, size.z = k <= 64). Dispatch: one invocation per
@@ -76,16 +77,34 @@ void main() {
     float slack = 0.001f * cell_size + 0.000001f * (abs(q.x) + abs(q.y) + abs(q.z));
     ivec3 own = CellOf(q, inv_cell);
     VisitCell(own, q, slack, k_wanted);
-    ivec3 lo = CellOf(vec3(q.x - radius, q.y - radius, q.z - radius), inv_cell);
-    ivec3 hi = CellOf(vec3(q.x + radius, q.y + radius, q.z + radius), inv_cell);
-    for (int cz = lo.z; cz <= hi.z; ++cz) {
-      for (int cy = lo.y; cy <= hi.y; ++cy) {
-        for (int cx = lo.x; cx <= hi.x; ++cx) {
-          ivec3 cell = ivec3(cx, cy, cz);
-          if (SameCell(cell, own)) continue;
-          float bound = found == k_wanted ? found_d2[found - 1] : p.cell.w;
-          if (CellLowerBound2(cell, q, cell_size) > bound) continue;
-          VisitCell(cell, q, slack, k_wanted);
+    // Then the rings of cells around it, up to those that can hold a point within the radius,
+    // stopping at the first ring wholly beyond the k-th distance so far (or the radius), and
+    // skipping planes, rows and cells of a ring by their per-axis bounds.
+    int rings = int(ceil(radius * inv_cell + 0.002f));
+    vec3 below = vec3(q.x - float(own.x) * cell_size - slack,
+                      q.y - float(own.y) * cell_size - slack,
+                      q.z - float(own.z) * cell_size - slack);
+    vec3 above = vec3(float(own.x + 1) * cell_size - q.x - slack,
+                      float(own.y + 1) * cell_size - q.y - slack,
+                      float(own.z + 1) * cell_size - q.z - slack);
+    float face = min(min(min(below.x, above.x), min(below.y, above.y)), min(below.z, above.z));
+    for (int r = 1; r <= rings; ++r) {
+      float ring_gap = max(face + float(r - 1) * cell_size, 0.0f);
+      if (ring_gap * ring_gap > (found == k_wanted ? found_d2[found - 1] : p.cell.w)) break;
+      for (int dz = -r; dz <= r; ++dz) {
+        float bz = AxisBound2(dz, below.z, above.z, cell_size);
+        if (bz > (found == k_wanted ? found_d2[found - 1] : p.cell.w)) continue;
+        bool z_face = dz == -r || dz == r;
+        for (int dy = -r; dy <= r; ++dy) {
+          float byz = bz + AxisBound2(dy, below.y, above.y, cell_size);
+          if (byz > (found == k_wanted ? found_d2[found - 1] : p.cell.w)) continue;
+          // Off the z and y faces only the two x faces belong to ring r.
+          int step = z_face || dy == -r || dy == r ? 1 : 2 * r;
+          for (int dx = -r; dx <= r; dx += step) {
+            float bound = byz + AxisBound2(dx, below.x, above.x, cell_size);
+            if (bound > (found == k_wanted ? found_d2[found - 1] : p.cell.w)) continue;
+            VisitCell(ivec3(own.x + dx, own.y + dy, own.z + dz), q, slack, k_wanted);
+          }
         }
       }
     }

@@ -67,15 +67,6 @@ void VisitCell(ivec3 cell, vec3 q, float slack, inout Search s) {
   }
 }
 
-// Squared distance bound along one axis from a query to the cells at offset d from its own cell,
-// from its gaps to the own cell's faces less the slack (below: to the cells at d < 0, above: at
-// d > 0): CellLowerBound2's per-axis term, up to rounding far below the slack.
-float AxisBound2(int d, float below, float above, float cell_size) {
-  if (d == 0) return 0.0f;
-  float gap = max((d < 0 ? below : above) + float(abs(d) - 1) * cell_size, 0.0f);
-  return gap * gap;
-}
-
 // The nearest target point within the radius of q, from `s` (the warm start or nothing): the
 // query's own cell, then the rings of cells around it (Chebyshev distance 1, 2, ... up to the
 // rings that can hold a point within the radius), stopping at the first ring wholly beyond the

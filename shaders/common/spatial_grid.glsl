@@ -100,6 +100,15 @@ float CellLowerBound2(ivec3 c, vec3 q, float cell_size) {
   return dx * dx + dy * dy + dz * dz;
 }
 
+// Squared distance bound along one axis from a query to the cells at offset d from its own cell,
+// from its gaps to the own cell's faces less the slack (below: to the cells at d < 0, above: at
+// d > 0): CellLowerBound2's per-axis term, up to rounding far below the slack.
+float AxisBound2(int d, float below, float above, float cell_size) {
+  if (d == 0) return 0.0f;
+  float gap = max((d < 0 ? below : above) + float(abs(d) - 1) * cell_size, 0.0f);
+  return gap * gap;
+}
+
 // The lower bound of squared distance from q to the points inside the box lo..hi (a cell's
 // points' box), each axis gap less `slack` as in CellLowerBound2.
 float BoxLowerBound2(vec3 lo, vec3 hi, vec3 q, float slack) {
