@@ -281,6 +281,9 @@ inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec
   return lower * lower;
 }
 
+// Queries per OpenMP chunk of the correspondence searches.
+constexpr int kQueryChunk = 256;
+
 }  // namespace
 
 void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
@@ -327,7 +330,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     l1 = last.row1;
     l2 = last.row2;
   }
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) if (count > 2048)
+#pragma omp parallel for num_threads(threads) schedule(dynamic, kQueryChunk) if (count > 2048)
   for (int64_t i = 0; i < int64_t(count); ++i) {
     const Eigen::Vector4f& p = source_points[i];
     const vec3 q = shader::TransformPoint(r0, r1, r2, vec3(p.x(), p.y(), p.z()));
@@ -373,6 +376,18 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
       // best is the previous answer, certainly still the nearest.
     } else if (usable && ring_search &&
         std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}) * inv_cell < kRingQueryLimit) {
+      // The previous query's answer, a real candidate too: source clouds come in scan or voxel
+      // order, so it is usually near this one's and bounds a cold search from its first cell.
+      // (Within a chunk, which one thread runs in order: the same start whatever the threads.)
+      const int neighbour = i % kQueryChunk != 0 ? out_index[i - 1] : -1;
+      if (neighbour >= 0 && neighbour != best) {
+        const Eigen::Vector3f& t = s.target.points[size_t(neighbour)];
+        const float d2 = shader::Distance2(vec3(t.x(), t.y(), t.z()), q);
+        if (d2 <= radius2 && (best < 0 || shader::Precedes(d2, neighbour, best_d2, best))) {
+          best = neighbour;
+          best_d2 = d2;
+        }
+      }
       NearestInRings(g, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
                      &others2);
       best_key = best_d2;
