@@ -100,11 +100,17 @@ struct PairSums {
 
 // Cloned for AVX-512, AVX2 and baseline x86-64 (picked at load time); the same operations in
 // the same order in each, so the same sums.
+// kMetric and kNormalTest are u.mode.x and u.mode.z, made constants so that each instantiation
+// keeps only its metric's arithmetic (the same operations as the general IcpPairTerm).
+template <int kMetric, int kNormalTest>
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& u, int begin,
+shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& push, int begin,
                             int end) {
-  const bool normals = u.mode.x == 1 || u.mode.z == 1;
-  const bool gicp = u.mode.x == 2;
+  shader::IcpPush u = push;
+  u.mode.x = kMetric;
+  u.mode.z = kNormalTest;
+  const bool normals = kMetric == 1 || kNormalTest == 1;
+  const bool gicp = kMetric == 2;
   PairSums sum;
   shader::mat3 c_source(0.0f), c_target(0.0f);  // stay zero unless GICP
   for (int i = begin; i < end; ++i) {
@@ -139,12 +145,18 @@ NormalEquations ReduceIcpCpu(const IcpTerm::Storage& s, const shader::IcpPush& p
   const int n = int(s.source_points.size());
   const int blocks = (n + kIcpPointsPerGroup - 1) / kIcpPointsPerGroup;
   std::vector<shader::NormalSums> partial(static_cast<size_t>(blocks));
+  using SumBlockFn = shader::NormalSums (*)(const IcpTerm::Storage&, const shader::IcpPush&, int,
+                                            int);
+  static constexpr SumBlockFn kSumBlocks[3][2] = {{SumBlock<0, 0>, SumBlock<0, 1>},
+                                                  {SumBlock<1, 0>, SumBlock<1, 1>},
+                                                  {SumBlock<2, 0>, SumBlock<2, 1>}};
+  const SumBlockFn sum_block = kSumBlocks[push.mode.x][push.mode.z == 1 ? 1 : 0];
   // Small clouds are not worth waking the thread team.
   const int team = n >= 8 * kIcpPointsPerGroup ? threads : 1;
 #pragma omp parallel for schedule(static) num_threads(team)
   for (int b = 0; b < blocks; ++b) {
     const int begin = b * kIcpPointsPerGroup;
-    partial[size_t(b)] = SumBlock(s, push, begin, std::min(n, begin + kIcpPointsPerGroup));
+    partial[size_t(b)] = sum_block(s, push, begin, std::min(n, begin + kIcpPointsPerGroup));
   }
   std::array<double, 32> total{};
   for (const shader::NormalSums& p : partial) AddInto(p, total.data());

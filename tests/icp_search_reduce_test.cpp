@@ -97,18 +97,20 @@ TEST(IcpCpuReductionTest, EqualsTheShaderSumsBitForBit) {
   const Eigen::Matrix3f R =
       Eigen::AngleAxisf(0.3f, Eigen::Vector3f(1, 2, 3).normalized()).toRotationMatrix();
   for (int metric = 0; metric < 3; ++metric) {
-    for (int loss = 0; loss < 4; ++loss) {
+    for (int variant = 0; variant < 8; ++variant) {  // 4 losses, with and without the normal test
+      const int loss = variant / 2, normal_test = variant % 2;
       shader::IcpPush u{};
       u.rotation_row0 = shader::vec4(R(0, 0), R(0, 1), R(0, 2), 0.1f);
       u.rotation_row1 = shader::vec4(R(1, 0), R(1, 1), R(1, 2), -0.2f);
       u.rotation_row2 = shader::vec4(R(2, 0), R(2, 1), R(2, 2), 0.05f);
       u.counts = shader::ivec4(n, internal::kIcpPointsPerGroup, 0, 0);
-      u.mode = shader::ivec4(metric, loss, metric == 1 ? 1 : 0, 0);
+      u.mode = shader::ivec4(metric, loss, normal_test, 0);
       u.limits = shader::vec4(0.5f, 3.0f, 0.2f, 3.0f);  // some pairs fail the distance test
       double got_d2 = 0, want_d2 = 0;
       const NormalEquations got = internal::ReduceIcpCpu(s, u, 2, &got_d2);
       const NormalEquations want = ShaderReduction(s, u, &want_d2);
-      SCOPED_TRACE("metric " + std::to_string(metric) + ", loss " + std::to_string(loss));
+      SCOPED_TRACE("metric " + std::to_string(metric) + ", loss " + std::to_string(loss) +
+                   ", normal test " + std::to_string(normal_test));
       EXPECT_GT(want.count, n / 10);
       EXPECT_LT(want.count, n);
       EXPECT_EQ(got.count, want.count);
