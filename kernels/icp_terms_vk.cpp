@@ -15,7 +15,8 @@ void RecordIcpReduceVulkan(engine::CommandStream& stream, IcpTerm::Storage& s,
   engine::VulkanDevice& device = *s.context->vulkan();
   const engine::Workgroup wg{uint32_t(kIcpGroupSize), 1, 1};
   const engine::ComputeKernel& reduce =
-      device.Kernel("icp_reduce", 8, sizeof(shader::IcpPush), wg);
+      device.Kernel("icp_reduce", 8, sizeof(shader::IcpPush), wg,
+                    {uint32_t(push.mode.x), uint32_t(push.mode.z == 1 ? 1 : 0)});
   const engine::ComputeKernel& finish =
       device.Kernel("normal_equations_finish", 2, sizeof(shader::ReducePush), wg);
   const int n = push.counts.x;

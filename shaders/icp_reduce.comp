@@ -4,7 +4,8 @@
 // reduces the block to one NormalSums in a fixed order and tree (normal_equations_finish sums
 // the groups). Bindings: 0 source points, 1 source normals, 2 source covariances (2 vec4 per
 // point), 3 target points, 4 target normals, 5 target covariances, 6 correspondences (int,
-// -1 none), 7 partials. Push: IcpPush. Dispatch: counts.z groups of wg.x invocations.
+// -1 none), 7 partials. Push: IcpPush (its mode.x and mode.z equal to specialization constants
+// 3 and 4). Dispatch: counts.z groups of wg.x invocations.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
 #include "common/icp.glsl"
@@ -16,10 +17,17 @@ layout(std430, binding = 4) readonly buffer TargetNormals { vec4 target_normals[
 layout(std430, binding = 5) readonly buffer TargetCovariances { vec4 target_covariances[]; };
 layout(std430, binding = 6) readonly buffer Pairs { int pairs[]; };
 layout(std430, binding = 7) writeonly buffer Partials { NormalSums partials[]; };
-layout(push_constant) uniform Push { IcpPush u; };
+layout(push_constant) uniform Push { IcpPush push; };
+// The metric (push.mode.x) and the normal test (push.mode.z) as compile-time values, so that
+// each pipeline keeps only its metric's arithmetic.
+layout(constant_id = 3) const int kMetric = 1;
+layout(constant_id = 4) const int kNormalTest = 0;
 shared NormalSums sums[gl_WorkGroupSize.x];
 
 void main() {
+  IcpPush u = push;
+  u.mode.x = kMetric;
+  u.mode.z = kNormalTest;
   int t = int(gl_LocalInvocationID.x);
   int group_size = int(gl_WorkGroupSize.x);
   int begin = int(gl_WorkGroupID.x) * u.counts.y;
