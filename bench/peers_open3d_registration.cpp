@@ -269,7 +269,7 @@ PeerRegistrationResult RunOpen3dRegistration(const PeerCloud& source, const Peer
   result.T_target_source = ToRowMajor(last.transformation_);
   result.fitness = last.fitness_;
   result.inlier_rmse = last.inlier_rmse_;
-  result.iterations = CountLoggedIterations([&] { call(); });
+  if (options.count_iterations) result.iterations = CountLoggedIterations([&] { call(); });
   result.iterations_source = "Open3D debug log lines 'ICP Iteration #k', one extra untimed run";
   result.converged = result.iterations < options.max_iterations;
 

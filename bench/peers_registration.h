@@ -146,6 +146,8 @@ struct PeerRegistrationOptions {
   int threads = 1;  // Open3D only (see above)
   int warmup = 1;
   int runs = 3;
+  // Open3D: count the iterations in one extra untimed run (PeerRegistrationResult::iterations).
+  bool count_iterations = true;
 };
 
 struct PeerRegistrationResult {

@@ -1,6 +1,7 @@
 // vkslam-bench's registration section (registration_bench.h).
 #include "registration_bench.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -245,6 +246,54 @@ Row RunPeer(const BenchPair& p, PeerRegistrationMethod method, int runs) {
   row.error = Compare(p.T_truth, FromPeer(r.T_target_source));
   return row;
 }
+
+// Point-to-plane on one CPU thread against Open3D's, in alternating calls (one untimed round,
+// then `rounds` timed ones): both see the same state of this shared machine, whose speed
+// drifts by tens of per cent within a run. Reports both medians and the median of the per-round
+// ratios.
+json InterleavedPointToPlane(const BenchPair& p, int rounds) {
+  ContextOptions one;
+  one.quiet = true;
+  one.cpu_threads = 1;
+  Context cpu(Backend::kCpu, one);
+  RegistrationOptions o;
+  o.method = RegistrationMethod::kPointToPlane;
+  o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
+  const std::vector<float> s = Flat(p.source.points), t = Flat(p.target.points);
+  const std::vector<float> n = Flat(p.target.normals);
+  PeerCloud source{s.data(), p.source.size(), nullptr};
+  PeerCloud target{t.data(), p.target.size(), n.data()};
+  PeerRegistrationOptions po;
+  po.max_correspondence_distance_m = p.max_distance_m;
+  po.max_iterations = p.max_iterations;
+  po.normals = PeerNormals::kGiven;
+  po.threads = 1;
+  po.warmup = 0;
+  po.runs = 1;
+  po.count_iterations = false;
+  std::vector<double> ours, peer, ratio;
+  for (int round = 0; round <= rounds; ++round) {
+    const auto start = Clock::now();
+    Register(cpu, p.source, p.target, p.T_init, o);
+    const double ours_ms = MsSince(start);
+    const PeerRegistrationResult r = RunOpen3dRegistration(
+        source, target, ToPeer(p.T_init), PeerRegistrationMethod::kOpen3dPointToPlane, po);
+    if (round == 0) continue;  // warm-up
+    ours.push_back(ours_ms);
+    peer.push_back(r.median_ms);
+    ratio.push_back(ours_ms / r.median_ms);
+  }
+  const double ours_median = Summarize(ours).median, peer_median = Summarize(peer).median;
+  const double ratio_median = Summarize(ratio).median;
+  std::printf("  %-16s vkslam-cpu-1t %8.2f ms  Open3D p2l %8.2f ms  ratio of medians %.3f  "
+              "median of round ratios %.3f (%.3f..%.3f, %d rounds)\n",
+              p.name.c_str(), ours_median, peer_median, ours_median / peer_median, ratio_median,
+              *std::min_element(ratio.begin(), ratio.end()),
+              *std::max_element(ratio.begin(), ratio.end()), rounds);
+  return {{"pair", p.name}, {"rounds", rounds}, {"ours_median_ms", ours_median},
+          {"open3d_median_ms", peer_median}, {"median_round_ratio", ratio_median},
+          {"round_ratios", ratio}};
+}
 #endif
 
 void PrintRows(const std::vector<Row>& rows) {
@@ -423,6 +472,15 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
     }
   }
   out["ratios"] = ratios;
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+  if (options.peers) {
+    const int rounds = std::max(options.runs, 7);
+    std::printf("\nvkslam CPU (1 thread) and Open3D point-to-plane (1 thread), alternating calls\n");
+    json interleaved = json::array();
+    for (const BenchPair& p : pairs) interleaved.push_back(InterleavedPointToPlane(p, rounds));
+    out["interleaved_p2l"] = interleaved;
+  }
+#endif
   return out;
 }
 
