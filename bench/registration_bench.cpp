@@ -217,16 +217,27 @@ Eigen::Isometry3d FromPeer(const PeerMatrix4& m) {
   return T;
 }
 
+// A pair as the peers take it: flat float arrays (the target with vkslam's normals), and the
+// pair's distance and iteration cap on one thread.
+struct PeerPair {
+  std::vector<float> s, t, n;
+  PeerCloud source, target;
+  PeerRegistrationOptions options;
+  explicit PeerPair(const BenchPair& p)
+      : s(Flat(p.source.points)), t(Flat(p.target.points)), n(Flat(p.target.normals)),
+        source{s.data(), p.source.size(), nullptr}, target{t.data(), p.target.size(), n.data()} {
+    options.max_correspondence_distance_m = p.max_distance_m;
+    options.max_iterations = p.max_iterations;
+    options.normals = PeerNormals::kGiven;
+    options.threads = 1;
+  }
+};
+
 Row RunPeer(const BenchPair& p, PeerRegistrationMethod method, int runs) {
-  const std::vector<float> s = Flat(p.source.points), t = Flat(p.target.points);
-  const std::vector<float> n = Flat(p.target.normals);
-  PeerCloud source{s.data(), p.source.size(), nullptr};
-  PeerCloud target{t.data(), p.target.size(), n.data()};
-  PeerRegistrationOptions o;
-  o.max_correspondence_distance_m = p.max_distance_m;
-  o.max_iterations = p.max_iterations;
-  o.normals = PeerNormals::kGiven;
-  o.threads = 1;
+  const PeerPair peer(p);
+  const PeerCloud& source = peer.source;
+  const PeerCloud& target = peer.target;
+  PeerRegistrationOptions o = peer.options;
   o.warmup = 1;
   o.runs = runs;
   const bool pcl = method == PeerRegistrationMethod::kPclIcp ||
@@ -259,31 +270,25 @@ json InterleavedPointToPlane(const BenchPair& p, int rounds) {
   RegistrationOptions o;
   o.method = RegistrationMethod::kPointToPlane;
   o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
-  const std::vector<float> s = Flat(p.source.points), t = Flat(p.target.points);
-  const std::vector<float> n = Flat(p.target.normals);
-  PeerCloud source{s.data(), p.source.size(), nullptr};
-  PeerCloud target{t.data(), p.target.size(), n.data()};
-  PeerRegistrationOptions po;
-  po.max_correspondence_distance_m = p.max_distance_m;
-  po.max_iterations = p.max_iterations;
-  po.normals = PeerNormals::kGiven;
-  po.threads = 1;
+  const PeerPair peer(p);
+  PeerRegistrationOptions po = peer.options;
   po.warmup = 0;
   po.runs = 1;
   po.count_iterations = false;
-  std::vector<double> ours, peer, ratio;
+  std::vector<double> ours, theirs, ratio;
   for (int round = 0; round <= rounds; ++round) {
     const auto start = Clock::now();
     Register(cpu, p.source, p.target, p.T_init, o);
     const double ours_ms = MsSince(start);
     const PeerRegistrationResult r = RunOpen3dRegistration(
-        source, target, ToPeer(p.T_init), PeerRegistrationMethod::kOpen3dPointToPlane, po);
+        peer.source, peer.target, ToPeer(p.T_init), PeerRegistrationMethod::kOpen3dPointToPlane,
+        po);
     if (round == 0) continue;  // warm-up
     ours.push_back(ours_ms);
-    peer.push_back(r.median_ms);
+    theirs.push_back(r.median_ms);
     ratio.push_back(ours_ms / r.median_ms);
   }
-  const double ours_median = Summarize(ours).median, peer_median = Summarize(peer).median;
+  const double ours_median = Summarize(ours).median, peer_median = Summarize(theirs).median;
   const double ratio_median = Summarize(ratio).median;
   std::printf("  %-16s vkslam-cpu-1t %8.2f ms  Open3D p2l %8.2f ms  ratio of medians %.3f  "
               "median of round ratios %.3f (%.3f..%.3f, %d rounds)\n",
