@@ -258,15 +258,18 @@ Row RunPeer(const BenchPair& p, PeerRegistrationMethod method, int runs) {
   return row;
 }
 
-// Point-to-plane on one CPU thread against Open3D's, in alternating calls (one untimed round,
-// then `rounds` timed ones): both see the same state of this shared machine, whose speed
-// drifts by tens of per cent within a run. Reports both medians and the median of the per-round
-// ratios.
+// Point-to-plane on our CPU backend (one thread, and its default threads) against Open3D's
+// (one thread), in alternating calls (one untimed round, then `rounds` timed ones): all see the
+// same state of this shared machine, whose speed drifts by tens of per cent within a run.
+// Reports the medians and the median (and range) of the per-round ratios ours / Open3D.
 json InterleavedPointToPlane(const BenchPair& p, int rounds) {
   ContextOptions one;
   one.quiet = true;
   one.cpu_threads = 1;
-  Context cpu(Backend::kCpu, one);
+  Context cpu_one(Backend::kCpu, one);
+  ContextOptions all;
+  all.quiet = true;
+  Context cpu_all(Backend::kCpu, all);
   RegistrationOptions o;
   o.method = RegistrationMethod::kPointToPlane;
   o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
@@ -275,29 +278,41 @@ json InterleavedPointToPlane(const BenchPair& p, int rounds) {
   po.warmup = 0;
   po.runs = 1;
   po.count_iterations = false;
-  std::vector<double> ours, theirs, ratio;
-  for (int round = 0; round <= rounds; ++round) {
+  std::vector<double> one_ms, all_ms, theirs, one_ratio, all_ratio;
+  const auto time_ours = [&](Context& context) {
     const auto start = Clock::now();
-    Register(cpu, p.source, p.target, p.T_init, o);
-    const double ours_ms = MsSince(start);
+    Register(context, p.source, p.target, p.T_init, o);
+    return MsSince(start);
+  };
+  for (int round = 0; round <= rounds; ++round) {
+    const double one_now = time_ours(cpu_one);
+    const double all_now = time_ours(cpu_all);
     const PeerRegistrationResult r = RunOpen3dRegistration(
         peer.source, peer.target, ToPeer(p.T_init), PeerRegistrationMethod::kOpen3dPointToPlane,
         po);
     if (round == 0) continue;  // warm-up
-    ours.push_back(ours_ms);
+    one_ms.push_back(one_now);
+    all_ms.push_back(all_now);
     theirs.push_back(r.median_ms);
-    ratio.push_back(ours_ms / r.median_ms);
+    one_ratio.push_back(one_now / r.median_ms);
+    all_ratio.push_back(all_now / r.median_ms);
   }
-  const double ours_median = Summarize(ours).median, peer_median = Summarize(theirs).median;
-  const double ratio_median = Summarize(ratio).median;
-  std::printf("  %-16s vkslam-cpu-1t %8.2f ms  Open3D p2l %8.2f ms  ratio of medians %.3f  "
-              "median of round ratios %.3f (%.3f..%.3f, %d rounds)\n",
-              p.name.c_str(), ours_median, peer_median, ours_median / peer_median, ratio_median,
-              *std::min_element(ratio.begin(), ratio.end()),
-              *std::max_element(ratio.begin(), ratio.end()), rounds);
-  return {{"pair", p.name}, {"rounds", rounds}, {"ours_median_ms", ours_median},
-          {"open3d_median_ms", peer_median}, {"median_round_ratio", ratio_median},
-          {"round_ratios", ratio}};
+  const double peer_median = Summarize(theirs).median;
+  json out = {{"pair", p.name}, {"rounds", rounds}, {"open3d_median_ms", peer_median}};
+  const auto report = [&](const char* impl, int threads, const std::vector<double>& ms,
+                          const std::vector<double>& ratio) {
+    const double median = Summarize(ms).median, ratio_median = Summarize(ratio).median;
+    std::printf("  %-16s %-14s %2d thr %8.2f ms  Open3D p2l %8.2f ms  median of round ratios "
+                "%.3f (%.3f..%.3f, %d rounds)\n",
+                p.name.c_str(), impl, threads, median, peer_median, ratio_median,
+                *std::min_element(ratio.begin(), ratio.end()),
+                *std::max_element(ratio.begin(), ratio.end()), rounds);
+    out[impl] = {{"threads", threads}, {"median_ms", median}, {"median_round_ratio", ratio_median},
+                 {"round_ratios", ratio}};
+  };
+  report("vkslam-cpu-1t", cpu_one.cpu_threads(), one_ms, one_ratio);
+  report("vkslam-cpu", cpu_all.cpu_threads(), all_ms, all_ratio);
+  return out;
 }
 #endif
 
@@ -480,7 +495,8 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
 #ifdef VKSLAM_BENCH_HAVE_PEERS
   if (options.peers) {
     const int rounds = std::max(options.runs, 7);
-    std::printf("\nvkslam CPU (1 thread) and Open3D point-to-plane (1 thread), alternating calls\n");
+    std::printf("\nvkslam CPU (1 thread; default threads) and Open3D point-to-plane (1 thread), "
+                "alternating calls\n");
     json interleaved = json::array();
     for (const BenchPair& p : pairs) interleaved.push_back(InterleavedPointToPlane(p, rounds));
     out["interleaved_p2l"] = interleaved;
