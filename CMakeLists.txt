@@ -131,7 +131,12 @@ set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp kern
   kernels/rgbd_frame_cpu.cpp kernels/rgbd_alignment_cpu.cpp
   kernels/spatial_grid_cpu.cpp kernels/voxel_downsample_cpu.cpp kernels/correspondences_cpu.cpp
   kernels/point_normals_cpu.cpp kernels/point_sampling_cpu.cpp kernels/icp_terms_cpu.cpp
-  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;${VKSLAM_TWIN_OPT};-Wno-unused-function;-Wno-psabi")
+  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;${VKSLAM_TWIN_OPT};-Wno-unused-function;-Wno-psabi"
+             SKIP_PRECOMPILE_HEADERS ON)  # their own floating-point flags: parsed with them
+# Most library files parse Eigen (51 of 62): parsed once into a precompiled header instead, which
+# takes about a fifth off each such file's compile.
+target_precompile_headers(vkslam PRIVATE <Eigen/Core> <Eigen/Geometry> <algorithm> <cstdint>
+                          <memory> <string> <vector>)
 
 if(VKSLAM_BUILD_TOOLS)
   add_subdirectory(tools)

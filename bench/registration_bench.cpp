@@ -390,6 +390,56 @@ json NearestNeighbourSection(const BenchPair& p, const std::vector<std::unique_p
   return out;
 }
 
+// The whole per-pair job of LiDAR odometry, as small_gicp's benchmark times it: both raw scans
+// voxel-downsampled (0.25 m), k-NN normals / covariances, then the registration, all inside
+// Register() on one thread. Issue 5 quotes small_gicp's single-thread figure (about 59 ms per
+// KITTI pair, HDL-64, about 120k points a scan): not measured here (no KITTI scans), so the
+// ratio is also given per input point. The Velodyne pair has about 69k points a scan.
+json RawScanPipeline(const std::string& data, int runs) {
+  constexpr double kSmallGicpKittiMs = 59.0;
+  const std::string dir = data + "/velodyne_pair/";
+  PointCloud target = ReadPointCloud(dir + "251370668.pcd");
+  PointCloud source = ReadPointCloud(dir + "251371071.pcd");
+  target.intensities.clear();
+  source.intensities.clear();
+  const Eigen::Isometry3d truth = ReadMatrix(dir + "relative.txt");
+  ContextOptions one;
+  one.quiet = true;
+  one.cpu_threads = 1;
+  Context cpu(Backend::kCpu, one);
+  std::printf("\nLiDAR pair from the raw scans (%zu and %zu points): voxel 0.25 m, k-NN normals / "
+              "covariances and registration in one Register() call, vkslam CPU, 1 thread\n",
+              source.size(), target.size());
+  std::printf("%-6s %10s %6s %9s %9s %14s %20s\n", "method", "median ms", "iter", "rot deg",
+              "trans mm", "ms / 100k pts", "/ small_gicp 59 ms");
+  json out = json::array();
+  const double input_points = double(source.size() + target.size()) / 2.0;
+  for (RegistrationMethod m : {RegistrationMethod::kGicp, RegistrationMethod::kPointToPlane}) {
+    RegistrationOptions o;
+    o.method = m;
+    o.scales = {{0.25f, 1.0f, 30}};
+    std::vector<double> ms;
+    RegistrationResult r;
+    for (int run = 0; run <= runs; ++run) {  // run 0: warm-up
+      const auto start = Clock::now();
+      r = Register(cpu, source, target, Eigen::Isometry3d::Identity(), o);
+      if (run > 0) ms.push_back(MsSince(start));
+    }
+    const double median = Summarize(ms).median;
+    const PoseError e = Compare(truth, r.T_target_source);
+    const double per_100k = median * 1e5 / input_points;
+    std::printf("%-6s %10.2f %6d %9.3f %9.1f %14.2f %20.3f\n", RegistrationMethodName(m), median,
+                r.iterations, e.rotation_deg, 1e3 * e.translation_m, per_100k,
+                median / kSmallGicpKittiMs);
+    out.push_back({{"method", RegistrationMethodName(m)}, {"threads", 1}, {"median_ms", median},
+                   {"iterations", r.iterations}, {"rotation_error_deg", e.rotation_deg},
+                   {"translation_error_m", e.translation_m}, {"ms_per_100k_points", per_100k},
+                   {"source_points", source.size()}, {"target_points", target.size()},
+                   {"ratio_to_small_gicp_kitti_59ms", median / kSmallGicpKittiMs}});
+  }
+  return out;
+}
+
 }  // namespace
 
 json RunRegistrationBench(const RegistrationBenchOptions& options) {
@@ -492,6 +542,7 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
     }
   }
   out["ratios"] = ratios;
+  if (!options.quick) out["raw_scan_pipeline"] = RawScanPipeline(options.test_data, options.runs);
 #ifdef VKSLAM_BENCH_HAVE_PEERS
   if (options.peers) {
     const int rounds = std::max(options.runs, 7);

@@ -140,7 +140,7 @@ TEST_P(NormalsTest, BoxCornerWallsKeepTheirNormals) {
 // On every bundled TUM frame: unit normals facing the camera, exact zeros where invalid,
 // points exactly where depth is valid, curvature in range.
 TEST_P(NormalsTest, InvariantsOnRealFrames) {
-  for (const std::string& path : BundledTumDepthFrames()) {
+  for (const std::string& path : TumDepthFramesForThisBuild()) {
     const DepthImageU16 depth = ReadDepthPng(path);
     for (const NormalOptions& o : {Cross(), Covariance(3), Covariance(5), Covariance(7)}) {
       const NormalMap map = ComputeNormals(context(), depth, kK, o);
@@ -376,7 +376,7 @@ void ExpectParity(const ParityStats& s, const std::string& what) {
 class NormalsParityTest : public ParityTest {};
 
 TEST_F(NormalsParityTest, RealTumFramesAllMethods) {
-  for (const std::string& path : BundledTumDepthFrames()) {
+  for (const std::string& path : TumDepthFramesForThisBuild()) {
     const DepthImageU16 depth = ReadDepthPng(path);
     for (const NormalOptions& o : {Cross(), Covariance(3), Covariance(5), Covariance(7)}) {
       const std::string what = path.substr(path.rfind('/') + 1) + " " +

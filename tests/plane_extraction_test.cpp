@@ -300,7 +300,7 @@ class PlaneExtractionParity : public ParityTest {};
 TEST_F(PlaneExtractionParity, SameSegmentationOnBothBackends) {
   std::vector<std::pair<std::string, DepthImageU16>> frames;
   frames.emplace_back("synthetic corner", RenderCorner(DepthNoise::kKinect).depth);
-  for (const std::string& path : testing::BundledTumDepthFrames()) {
+  for (const std::string& path : testing::TumDepthFramesForThisBuild()) {
     frames.emplace_back(path, ReadDepthPng(path));
   }
   for (const auto& [what, depth] : frames) {

@@ -1147,7 +1147,7 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
   const SphereGrid grid;
   const OffsetHistogramRange range;
   const DepthTolerance tol;
-  for (const std::string& path : BundledTumDepthFrames()) {
+  for (const std::string& path : TumDepthFramesForThisBuild()) {
     const DepthImageU16 raw = ReadDepthPng(path);
     DepthImageF32 depth_m(raw.width, raw.height, 0.f);
     for (size_t i = 0; i < raw.data.size(); ++i) depth_m.data[i] = raw.data[i] / 5000.f;
@@ -1290,7 +1290,7 @@ TEST_F(PlaneStagesParityTest, RefineOnRealTumFrames) {
 // pyramid level 2 as the plane pipeline clusters): integer labels, so no tolerance: labels
 // and counts must be equal element by element.
 TEST_F(PlaneStagesParityTest, ComponentsOnRealTumFrames) {
-  for (const std::string& path : BundledTumDepthFrames()) {
+  for (const std::string& path : TumDepthFramesForThisBuild()) {
     for (int level : {0, 2}) {
       const Image<uint16_t> classes = ClassesAtLevel(path, level).classes;
       const std::string what = path.substr(path.rfind('/') + 1) + " level " + std::to_string(level);
@@ -1355,7 +1355,7 @@ TEST_F(PlaneStagesParityTest, MomentsOnRealTumFrames) {
               << ", z^3 " << worst_z3 << "; normal " << worst_angle << " rad, rms " << worst_rms
               << "\n";
   };
-  for (const std::string& path : BundledTumDepthFrames()) {
+  for (const std::string& path : TumDepthFramesForThisBuild()) {
     const std::string name = path.substr(path.rfind('/') + 1);
     for (int level : {0, 2}) {
       const LevelClasses at = ClassesAtLevel(path, level);

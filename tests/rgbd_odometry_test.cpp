@@ -43,7 +43,8 @@ const Sequence& SyntheticSequence() {
     RenderOptions o;
     o.width = 320;
     o.height = 240;
-    for (int i = 0; i < 20; ++i) {
+    const int frames = kSanitizerBuild ? 8 : 20;  // test_support.h
+    for (int i = 0; i < frames; ++i) {
       const double t = i / 30.0;
       const Eigen::Vector3d eye(-1.0 + 0.3 * t, -0.8 + 0.2 * std::sin(2.0 * t), 1.3 + 0.1 * t);
       const Eigen::Vector3d target(0.8 - 0.3 * std::sin(1.5 * t), 0.4 * t, 0.4 + 0.2 * t);
@@ -240,7 +241,8 @@ VKSLAM_INSTANTIATE_BACKENDS(RgbdOdometryTest);
 
 class RgbdOdometryParityTest : public ParityTest {};
 
-// Whole trajectories over 20 frames: every pose within 1 mm and 0.05 deg between the backends.
+// Whole trajectories over 20 frames (8 under the sanitizers): every pose within 1 mm and 0.05 deg
+// between the backends.
 TEST_F(RgbdOdometryParityTest, SyntheticTrajectories) {
   const Sequence& s = SyntheticSequence();
   for (const AlignmentTerms terms : {AlignmentTerms::kPhotometric, AlignmentTerms::kHybrid}) {
@@ -264,6 +266,9 @@ TEST_F(RgbdOdometryParityTest, SyntheticTrajectories) {
 // than Open3D's colour term on the same frames (issue 4: ATE 0.035 m, RPE 0.076 m/s, 2.9 deg/s;
 // its hybrid term does worse here). Ground truth interpolated at the colour timestamps.
 TEST(RgbdOdometryRealTest, FrTumRpySegmentABeatsOpen3d) {
+  // An accuracy test: under the sanitizers its 80 frames take 80 s on 2 cores, and the
+  // synthetic and fr1/xyz tests above run the same code there.
+  if (kSanitizerBuild) GTEST_SKIP() << "accuracy on 80 real frames: release build only";
   const char* env = std::getenv("VKSLAM_SHARED_DATA");
   const std::string folder = std::string(env != nullptr ? env : VKSLAM_SHARED_DATA_DIR) +
                              "/tum_fr1_rpy_seg_a";

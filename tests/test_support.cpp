@@ -108,6 +108,12 @@ std::vector<std::string> BundledTumDepthFrames() {
           DataPath("tum_fr1_rpy/depth/1305031230.831757.png")};
 }
 
+std::vector<std::string> TumDepthFramesForThisBuild() {
+  const std::vector<std::string> all = BundledTumDepthFrames();
+  if (kSanitizerBuild) return {all[0], all[2]};
+  return all;
+}
+
 namespace {
 Eigen::Vector3d Ray(const PinholeIntrinsics& k, int u, int v) {
   return {(u - double(k.cx)) / k.fx, (v - double(k.cy)) / k.fy, 1.0};

@@ -83,6 +83,18 @@ inline PoseError Compare(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b)
 // The four TUM depth frames bundled in tests/data.
 std::vector<std::string> BundledTumDepthFrames();
 
+// True in the AddressSanitizer + UBSan build (tools/test.sh step 4). There the CPU twins run at
+// -O1 under instrumentation, 5-10x slower: the longest tests check fewer frames of the same
+// kind, which exercises the same code paths (the release build checks all of them).
+#ifdef VKSLAM_SANITIZER_BUILD
+constexpr bool kSanitizerBuild = true;
+#else
+constexpr bool kSanitizerBuild = false;
+#endif
+
+// BundledTumDepthFrames(), or under the sanitizers one frame of each of its two sequences.
+std::vector<std::string> TumDepthFramesForThisBuild();
+
 // Float depth (metres) of a plane n . X = offset (n unit, offset > 0 in front of the camera)
 // seen by `k`; 0 where the ray misses it or hits behind the camera.
 DepthImageF32 RenderPlane(int width, int height, const PinholeIntrinsics& k,

@@ -27,8 +27,8 @@ add_executable(vkslam_cli
 set_target_properties(vkslam_cli PROPERTIES OUTPUT_NAME vkslam)
 target_compile_features(vkslam_cli PRIVATE cxx_std_17)
 target_link_libraries(vkslam_cli PRIVATE vkslam::vkslam CLI11::CLI11 nlohmann_json::nlohmann_json)
-# CLI11 and nlohmann-json are header-only and slow to parse: once, as a precompiled header.
-target_precompile_headers(vkslam_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>
-                          <Eigen/Geometry>)
+# nlohmann-json and Eigen are header-only and slow to parse: once, as a precompiled header.
+# (CLI11 is included by vkslam_main.cpp alone.)
+target_precompile_headers(vkslam_cli PRIVATE <nlohmann/json.hpp> <Eigen/Core> <Eigen/Geometry>)
 
 install(TARGETS vkslam_cli RUNTIME DESTINATION bin)

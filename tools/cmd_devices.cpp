@@ -17,11 +17,6 @@ void PrintEnvironmentVariable(const char* name) {
 
 }  // namespace
 
-CLI::App* AddDevicesCommand(CLI::App* app) {
-  return app->add_subcommand(
-      "devices", "List the Vulkan devices and the backend Backend::kAuto would choose");
-}
-
 int RunDevicesCommand() {
   std::string why;
   const std::vector<DeviceInfo> devices = ListVulkanDevices(&why);

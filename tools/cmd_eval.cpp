@@ -40,32 +40,6 @@ TrajectoryEvaluationOptions OptionsOf(const EvalArgs& args) {
 
 }  // namespace
 
-CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args) {
-  CLI::App* command = app->add_subcommand(
-      "eval", "Trajectory accuracy against ground truth (TUM RGB-D benchmark definitions)");
-  command->add_option("metric", args->metric, "ate (absolute trajectory error) or rpe (relative pose error)")
-      ->required()
-      ->check(CLI::IsMember({"ate", "rpe"}));
-  command->add_option("--gt", args->ground_truth_path, "ground-truth TUM trajectory (timestamp tx ty tz qx qy qz qw)")
-      ->required();
-  command->add_option("--est", args->estimate_path, "estimated TUM trajectory, T_world_camera")->required();
-  command->add_option("--json", args->json_path, "also write the statistics and per-pose errors as JSON");
-  command->add_option("--plot", args->plot_path,
-                      "PNG: top view of ground truth (green) and estimate (red; for ate aligned), "
-                      "and the error over time (blue, grey line at the RMSE)");
-  command->add_flag("--interpolate", args->interpolate,
-                    "interpolate the ground truth at each estimate's timestamp (default: nearest "
-                    "ground-truth pose, as the TUM tools)");
-  command->add_option("--max-dt", args->max_time_difference_s,
-                      "largest timestamp difference to a ground-truth pose, s")
-      ->capture_default_str();
-  command->add_option("--delta", args->delta, "rpe: interval between the poses compared")->capture_default_str();
-  command->add_option("--delta-unit", args->delta_unit, "rpe: s (seconds) or f (frames)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"s", "f"}));
-  return command;
-}
-
 int RunEvalCommand(const EvalArgs& args) {
   const Trajectory gt = ReadTumTrajectory(args.ground_truth_path);
   const Trajectory est = ReadTumTrajectory(args.estimate_path);

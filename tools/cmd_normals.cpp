@@ -17,13 +17,6 @@ namespace vkslam {
 namespace tools {
 namespace {
 
-std::string IntrinsicsText(const PinholeIntrinsics& intrinsics) {
-  char text[128];
-  std::snprintf(text, sizeof(text), "%g,%g,%g,%g", intrinsics.fx, intrinsics.fy, intrinsics.cx,
-                intrinsics.cy);
-  return text;
-}
-
 NormalMethod ParseMethod(const std::string& text) {
   if (text == "cross") return NormalMethod::kCrossProduct;
   if (text == "pca") return NormalMethod::kCovariance;
@@ -48,43 +41,6 @@ double Percent(size_t part, size_t whole) {
 }
 
 }  // namespace
-
-CLI::App* AddNormalsCommand(CLI::App* app, NormalsArgs* args) {
-  CLI::App* command = app->add_subcommand(
-      "normals", "Estimate per-pixel normals of a 16-bit depth PNG and write a colour normal map");
-  command->add_option("--depth", args->depth_path, "16-bit greyscale depth PNG (e.g. TUM)")
-      ->required();
-  command->add_option("--intrinsics", args->intrinsics,
-                      "Pinhole intrinsics fx,fy,cx,cy in pixels (default: TUM freiburg1, " +
-                          IntrinsicsText(TumFreiburg1Intrinsics()) + ")");
-  command
-      ->add_option("--depth-scale", args->depth_scale,
-                   "Depth PNG units per metre (TUM/Kinect: 5000; many others: 1000)")
-      ->capture_default_str();
-  command
-      ->add_option("--method", args->method,
-                   "cross: cross product of central differences; pca: covariance of a window")
-      ->capture_default_str();
-  command->add_option("--window", args->window, "pca window side: 3, 5 or 7")
-      ->capture_default_str();
-  command
-      ->add_option("--max-jump", args->max_jump,
-                   "Reject a neighbour when |z_n - z_c| > max-jump * z_c (relative)")
-      ->capture_default_str();
-  command->add_option("--out", args->out_path, "Colour normal-map PNG to write")
-      ->capture_default_str();
-  command->add_option("--ply", args->ply_path,
-                      "Also write the valid points with normals and curvature as binary PLY");
-  command
-      ->add_option("--backend", args->backend,
-                   "cpu, vulkan or auto; auto defers to VKSLAM_BACKEND when that is set")
-      ->capture_default_str();
-  command
-      ->add_option("--repeat", args->repeat,
-                   "Time N runs after one warm-up and report the median (1: one cold run)")
-      ->capture_default_str();
-  return command;
-}
 
 int RunNormalsCommand(const NormalsArgs& args) {
   if (args.repeat < 1) {

@@ -41,30 +41,6 @@ bool FileExists(const std::string& path) { return std::ifstream(path).good(); }
 
 }  // namespace
 
-CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
-  CLI::App* command = app->add_subcommand(
-      "odometry", "Dense RGB-D odometry over a TUM RGB-D folder (rgb.txt, depth.txt)");
-  command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
-  command->add_option("--out", args->out_path, "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera)")
-      ->required();
-  command->add_option("--mode", args->mode, "photometric, geometric or hybrid")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"photometric", "geometric", "hybrid"}));
-  command->add_option("--backend", args->backend, "cpu, vulkan or auto")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
-  command->add_option("--associations", args->associations_path,
-                      "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
-  command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
-  command->add_option("--depth-scale", args->depth_scale, "depth units per metre")->capture_default_str();
-  command->add_option("--levels", args->levels, "pyramid levels")->capture_default_str();
-  command->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all)")
-      ->capture_default_str();
-  command->add_option("--json", args->json_path, "per-frame statistics as JSON");
-  command->add_flag("--bilateral", args->bilateral, "bilateral-filter the depth first");
-  return command;
-}
-
 int RunOdometryCommand(const OdometryArgs& args) {
   const std::vector<TumFrame> frames = ReadTumRgbdFolder(args.folder, args.associations_path);
   if (frames.empty()) {

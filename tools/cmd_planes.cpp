@@ -24,13 +24,6 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-std::string IntrinsicsText(const PinholeIntrinsics& intrinsics) {
-  char text[128];
-  std::snprintf(text, sizeof(text), "%g,%g,%g,%g", intrinsics.fx, intrinsics.fy, intrinsics.cx,
-                intrinsics.cy);
-  return text;
-}
-
 Json Vector(const Eigen::Vector3d& x) { return Json::array({x.x(), x.y(), x.z()}); }
 
 Json PlaneToJson(const Plane& p) {
@@ -51,37 +44,6 @@ Json PlaneToJson(const Plane& p) {
 }
 
 }  // namespace
-
-CLI::App* AddPlanesCommand(CLI::App* app, PlanesArgs* args) {
-  CLI::App* command = app->add_subcommand(
-      "planes", "Extract planes from a 16-bit depth PNG; write labels, an overlay and JSON");
-  command->add_option("--depth", args->depth_path, "16-bit greyscale depth PNG (e.g. TUM)")
-      ->required();
-  command->add_option("--rgb", args->rgb_path,
-                      "Colour PNG registered to the depth, same size (overlay background; "
-                      "default: a grey rendering of the depth)");
-  command->add_option("--intrinsics", args->intrinsics,
-                      "Pinhole intrinsics fx,fy,cx,cy in pixels (default: TUM freiburg1, " +
-                          IntrinsicsText(TumFreiburg1Intrinsics()) + ")");
-  command
-      ->add_option("--depth-scale", args->depth_scale,
-                   "Depth PNG units per metre (TUM/Kinect: 5000; many others: 1000)")
-      ->capture_default_str();
-  command
-      ->add_option("--backend", args->backend,
-                   "cpu, vulkan or auto; auto defers to VKSLAM_BACKEND when that is set")
-      ->capture_default_str();
-  command
-      ->add_option("--min-plane-pixels", args->min_plane_pixels,
-                   "Drop planes with fewer pixels (PlaneExtractionOptions::min_plane_pixels)")
-      ->capture_default_str();
-  command->add_option("--labels", args->labels_path,
-                      "16-bit PNG of the label image (0 = no plane, k = planes[k-1])");
-  command->add_option("--overlay", args->overlay_path,
-                      "RGB PNG: background blended with one colour per plane, boundaries darker");
-  command->add_option("--json", args->json_path, "JSON: frame, planes, normal modes, stage_ms");
-  return command;
-}
 
 int RunPlanesCommand(const PlanesArgs& args) {
   if (!std::isfinite(args.depth_scale) || args.depth_scale <= 0.f) {

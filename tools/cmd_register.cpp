@@ -91,50 +91,6 @@ Eigen::Isometry3d RigidFromMatrix(const Eigen::Matrix4d& m, const std::string& w
 
 }  // namespace
 
-CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
-  CLI::App* c = app->add_subcommand(
-      "register", "Align SOURCE to TARGET by ICP (point clouds: .ply .pcd .bin (KITTI) .xyz)");
-  c->add_option("source", a->source_path, "cloud to move")->required();
-  c->add_option("target", a->target_path, "cloud to align to")->required();
-  c->add_option("--method", a->method, "p2p, p2l, gicp or affine")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"p2p", "p2l", "gicp", "affine"}));
-  c->add_option("--init", a->init_path, "initial T_target_source (4x4 row-major text)");
-  c->add_option("--reference", a->reference_path,
-                "known T_target_source (4x4 row-major): print the result's error against it");
-  c->add_option("--out", a->out_path, "where to write T_target_source (4x4 row-major)")
-      ->required();
-  c->add_option("--aligned", a->aligned_path, "write the source, transformed, as PLY");
-  c->add_option("--json", a->json_path, "report (result, per-scale statistics) as JSON");
-  c->add_option("--backend", a->backend, "cpu, vulkan or auto")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
-  c->add_option("--voxel", a->voxels,
-                "voxel size per scale in metres, coarsest first (e.g. --voxel 0.04 0.02); "
-                "0 keeps the cloud; default: one scale, no voxel grid");
-  c->add_option("--max-distance", a->distances,
-                "largest correspondence distance per scale (m); default 3 x voxel, or 0.05");
-  c->add_option("--max-iterations", a->max_iterations, "ICP iterations per scale")
-      ->capture_default_str();
-  c->add_option("--loss", a->loss, "l2, huber, cauchy or tukey")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"l2", "huber", "cauchy", "tukey"}));
-  c->add_option("--loss-scale", a->loss_scale, "robust loss scale (m; GICP: Mahalanobis); 0: auto");
-  c->add_option("--correspondence", a->correspondence, "nearest, normal-shooting or compatible")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"nearest", "normal-shooting", "compatible"}));
-  c->add_option("--trim", a->trim, "drop this fraction of the farthest pairs, [0, 1)");
-  c->add_option("--median-factor", a->median_factor, "drop pairs beyond this x median distance");
-  c->add_option("--max-normal-angle", a->max_normal_angle, "drop pairs whose normals differ more (deg)");
-  c->add_option("--max-intensity-difference", a->max_intensity_difference,
-                "--correspondence compatible: largest intensity (or colour luminance, [0, 1]) "
-                "difference of a pair");
-  c->add_flag("--mesh", a->target_mesh,
-              "TARGET is a PLY mesh (element face): pairs are Embree ray casts along the source "
-              "normals (normal shooting onto the surface); methods p2l, p2p, affine");
-  return c;
-}
-
 int RunRegisterCommand(const RegisterArgs& a) {
   const PointCloud source = ReadPointCloud(a.source_path);
   PointCloud target;

@@ -1,8 +1,9 @@
 // Subcommands of the `vkslam` command-line tool.
 //
-// Each Add*Command registers a subcommand and its options on `app` and returns it; main calls
-// the matching Run*Command after a successful parse when that subcommand was given. Run*Command
-// returns the process exit status and throws vkslam::Error for anything the user can fix; main
+// vkslam_main.cpp declares every subcommand's options (CLI11, in that file only: its headers
+// cost seconds of compile in each file that includes them) into the *Args structs below and
+// calls the matching Run*Command after a successful parse. Run*Command returns the process exit
+// status and throws vkslam::Error for anything the user can fix; main
 // prints it as "vkslam: error: <what>" and exits 1. Diagnostics go to stderr; `devices` writes
 // its listing to stdout.
 #pragma once
@@ -11,13 +12,15 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
+#include "vkslam/kernels/camera.h"
 
 namespace vkslam {
 namespace tools {
 
+// "fx,fy,cx,cy", as --intrinsics takes them.
+std::string IntrinsicsText(const PinholeIntrinsics& intrinsics);
+
 // `vkslam devices`: the Vulkan devices the loader sees and what Backend::kAuto would pick.
-CLI::App* AddDevicesCommand(CLI::App* app);
 int RunDevicesCommand();
 
 // `vkslam normals`: depth PNG -> ComputeNormals -> colour normal-map PNG (and optional PLY).
@@ -33,7 +36,6 @@ struct NormalsArgs {
   std::string backend = "auto";
   int repeat = 1;
 };
-CLI::App* AddNormalsCommand(CLI::App* app, NormalsArgs* args);
 int RunNormalsCommand(const NormalsArgs& args);
 
 // `vkslam planes`: depth PNG -> ExtractPlanes (host/plane_extraction.h) -> 16-bit label PNG,
@@ -50,7 +52,6 @@ struct PlanesArgs {
   std::string overlay_path;  // 8-bit RGB PNG
   std::string json_path;
 };
-CLI::App* AddPlanesCommand(CLI::App* app, PlanesArgs* args);
 int RunPlanesCommand(const PlanesArgs& args);
 
 // `vkslam eval ate|rpe --gt G --est E`: TUM benchmark ATE / RPE (host/trajectory_evaluation.h);
@@ -64,7 +65,6 @@ struct EvalArgs {
   double delta = 1.0;
   std::string delta_unit = "s";  // "s" or "f"
 };
-CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args);
 int RunEvalCommand(const EvalArgs& args);
 
 // `vkslam odometry <tum-folder> --out traj.txt`: dense RGB-D odometry (host/rgbd_odometry.h);
@@ -83,7 +83,6 @@ struct OdometryArgs {
   std::string json_path;
   bool bilateral = false;
 };
-CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args);
 int RunOdometryCommand(const OdometryArgs& args);
 
 // `vkslam register SOURCE TARGET --method p2p|p2l|gicp|affine --out T.txt`: ICP registration
@@ -111,7 +110,6 @@ struct RegisterArgs {
   // TARGET is a PLY mesh: pairs are Embree ray casts along the source normals.
   bool target_mesh = false;
 };
-CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* args);
 int RunRegisterCommand(const RegisterArgs& args);
 
 }  // namespace tools

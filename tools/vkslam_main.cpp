@@ -1,11 +1,192 @@
-// vkslam: command-line front end to the library (see commands.h for the subcommands).
+// vkslam: command-line front end to the library (see commands.h for the subcommands): every
+// subcommand's options, the parse, and the call of its Run*Command.
+#include <cstdio>
 #include <exception>
 #include <iostream>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
 #include "vkslam/engine/error.h"
+
+namespace vkslam {
+namespace tools {
+
+std::string IntrinsicsText(const PinholeIntrinsics& intrinsics) {
+  char text[128];
+  std::snprintf(text, sizeof(text), "%g,%g,%g,%g", intrinsics.fx, intrinsics.fy, intrinsics.cx,
+                intrinsics.cy);
+  return text;
+}
+
+namespace {
+
+CLI::App* AddDevicesCommand(CLI::App* app) {
+  return app->add_subcommand(
+      "devices", "List the Vulkan devices and the backend Backend::kAuto would choose");
+}
+
+// The depth-image input of `normals` and `planes`, and the backend.
+void AddDepthImageOptions(CLI::App* command, std::string* depth_path, std::string* intrinsics,
+                          float* depth_scale, std::string* backend) {
+  command->add_option("--depth", *depth_path, "16-bit greyscale depth PNG (e.g. TUM)")->required();
+  command->add_option("--intrinsics", *intrinsics,
+                      "Pinhole intrinsics fx,fy,cx,cy in pixels (default: TUM freiburg1, " +
+                          IntrinsicsText(TumFreiburg1Intrinsics()) + ")");
+  command
+      ->add_option("--depth-scale", *depth_scale,
+                   "Depth PNG units per metre (TUM/Kinect: 5000; many others: 1000)")
+      ->capture_default_str();
+  command
+      ->add_option("--backend", *backend,
+                   "cpu, vulkan or auto; auto defers to VKSLAM_BACKEND when that is set")
+      ->capture_default_str();
+}
+
+CLI::App* AddNormalsCommand(CLI::App* app, NormalsArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "normals", "Estimate per-pixel normals of a 16-bit depth PNG and write a colour normal map");
+  AddDepthImageOptions(command, &args->depth_path, &args->intrinsics, &args->depth_scale,
+                       &args->backend);
+  command
+      ->add_option("--method", args->method,
+                   "cross: cross product of central differences; pca: covariance of a window")
+      ->capture_default_str();
+  command->add_option("--window", args->window, "pca window side: 3, 5 or 7")
+      ->capture_default_str();
+  command
+      ->add_option("--max-jump", args->max_jump,
+                   "Reject a neighbour when |z_n - z_c| > max-jump * z_c (relative)")
+      ->capture_default_str();
+  command->add_option("--out", args->out_path, "Colour normal-map PNG to write")
+      ->capture_default_str();
+  command->add_option("--ply", args->ply_path,
+                      "Also write the valid points with normals and curvature as binary PLY");
+  command
+      ->add_option("--repeat", args->repeat,
+                   "Time N runs after one warm-up and report the median (1: one cold run)")
+      ->capture_default_str();
+  return command;
+}
+
+CLI::App* AddPlanesCommand(CLI::App* app, PlanesArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "planes", "Extract planes from a 16-bit depth PNG; write labels, an overlay and JSON");
+  AddDepthImageOptions(command, &args->depth_path, &args->intrinsics, &args->depth_scale,
+                       &args->backend);
+  command->add_option("--rgb", args->rgb_path,
+                      "Colour PNG registered to the depth, same size (overlay background; "
+                      "default: a grey rendering of the depth)");
+  command
+      ->add_option("--min-plane-pixels", args->min_plane_pixels,
+                   "Drop planes with fewer pixels (PlaneExtractionOptions::min_plane_pixels)")
+      ->capture_default_str();
+  command->add_option("--labels", args->labels_path,
+                      "16-bit PNG of the label image (0 = no plane, k = planes[k-1])");
+  command->add_option("--overlay", args->overlay_path,
+                      "RGB PNG: background blended with one colour per plane, boundaries darker");
+  command->add_option("--json", args->json_path, "JSON: frame, planes, normal modes, stage_ms");
+  return command;
+}
+
+CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "eval", "Trajectory accuracy against ground truth (TUM RGB-D benchmark definitions)");
+  command->add_option("metric", args->metric, "ate (absolute trajectory error) or rpe (relative pose error)")
+      ->required()
+      ->check(CLI::IsMember({"ate", "rpe"}));
+  command->add_option("--gt", args->ground_truth_path, "ground-truth TUM trajectory (timestamp tx ty tz qx qy qz qw)")
+      ->required();
+  command->add_option("--est", args->estimate_path, "estimated TUM trajectory, T_world_camera")->required();
+  command->add_option("--json", args->json_path, "also write the statistics and per-pose errors as JSON");
+  command->add_option("--plot", args->plot_path,
+                      "PNG: top view of ground truth (green) and estimate (red; for ate aligned), "
+                      "and the error over time (blue, grey line at the RMSE)");
+  command->add_flag("--interpolate", args->interpolate,
+                    "interpolate the ground truth at each estimate's timestamp (default: nearest "
+                    "ground-truth pose, as the TUM tools)");
+  command->add_option("--max-dt", args->max_time_difference_s,
+                      "largest timestamp difference to a ground-truth pose, s")
+      ->capture_default_str();
+  command->add_option("--delta", args->delta, "rpe: interval between the poses compared")->capture_default_str();
+  command->add_option("--delta-unit", args->delta_unit, "rpe: s (seconds) or f (frames)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"s", "f"}));
+  return command;
+}
+
+CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "odometry", "Dense RGB-D odometry over a TUM RGB-D folder (rgb.txt, depth.txt)");
+  command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
+  command->add_option("--out", args->out_path, "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera)")
+      ->required();
+  command->add_option("--mode", args->mode, "photometric, geometric or hybrid")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"photometric", "geometric", "hybrid"}));
+  command->add_option("--backend", args->backend, "cpu, vulkan or auto")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
+  command->add_option("--associations", args->associations_path,
+                      "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
+  command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
+  command->add_option("--depth-scale", args->depth_scale, "depth units per metre")->capture_default_str();
+  command->add_option("--levels", args->levels, "pyramid levels")->capture_default_str();
+  command->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all)")
+      ->capture_default_str();
+  command->add_option("--json", args->json_path, "per-frame statistics as JSON");
+  command->add_flag("--bilateral", args->bilateral, "bilateral-filter the depth first");
+  return command;
+}
+
+CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
+  CLI::App* c = app->add_subcommand(
+      "register", "Align SOURCE to TARGET by ICP (point clouds: .ply .pcd .bin (KITTI) .xyz)");
+  c->add_option("source", a->source_path, "cloud to move")->required();
+  c->add_option("target", a->target_path, "cloud to align to")->required();
+  c->add_option("--method", a->method, "p2p, p2l, gicp or affine")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"p2p", "p2l", "gicp", "affine"}));
+  c->add_option("--init", a->init_path, "initial T_target_source (4x4 row-major text)");
+  c->add_option("--reference", a->reference_path,
+                "known T_target_source (4x4 row-major): print the result's error against it");
+  c->add_option("--out", a->out_path, "where to write T_target_source (4x4 row-major)")
+      ->required();
+  c->add_option("--aligned", a->aligned_path, "write the source, transformed, as PLY");
+  c->add_option("--json", a->json_path, "report (result, per-scale statistics) as JSON");
+  c->add_option("--backend", a->backend, "cpu, vulkan or auto")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
+  c->add_option("--voxel", a->voxels,
+                "voxel size per scale in metres, coarsest first (e.g. --voxel 0.04 0.02); "
+                "0 keeps the cloud; default: one scale, no voxel grid");
+  c->add_option("--max-distance", a->distances,
+                "largest correspondence distance per scale (m); default 3 x voxel, or 0.05");
+  c->add_option("--max-iterations", a->max_iterations, "ICP iterations per scale")
+      ->capture_default_str();
+  c->add_option("--loss", a->loss, "l2, huber, cauchy or tukey")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"l2", "huber", "cauchy", "tukey"}));
+  c->add_option("--loss-scale", a->loss_scale, "robust loss scale (m; GICP: Mahalanobis); 0: auto");
+  c->add_option("--correspondence", a->correspondence, "nearest, normal-shooting or compatible")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"nearest", "normal-shooting", "compatible"}));
+  c->add_option("--trim", a->trim, "drop this fraction of the farthest pairs, [0, 1)");
+  c->add_option("--median-factor", a->median_factor, "drop pairs beyond this x median distance");
+  c->add_option("--max-normal-angle", a->max_normal_angle, "drop pairs whose normals differ more (deg)");
+  c->add_option("--max-intensity-difference", a->max_intensity_difference,
+                "--correspondence compatible: largest intensity (or colour luminance, [0, 1]) "
+                "difference of a pair");
+  c->add_flag("--mesh", a->target_mesh,
+              "TARGET is a PLY mesh (element face): pairs are Embree ray casts along the source "
+              "normals (normal shooting onto the surface); methods p2l, p2p, affine");
+  return c;
+}
+
+}  // namespace
+}  // namespace tools
+}  // namespace vkslam
 
 int main(int argc, char** argv) {
   CLI::App app("vkslam: SLAM kernels on Vulkan compute with an OpenMP CPU twin", "vkslam");
