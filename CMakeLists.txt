@@ -93,6 +93,7 @@ add_library(vkslam
   kernels/voxel_downsample_vk.cpp
   kernels/correspondences.cpp
   kernels/correspondences_cpu.cpp
+  kernels/point_tree_cpu.cpp
   kernels/correspondences_vk.cpp
   kernels/point_normals.cpp
   kernels/point_normals_cpu.cpp
@@ -130,6 +131,7 @@ endif()
 set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp kernels/planes_cpu.cpp
   kernels/rgbd_frame_cpu.cpp kernels/rgbd_alignment_cpu.cpp
   kernels/spatial_grid_cpu.cpp kernels/voxel_downsample_cpu.cpp kernels/correspondences_cpu.cpp
+  kernels/point_tree_cpu.cpp
   kernels/point_normals_cpu.cpp kernels/point_sampling_cpu.cpp kernels/icp_terms_cpu.cpp
   PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;${VKSLAM_TWIN_OPT};-Wno-unused-function;-Wno-psabi"
              SKIP_PRECOMPILE_HEADERS ON)  # their own floating-point flags: parsed with them

@@ -15,6 +15,9 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/spatial_grid.glsl"
 }  // namespace
 }  // namespace shader
+}  // namespace vkslam
+#include "vkslam/kernels/nearest_blocks.h"
+namespace vkslam {
 namespace {
 
 using shader::ivec3;
@@ -185,10 +188,6 @@ void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size, int ri
       row[d] = t * t;
     }
   }
-  // Four candidates at a time from the grid's coordinate columns (Distance2's operations in its
-  // order, so the same values). A block may run past the cell into the next positions: those
-  // are target points too (or the +inf padding), and a search over more of the target's points
-  // than it needs still finds the same nearest one.
   const Eigen::Array4f qx(q.x, q.x, q.x, q.x), qy(q.y, q.y, q.y, q.y), qz(q.z, q.z, q.z, q.z);
   float others2 = box_gap > 0.f ? box_gap * box_gap : 0.f;  // every point beyond the rings
   auto visit = [&](ivec3 cell) {
@@ -199,28 +198,8 @@ void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size, int ri
       others2 = std::min(others2, box);
       return;
     }
-    for (uint32_t k = entry->begin; k < entry->end; k += 4) {
-      const Eigen::Array4f dx = Eigen::Map<const Eigen::Array4f>(xs + k) - qx;
-      const Eigen::Array4f dy = Eigen::Map<const Eigen::Array4f>(ys + k) - qy;
-      const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + k) - qz;
-      const Eigen::Array4f d2 = dx * dx + dy * dy + dz * dz;
-      const float nearest = d2.minCoeff();
-      if (nearest > best_d2) {
-        others2 = std::min(others2, nearest);
-        continue;
-      }
-      for (int lane = 0; lane < 4; ++lane) {
-        const int j = int(order[k + uint32_t(lane)]);
-        if (j == best) continue;  // the warm start's point met again
-        if (d2[lane] <= best_d2 && (best < 0 || shader::Precedes(d2[lane], j, best_d2, best))) {
-          if (best >= 0) others2 = std::min(others2, best_d2);
-          best = j;
-          best_d2 = d2[lane];
-        } else {
-          others2 = std::min(others2, d2[lane]);
-        }
-      }
-    }
+    ScanNearestBlocks(xs, ys, zs, order, entry->begin, entry->end, qx, qy, qz, &best, &best_d2,
+                      &others2);
   };
   visit(own);
   const float* ax = axis[0] + rings;
@@ -281,6 +260,15 @@ inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec
   return lower * lower;
 }
 
+// Nearest searches whose start (the last answer or the previous query's) lies within this many
+// cells take the grid's ring search: their answer is in or next to the query's own cell, which
+// the grid reaches in one probe. The others (no start, or a far one: the first ICP iterations,
+// queries off the target) descend the tree, whose boxes rule out large empty or distant parts
+// of the radius in a few tests where the grid probes every cell in reach. Measured on the
+// bunny pair (p2l, 1 thread): first search 26.2 ms with the rings alone, 12.4 ms with the tree;
+// 0.25 / 0.5 / 1 cells made no difference beyond noise on TUM or the bunny.
+constexpr float kRingStartCells = 0.5f;
+
 // Queries per OpenMP chunk of the correspondence searches.
 constexpr int kQueryChunk = 256;
 
@@ -318,7 +306,8 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const float* target_i = s.intensities.data();
   const uint32_t* order = g.order.data();
   const int rings = RingsFor(radius, inv_cell);
-  const bool ring_search = mode == 0 && rings <= kMaxRing;
+  const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid) : nullptr;
+  const float ring_start2 = kRingStartCells * kRingStartCells * s.cell_size_m * s.cell_size_m;
   const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
   const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;
   float* out_others2 = warm != nullptr ? warm->out_others2 : nullptr;
@@ -374,10 +363,9 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     }
     if (certified) {
       // best is the previous answer, certainly still the nearest.
-    } else if (usable && ring_search &&
-        std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}) * inv_cell < kRingQueryLimit) {
+    } else if (usable && tree != nullptr) {
       // The previous query's answer, a real candidate too: source clouds come in scan or voxel
-      // order, so it is usually near this one's and bounds a cold search from its first cell.
+      // order, so it is usually near this one's and bounds a cold search from its start.
       // (Within a chunk, which one thread runs in order: the same start whatever the threads.)
       const int neighbour = i % kQueryChunk != 0 ? out_index[i - 1] : -1;
       if (neighbour >= 0 && neighbour != best) {
@@ -388,8 +376,15 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
           best_d2 = d2;
         }
       }
-      NearestInRings(g, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
-                     &others2);
+      if (best >= 0 && best_d2 <= ring_start2 && rings <= kMaxRing &&
+          std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}) * inv_cell < kRingQueryLimit) {
+        NearestInRings(g, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
+                       &others2);
+      } else {
+        const float slack = 0.001f * s.cell_size_m +
+                            0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
+        NearestInTree(*tree, q.x, q.y, q.z, radius2, slack, &best, &best_d2, &others2);
+      }
       best_key = best_d2;
     } else if (usable) {
       auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };

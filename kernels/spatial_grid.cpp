@@ -91,4 +91,10 @@ size_t PointGrid::occupied_cells() const { return storage_->occupied; }
 Backend PointGrid::backend() const { return storage_->backend; }
 const PointCloud& PointGrid::target() const { return storage_->target; }
 
+const PointTree& NearestTreeCpu(const PointGrid& grid) {
+  const PointGrid::Storage& s = grid.storage();
+  std::call_once(s.tree_once, [&] { BuildPointTree(s.target.points, &s.tree); });
+  return s.tree;
+}
+
 }  // namespace vkslam

@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include <Eigen/Core>
@@ -22,6 +23,7 @@
 #include "vkslam/engine/device_buffer.h"
 #include "vkslam/engine/vulkan_device.h"
 #include "vkslam/kernels/correspondences.h"
+#include "vkslam/kernels/point_tree.h"
 #include "vkslam/kernels/spatial_grid.h"
 #include "vkslam/shaders/common/glsl_cpp.h"
 
@@ -118,6 +120,9 @@ struct PointGrid::Storage {
   size_t occupied = 0;
   // CPU backend
   CpuGrid cpu;
+  // The nearest search's tree, built by the first search that needs it (NearestTreeCpu).
+  mutable std::once_flag tree_once;
+  mutable PointTree tree;
   std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
   std::vector<float> intensities;        // MatchingIntensities(target), both backends
   // Vulkan backend
@@ -132,6 +137,10 @@ struct PointGrid::Storage {
             sorted.get(), stats.get()};
   }
 };
+
+// The CPU grid's tree over its target points for nearest searches, built on first use (safe to
+// call from several threads).
+const PointTree& NearestTreeCpu(const PointGrid& grid);
 
 // The grid's target points (vec4 xyz1, target index order) and normals (vec4 (n, 0), null
 // without normals) on the device, for kernels chained after a search.

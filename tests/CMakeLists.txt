@@ -23,6 +23,7 @@ add_executable(vkslam_tests
   spatial_grid_test.cpp
   voxel_downsample_test.cpp
   correspondences_test.cpp
+  point_tree_test.cpp
   point_normals_test.cpp
   point_sampling_test.cpp
   icp_registration_test.cpp
