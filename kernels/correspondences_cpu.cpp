@@ -306,7 +306,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const float* target_i = s.intensities.data();
   const uint32_t* order = g.order.data();
   const int rings = RingsFor(radius, inv_cell);
-  const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid) : nullptr;
+  const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid, threads) : nullptr;
   const float ring_start2 = kRingStartCells * kRingStartCells * s.cell_size_m * s.cell_size_m;
   const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
   const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;

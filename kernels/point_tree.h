@@ -35,8 +35,9 @@ struct PointTree {
   std::vector<uint32_t> order;    // the target index at each position (0 in the padding)
 };
 
-// Builds the tree over `points` (at least one).
-void BuildPointTree(const std::vector<Eigen::Vector3f>& points, PointTree* tree);
+// Builds the tree over `points` (at least one) on up to `threads` threads (the same tree with
+// any number).
+void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, PointTree* tree);
 
 // The nearest target point to q within sqrt(radius2), as NearestInRings: best / best_d2 come in
 // as a start (best < 0: none; a start must be a real target point with its squared distance)

@@ -91,9 +91,9 @@ size_t PointGrid::occupied_cells() const { return storage_->occupied; }
 Backend PointGrid::backend() const { return storage_->backend; }
 const PointCloud& PointGrid::target() const { return storage_->target; }
 
-const PointTree& NearestTreeCpu(const PointGrid& grid) {
+const PointTree& NearestTreeCpu(const PointGrid& grid, int threads) {
   const PointGrid::Storage& s = grid.storage();
-  std::call_once(s.tree_once, [&] { BuildPointTree(s.target.points, &s.tree); });
+  std::call_once(s.tree_once, [&] { BuildPointTree(s.target.points, threads, &s.tree); });
   return s.tree;
 }
 

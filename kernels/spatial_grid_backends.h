@@ -120,7 +120,8 @@ struct PointGrid::Storage {
   size_t occupied = 0;
   // CPU backend
   CpuGrid cpu;
-  // The nearest search's tree, built by the first search that needs it (NearestTreeCpu).
+  // The nearest search's tree, built by the first search that needs it (NearestTreeCpu): grids
+  // that serve only k-NN searches (normals, covariances) never pay for it.
   mutable std::once_flag tree_once;
   mutable PointTree tree;
   std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
@@ -138,9 +139,9 @@ struct PointGrid::Storage {
   }
 };
 
-// The CPU grid's tree over its target points for nearest searches, built on first use (safe to
-// call from several threads).
-const PointTree& NearestTreeCpu(const PointGrid& grid);
+// The CPU grid's tree over its target points for nearest searches, built on first use, on up to
+// `threads` threads (safe to call from several threads).
+const PointTree& NearestTreeCpu(const PointGrid& grid, int threads);
 
 // The grid's target points (vec4 xyz1, target index order) and normals (vec4 (n, 0), null
 // without normals) on the device, for kernels chained after a search.

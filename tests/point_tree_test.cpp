@@ -57,7 +57,7 @@ std::vector<Eigen::Vector3f> Surface(size_t n, std::mt19937* rng) {
 void ExpectSearchesMatch(const std::vector<Eigen::Vector3f>& points, float radius,
                          std::mt19937* rng) {
   PointTree tree;
-  BuildPointTree(points, &tree);
+  BuildPointTree(points, 2, &tree);
   std::uniform_real_distribution<float> u(-1.3f, 1.3f);
   std::uniform_int_distribution<int> pick(0, int(points.size()) - 1);
   const float radius2 = radius * radius;
@@ -103,6 +103,22 @@ TEST(PointTreeTest, NearestMatchesBruteForceOnSurfaces) {
   }
 }
 
+TEST(PointTreeTest, SameTreeOnAnyNumberOfThreads) {
+  std::mt19937 rng(3);
+  const std::vector<Eigen::Vector3f> points = Surface(50000, &rng);
+  PointTree one, two;
+  BuildPointTree(points, 1, &one);
+  BuildPointTree(points, 2, &two);
+  EXPECT_EQ(one.order, two.order);
+  ASSERT_EQ(one.nodes.size(), two.nodes.size());
+  for (size_t k = 0; k < one.nodes.size(); ++k) {
+    for (int c = 0; c < 2; ++c) {
+      ASSERT_EQ(one.nodes[k].child[c], two.nodes[k].child[c]) << "node " << k;
+      ASSERT_EQ(one.nodes[k].count[c], two.nodes[k].count[c]) << "node " << k;
+    }
+  }
+}
+
 TEST(PointTreeTest, NearestMatchesBruteForceInAVolumeAndOnOnePoint) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(-1.f, 1.f);
@@ -112,7 +128,7 @@ TEST(PointTreeTest, NearestMatchesBruteForceInAVolumeAndOnOnePoint) {
   // Every point the same: all ties, the answer index 0.
   const std::vector<Eigen::Vector3f> same(300, Eigen::Vector3f(0.5f, -0.25f, 2.f));
   PointTree tree;
-  BuildPointTree(same, &tree);
+  BuildPointTree(same, 1, &tree);
   int best = 17;
   float best_d2 = Distance2(same[17], Eigen::Vector3f(0.5f, -0.25f, 2.01f)), others2 = 0.f;
   NearestInTree(tree, 0.5f, -0.25f, 2.01f, 1.f, 1e-6f, &best, &best_d2, &others2);
