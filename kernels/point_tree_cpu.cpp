@@ -40,7 +40,7 @@ uint32_t InnerNodes(uint32_t m) {
 }
 
 // Subtrees over more points than this build their two halves as parallel tasks.
-constexpr uint32_t kTaskPoints = 8192;
+constexpr uint32_t kTaskPoints = 1024;
 
 // The subtree over items[begin, end) (reordered in place into leaf order), its inner nodes
 // written from nodes[at] on (pre-order).
