@@ -1,6 +1,9 @@
-// CPU twin of correspondence_search.comp and correspondence_knn.comp: the same cells, probes
-// and per-candidate math (shaders/common/spatial_grid.glsl) over the grid's contiguous arrays,
-// OpenMP over queries, no allocation per query.
+// CPU twin of correspondence_search.comp, correspondence_nearest.comp and
+// correspondence_knn.comp: the same answers from the same per-candidate math
+// (shaders/common/spatial_grid.glsl), OpenMP over queries, no allocation per query. The
+// normal-shooting, compatible-point and k-NN searches walk the grid's cells as the shaders do;
+// the nearest search, ICP's, descends a tree of boxes instead (kernels/point_tree.h), with the
+// same warm start and certificate as the device's.
 #include <omp.h>
 
 #include <algorithm>
@@ -15,9 +18,6 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/spatial_grid.glsl"
 }  // namespace
 }  // namespace shader
-}  // namespace vkslam
-#include "vkslam/kernels/nearest_blocks.h"
-namespace vkslam {
 namespace {
 
 using shader::ivec3;
@@ -120,129 +120,6 @@ inline void ForEachWithin(const CpuGrid& grid, uint32_t mask, float inv_cell, fl
   }
 }
 
-// floor(x) as an int, exact for |x| < 2^30. Baseline x86-64 (SSE2) has no rounding
-// instruction, and floorf's portable sequence was a fifth of the search's instructions.
-inline int FloorInRange(float x) {
-  const int i = int(x);
-  return float(i) > x ? i - 1 : i;
-}
-
-// Queries whose |coordinate| / cell stays below this take NearestInRings: there the rounding of
-// p * (1 / cell) stays well inside the 1e-3-cell slack of the bounds and the ring margin.
-constexpr float kRingQueryLimit = 8192.0f;
-
-// The rings NearestInRings walks for a radius: every cell with a point within the radius of a
-// query is at most ceil(radius / cell) cells from the query's own cell (plus a rounding margin).
-inline int RingsFor(float radius, float inv_cell) {
-  return int(std::ceil(radius * inv_cell + 0.002f));
-}
-
-// Nearest mode's search: the query's own cell, then the rings of cells around it (Chebyshev
-// distance 1, 2, ...), skipping every cell whose lower bound exceeds the best squared distance
-// found so far and stopping at the first ring that lies wholly beyond it. The bound of a cell is
-// the sum of per-axis terms (CellLowerBound2's, slack included), so each is computed once per
-// axis offset rather than per cell. It never skips a cell that can hold a
-// closer point, so the result is the generic walk's. best / best_d2 come in as the warm start
-// (best < 0: none) and leave as the answer. rings <= kMaxRing; |q| * inv_cell < kRingQueryLimit.
-// *others2_out gets a lower bound of the squared distance from q to every target point other
-// than the answer (the second-nearest point seen, the bound of every cell skipped, the distance
-// to the faces of the ring box beyond it; with no answer, of every target point), from which
-// the next ICP search may certify the answer, or that there is none, without searching.
-// Cloned for AVX-512, AVX2 and baseline x86-64 (the same operations in each; a few per cent
-// faster than the baseline build in a perf profile).
-constexpr int kMaxRing = 16;
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-void NearestInRings(const CpuGrid& grid, float inv_cell, float cell_size, int rings,
-                    float radius2, vec3 q, int* best_out, float* best_d2_out, float* others2_out) {
-  const float* xs = grid.sorted_x.data();
-  const float* ys = grid.sorted_y.data();
-  const float* zs = grid.sorted_z.data();
-  const uint32_t* order = grid.order.data();
-  int best = *best_out;
-  float best_d2 = best >= 0 ? *best_d2_out : radius2;
-  // CellOf(q, inv_cell), which for these queries is a plain floor.
-  const ivec3 own(FloorInRange(q.x * inv_cell), FloorInRange(q.y * inv_cell),
-                  FloorInRange(q.z * inv_cell));
-  const float slack = 0.001f * cell_size + 0.000001f * (std::abs(q.x) + std::abs(q.y) +
-                                                        std::abs(q.z));
-  // axis[a][rings + d]: squared bound along axis a of the cells at offset d from the own cell,
-  // from the query's gaps to its own cell's faces: (gap + (|d| - 1) cell - slack)^2 (CellLowerBound2
-  // up to rounding far below the slack).
-  float axis[3][2 * kMaxRing + 1];
-  const int own_c[3] = {own.x, own.y, own.z};
-  const float qc[3] = {q.x, q.y, q.z};
-  float box_gap = INFINITY;  // from q to the outside of the ring box, less the slack
-  for (int a = 0; a < 3; ++a) {
-    const float low_face = float(own_c[a]) * cell_size;
-    const float below = qc[a] - low_face - slack;               // to the cells at d < 0
-    const float above = low_face + cell_size - qc[a] - slack;   // to the cells at d > 0
-    box_gap = std::min({box_gap, below + float(rings) * cell_size,
-                        above + float(rings) * cell_size});
-    float* row = axis[a] + rings;
-    row[0] = 0.0f;
-    for (int d = 1; d <= rings; ++d) {
-      const float step = float(d - 1) * cell_size;
-      const float b = std::max(below + step, 0.0f);
-      const float t = std::max(above + step, 0.0f);
-      row[-d] = b * b;
-      row[d] = t * t;
-    }
-  }
-  const Eigen::Array4f qx(q.x, q.x, q.x, q.x), qy(q.y, q.y, q.y, q.y), qz(q.z, q.z, q.z, q.z);
-  float others2 = box_gap > 0.f ? box_gap * box_gap : 0.f;  // every point beyond the rings
-  auto visit = [&](ivec3 cell) {
-    const CpuGrid::Cell* entry = FindCellEntry(grid, cell);
-    if (entry == nullptr) return;
-    const float box = BoxLowerBound2(entry->lo, entry->hi, q, slack);
-    if (box > best_d2) {
-      others2 = std::min(others2, box);
-      return;
-    }
-    ScanNearestBlocks(xs, ys, zs, order, entry->begin, entry->end, qx, qy, qz, &best, &best_d2,
-                      &others2);
-  };
-  visit(own);
-  const float* ax = axis[0] + rings;
-  const float* ay = axis[1] + rings;
-  const float* az = axis[2] + rings;
-  for (int r = 1; r <= rings; ++r) {
-    const float ring_bound = std::min({ax[-r], ax[r], ay[-r], ay[r], az[-r], az[r]});
-    if (ring_bound > best_d2) {  // this ring and every one beyond it
-      others2 = std::min(others2, ring_bound);
-      break;
-    }
-    for (int dz = -r; dz <= r; ++dz) {
-      const float bz = az[dz];
-      if (bz > best_d2) {
-        others2 = std::min(others2, bz);
-        continue;
-      }
-      const bool z_face = dz == -r || dz == r;
-      for (int dy = -r; dy <= r; ++dy) {
-        const float byz = bz + ay[dy];
-        if (byz > best_d2) {
-          others2 = std::min(others2, byz);
-          continue;
-        }
-        const bool face = z_face || dy == -r || dy == r;
-        // Off the z and y faces only the two x faces belong to ring r.
-        const int step = face ? 1 : 2 * r;
-        for (int dx = -r; dx <= r; dx += step) {
-          const float bound = byz + ax[dx];
-          if (bound > best_d2) {
-            others2 = std::min(others2, bound);
-            continue;
-          }
-          visit(ivec3(own.x + dx, own.y + dy, own.z + dz));
-        }
-      }
-    }
-  }
-  *best_out = best;
-  *best_d2_out = best >= 0 ? best_d2 : 0.f;
-  *others2_out = others2;
-}
-
 // shader::CertifiedLower for a query that moved from q_last to q.
 inline float CertifiedLower(float others2, vec3 q, vec3 q_last, float cell_size) {
   return shader::CertifiedLower(others2, std::sqrt(shader::Distance2(q, q_last)), q, cell_size);
@@ -259,15 +136,6 @@ inline float CertifiedOthers(float d2, float radius2, float others2, vec3 q, vec
   if (!(lower > 0.f) || !(std::sqrt(d2) < lower)) return -1.f;
   return lower * lower;
 }
-
-// Nearest searches whose start (the last answer or the previous query's) lies within this many
-// cells take the grid's ring search: their answer is in or next to the query's own cell, which
-// the grid reaches in one probe. The others (no start, or a far one: the first ICP iterations,
-// queries off the target) descend the tree, whose boxes rule out large empty or distant parts
-// of the radius in a few tests where the grid probes every cell in reach. Measured on the
-// bunny pair (p2l, 1 thread): first search 26.2 ms with the rings alone, 12.4 ms with the tree;
-// 0.25 / 0.5 / 1 cells made no difference beyond noise on TUM or the bunny.
-constexpr float kRingStartCells = 0.5f;
 
 // Queries per OpenMP chunk of the correspondence searches.
 constexpr int kQueryChunk = 256;
@@ -305,9 +173,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const Eigen::Vector4f* target_n = s.normals.data();
   const float* target_i = s.intensities.data();
   const uint32_t* order = g.order.data();
-  const int rings = RingsFor(radius, inv_cell);
   const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid, threads) : nullptr;
-  const float ring_start2 = kRingStartCells * kRingStartCells * s.cell_size_m * s.cell_size_m;
   const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
   const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;
   float* out_others2 = warm != nullptr ? warm->out_others2 : nullptr;
@@ -336,7 +202,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     // Warm start (nearest mode): the previous pair, when still within the radius, bounds the
     // search from the first cell on. It is a real candidate, so the result is what a cold search
     // gives; only fewer cells are probed.
-    float others2 = 0.f;  // no certificate for the next search unless the ring search gives one
+    float others2 = 0.f;  // no certificate for the next search unless the tree search gives one
     bool certified = false;
     if (usable && mode == 0 && previous_index != nullptr && previous_index[i] < 0 &&
         previous_others2 != nullptr) {
@@ -376,15 +242,9 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
           best_d2 = d2;
         }
       }
-      if (best >= 0 && best_d2 <= ring_start2 && rings <= kMaxRing &&
-          std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}) * inv_cell < kRingQueryLimit) {
-        NearestInRings(g, inv_cell, s.cell_size_m, rings, radius2, q, &best, &best_d2,
-                       &others2);
-      } else {
-        const float slack = 0.001f * s.cell_size_m +
-                            0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
-        NearestInTree(*tree, q.x, q.y, q.z, radius2, slack, &best, &best_d2, &others2);
-      }
+      const float slack = 0.001f * s.cell_size_m +
+                          0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
+      NearestInTree(*tree, q.x, q.y, q.z, radius2, slack, &best, &best_d2, &others2);
       best_key = best_d2;
     } else if (usable) {
       auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };

@@ -1,5 +1,6 @@
-// The CPU nearest search's tree (kernels/point_tree.h): median splits down to small leaves, and
-// a best-first-by-child descent that skips every box lying beyond the best distance so far.
+// The CPU nearest search's tree (kernels/point_tree.h): median splits down to leaves of at most
+// kPointTreeLeaf points; a search climbs from its start's leaf, or descends from the root
+// nearer child first, and skips every box lying beyond the best distance so far.
 #include "vkslam/kernels/point_tree.h"
 
 #include <omp.h>
@@ -16,14 +17,11 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/spatial_grid.glsl"
 }  // namespace
 }  // namespace shader
-}  // namespace vkslam
-#include "vkslam/kernels/nearest_blocks.h"
-namespace vkslam {
 namespace {
 
 struct Subtree {
   float lo[3], hi[3];
-  uint32_t child = 0, count = 0;  // as PointTree::Node's
+  uint32_t child = PointTree::kNone, first = 0, size = 0;  // as PointTree::Node's
 };
 
 // A point being placed: its coordinates next to its index, so the splits read memory in order.
@@ -32,19 +30,25 @@ struct Item {
   uint32_t index;
 };
 
-// Inner nodes of the subtree over m points: fixed by m alone (median splits), which lets the two
-// halves of a node be built at once into node ranges known in advance.
+// Inner nodes and leaves of the subtree over m points: fixed by m alone (median splits), which
+// lets the two halves of a node be built at once into ranges known in advance.
 uint32_t InnerNodes(uint32_t m) {
   if (m <= uint32_t(kPointTreeLeaf)) return 0;
   return 1 + InnerNodes(m / 2) + InnerNodes(m - m / 2);
+}
+uint32_t Leaves(uint32_t m) {
+  if (m <= uint32_t(kPointTreeLeaf)) return 1;
+  return Leaves(m / 2) + Leaves(m - m / 2);
 }
 
 // Subtrees over more points than this build their two halves as parallel tasks.
 constexpr uint32_t kTaskPoints = 1024;
 
-// The subtree over items[begin, end) (reordered in place into leaf order), its inner nodes
-// written from nodes[at] on (pre-order).
-Subtree Build(Item* items, uint32_t begin, uint32_t end, uint32_t at, PointTree::Node* nodes) {
+// The subtree over items[begin, end) (reordered in place into leaf order) at `place`, its inner
+// nodes written from tree->nodes[at] on and its leaves from tree->leaves[leaf_at] on (both in
+// pre-order).
+Subtree Build(Item* items, uint32_t begin, uint32_t end, uint32_t at, uint32_t leaf_at,
+              const PointTree::Place& place, PointTree* tree) {
   Subtree s;
   for (int a = 0; a < 3; ++a) {
     s.lo[a] = std::numeric_limits<float>::infinity();
@@ -57,10 +61,13 @@ Subtree Build(Item* items, uint32_t begin, uint32_t end, uint32_t at, PointTree:
     }
   }
   if (end - begin <= uint32_t(kPointTreeLeaf)) {
-    s.child = begin;
-    s.count = end - begin;
+    tree->leaves[leaf_at] = {begin, end - begin, place};
+    for (uint32_t k = begin; k < end; ++k) tree->leaf_of[items[k].index] = leaf_at;
+    s.first = begin;
+    s.size = end - begin;
     return s;
   }
+  tree->places[at] = place;
   int axis = 0;
   for (int a = 1; a < 3; ++a) {
     if (s.hi[a] - s.lo[a] > s.hi[axis] - s.lo[axis]) axis = a;
@@ -71,21 +78,33 @@ Subtree Build(Item* items, uint32_t begin, uint32_t end, uint32_t at, PointTree:
                    [axis](const Item& a, const Item& b) {
                      return a.p[axis] < b.p[axis] || (a.p[axis] == b.p[axis] && a.index < b.index);
                    });
+  // The left half holds coordinates <= split, the right half >= split.
+  const float split = items[middle].p[axis];
+  PointTree::Place halves[2] = {place, place};
+  for (int c = 0; c < 2; ++c) {
+    halves[c].parent = at;
+    halves[c].side = uint32_t(c);
+  }
+  halves[0].hi[axis] = split;
+  halves[1].lo[axis] = split;
   Subtree children[2];
   const uint32_t right_at = at + 1 + InnerNodes(middle - begin);
-#pragma omp task shared(children) if (end - begin > kTaskPoints)
-  children[0] = Build(items, begin, middle, at + 1, nodes);
-  children[1] = Build(items, middle, end, right_at, nodes);
+  const uint32_t right_leaf_at = leaf_at + Leaves(middle - begin);
+#pragma omp task shared(children, halves) if (end - begin > kTaskPoints)
+  children[0] = Build(items, begin, middle, at + 1, leaf_at, halves[0], tree);
+  children[1] = Build(items, middle, end, right_at, right_leaf_at, halves[1], tree);
 #pragma omp taskwait
-  PointTree::Node& node = nodes[at];
+  PointTree::Node& node = tree->nodes[at];
   for (int c = 0; c < 2; ++c) {
     std::copy(children[c].lo, children[c].lo + 3, node.lo[c]);
     std::copy(children[c].hi, children[c].hi + 3, node.hi[c]);
     node.child[c] = children[c].child;
-    node.count[c] = children[c].count;
+    node.first[c] = children[c].first;
+    node.size[c] = children[c].size;
   }
   s.child = at;
-  s.count = 0;
+  s.first = begin;
+  s.size = end - begin;
   return s;
 }
 
@@ -98,11 +117,19 @@ void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, Poi
   std::vector<Item> items(n);
   for (uint32_t i = 0; i < n; ++i) items[i] = {{points[i].x(), points[i].y(), points[i].z()}, i};
   tree->nodes.assign(InnerNodes(n), PointTree::Node{});
+  tree->places.assign(tree->nodes.size(), PointTree::Place{});
+  tree->leaves.assign(Leaves(n), PointTree::Leaf{});
+  tree->leaf_of.assign(n, 0u);
+  PointTree::Place whole;  // the root's cell: all of space
+  for (int a = 0; a < 3; ++a) {
+    whole.lo[a] = -std::numeric_limits<float>::infinity();
+    whole.hi[a] = std::numeric_limits<float>::infinity();
+  }
   Subtree root;
 #pragma omp parallel num_threads(threads) if (n > kTaskPoints)
 #pragma omp single
-  root = Build(items.data(), 0, n, 0, tree->nodes.data());
-  tree->root_count = root.count;
+  root = Build(items.data(), 0, n, 0, 0, whole, tree);
+  tree->root_count = root.child == PointTree::kNone ? root.size : 0;
   const float inf = std::numeric_limits<float>::infinity();
   tree->xs.assign(n + kColumnPadding, inf);
   tree->ys.assign(n + kColumnPadding, inf);
@@ -118,23 +145,59 @@ void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, Poi
 
 namespace {
 
-// The descent of the search: from the root, the nearer child first and the farther one
-// kept for after it, every child whose box lies beyond bound() skipped (reported to pruned(b)),
-// every leaf reached given to scan(first position, count).
-template <typename Bound, typename Scan, typename Pruned>
-inline void Descend(const PointTree& tree, shader::vec3 q, float slack, Bound&& bound,
-                    Scan&& scan, Pruned&& pruned) {
-  if (tree.nodes.empty()) {
-    scan(0u, tree.root_count);
-    return;
+// Tests the candidates at positions begin..end of the coordinate columns xs / ys / zs (target
+// index order[k] at position k) against q, four at a time (Distance2's operations in its order,
+// so the same values). A block may run past `end` into the next positions: those are target
+// points too (or the columns' +inf padding), and a search over more of the target's points
+// than it needs still finds the same nearest one. best / best_d2 is the answer so far (best <
+// 0: none, then best_d2 is the radius squared); others2 takes the minimum with every squared
+// distance that is not the answer's (the start's point met again is skipped).
+inline void ScanNearestBlocks(const float* xs, const float* ys, const float* zs,
+                              const uint32_t* order, uint32_t begin, uint32_t end,
+                              const Eigen::Array4f& qx, const Eigen::Array4f& qy,
+                              const Eigen::Array4f& qz, int* best, float* best_d2,
+                              float* others2) {
+  for (uint32_t k = begin; k < end; k += 4) {
+    const Eigen::Array4f dx = Eigen::Map<const Eigen::Array4f>(xs + k) - qx;
+    const Eigen::Array4f dy = Eigen::Map<const Eigen::Array4f>(ys + k) - qy;
+    const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + k) - qz;
+    const Eigen::Array4f d2 = dx * dx + dy * dy + dz * dz;
+    const float nearest = d2.minCoeff();
+    if (nearest > *best_d2) {
+      *others2 = std::min(*others2, nearest);
+      continue;
+    }
+    for (int lane = 0; lane < 4; ++lane) {
+      const int j = int(order[k + uint32_t(lane)]);
+      if (j == *best) continue;  // the start's point met again
+      if (d2[lane] <= *best_d2 &&
+          (*best < 0 || shader::Precedes(d2[lane], j, *best_d2, *best))) {
+        if (*best >= 0) *others2 = std::min(*others2, *best_d2);
+        *best = j;
+        *best_d2 = d2[lane];
+      } else {
+        *others2 = std::min(*others2, d2[lane]);
+      }
+    }
   }
+}
+
+// Subtrees of at most this many points are scanned whole (a leaf always is): descending the
+// last levels costs more than the distance tests it saves.
+constexpr uint32_t kScanPoints = 96;
+
+// The descent of the search: from inner node `node`, the nearer child first and the farther
+// one kept for after it, every child whose box lies beyond bound() skipped (reported to
+// pruned(b)), every leaf reached given to scan(first position, count).
+template <typename Bound, typename Scan, typename Pruned>
+inline void Descend(const PointTree& tree, uint32_t node, shader::vec3 q, float slack,
+                    Bound&& bound, Scan&& scan, Pruned&& pruned) {
   struct Pending {
-    uint32_t child, count;
+    uint32_t child, first, size;
     float bound;
   };
   Pending stack[64];  // one per level of a median-split tree over < 2^32 points
   int top = 0;
-  uint32_t node = 0;
   for (;;) {
     const PointTree::Node& nd = tree.nodes[node];
     const float b0 = shader::BoxLowerBound2(shader::vec3(nd.lo[0][0], nd.lo[0][1], nd.lo[0][2]),
@@ -147,15 +210,15 @@ inline void Descend(const PointTree& tree, shader::vec3 q, float slack, Bound&& 
     const int far = 1 - near;
     const float near_bound = near ? b1 : b0, far_bound = near ? b0 : b1;
     if (far_bound <= bound()) {
-      stack[top++] = {nd.child[far], nd.count[far], far_bound};
+      stack[top++] = {nd.child[far], nd.first[far], nd.size[far], far_bound};
     } else {
       pruned(far_bound);
     }
     bool descend = false;
     if (near_bound > bound()) {
       pruned(near_bound);
-    } else if (nd.count[near] > 0) {
-      scan(nd.child[near], nd.count[near]);
+    } else if (nd.size[near] <= kScanPoints) {
+      scan(nd.first[near], nd.size[near]);
     } else {
       node = nd.child[near];
       descend = true;
@@ -164,8 +227,8 @@ inline void Descend(const PointTree& tree, shader::vec3 q, float slack, Bound&& 
       const Pending p = stack[--top];
       if (p.bound > bound()) {
         pruned(p.bound);
-      } else if (p.count > 0) {
-        scan(p.child, p.count);
+      } else if (p.size <= kScanPoints) {
+        scan(p.first, p.size);
       } else {
         node = p.child;
         descend = true;
@@ -188,13 +251,48 @@ void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
   float best_d2 = best >= 0 ? *best_d2_out : radius2;
   float others2 = std::numeric_limits<float>::infinity();  // every point is scanned or bounded
   const Eigen::Array4f qx4(qx, qx, qx, qx), qy4(qy, qy, qy, qy), qz4(qz, qz, qz, qz);
-  Descend(
-      tree, shader::vec3(qx, qy, qz), slack, [&] { return best_d2; },
-      [&](uint32_t begin, uint32_t count) {
-        ScanNearestBlocks(xs, ys, zs, order, begin, begin + count, qx4, qy4, qz4, &best,
-                          &best_d2, &others2);
-      },
-      [&](float bound) { others2 = std::min(others2, bound); });
+  const shader::vec3 q(qx, qy, qz);
+  const auto bound = [&] { return best_d2; };
+  const auto scan = [&](uint32_t begin, uint32_t count) {
+    ScanNearestBlocks(xs, ys, zs, order, begin, begin + count, qx4, qy4, qz4, &best, &best_d2,
+                      &others2);
+  };
+  const auto pruned = [&](float b) { others2 = std::min(others2, b); };
+  if (tree.nodes.empty()) {
+    scan(0u, tree.root_count);
+  } else if (best < 0) {
+    Descend(tree, 0, q, slack, bound, scan, pruned);
+  } else {
+    const PointTree::Leaf& leaf = tree.leaves[tree.leaf_of[size_t(best)]];
+    scan(leaf.begin, leaf.count);
+    const PointTree::Place* place = &leaf.place;
+    for (;;) {
+      // The ball of the best distance inside this cell: every point outside it is farther.
+      float gap = std::numeric_limits<float>::infinity();
+      const float qc[3] = {qx, qy, qz};
+      for (int a = 0; a < 3; ++a) gap = std::min({gap, qc[a] - place->lo[a], place->hi[a] - qc[a]});
+      gap -= slack;
+      const float outside2 = gap > 0.f ? gap * gap : 0.f;
+      // (Strictly: a point outside as far as the answer may still win a tie by index.)
+      if (outside2 > best_d2 || place->parent == PointTree::kNone) {
+        others2 = std::min(others2, outside2);
+        break;
+      }
+      const PointTree::Node& parent = tree.nodes[place->parent];
+      const int other = 1 - int(place->side);
+      const float b = shader::BoxLowerBound2(
+          shader::vec3(parent.lo[other][0], parent.lo[other][1], parent.lo[other][2]),
+          shader::vec3(parent.hi[other][0], parent.hi[other][1], parent.hi[other][2]), q, slack);
+      if (b > best_d2) {
+        pruned(b);
+      } else if (parent.size[other] <= kScanPoints) {
+        scan(parent.first[other], parent.size[other]);
+      } else {
+        Descend(tree, parent.child[other], q, slack, bound, scan, pruned);
+      }
+      place = &tree.places[place->parent];
+    }
+  }
   *best_out = best;
   *best_d2_out = best >= 0 ? best_d2 : 0.f;
   *others2_out = others2;

@@ -114,7 +114,7 @@ TEST(PointTreeTest, SameTreeOnAnyNumberOfThreads) {
   for (size_t k = 0; k < one.nodes.size(); ++k) {
     for (int c = 0; c < 2; ++c) {
       ASSERT_EQ(one.nodes[k].child[c], two.nodes[k].child[c]) << "node " << k;
-      ASSERT_EQ(one.nodes[k].count[c], two.nodes[k].count[c]) << "node " << k;
+      ASSERT_EQ(one.nodes[k].size[c], two.nodes[k].size[c]) << "node " << k;
     }
   }
 }
