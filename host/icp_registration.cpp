@@ -384,7 +384,13 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
       internal::SkipScale(report, "fewer than 3 points after downsampling", &result);
       continue;
     }
-    std::shared_ptr<const PointGrid> grid = SearchGrid(context, data.target, scale.max_distance_m);
+    // The CPU nearest search descends its own tree (kernels/point_tree.h): its grid's cells are
+    // never built, so their size does not matter there.
+    std::shared_ptr<const PointGrid> grid =
+        context.backend() == Backend::kCpu && o.correspondence == CorrespondenceMode::kNearest
+            ? std::make_shared<PointGrid>(context, data.target,
+                                          PointGridOptions{scale.max_distance_m})
+            : SearchGrid(context, data.target, scale.max_distance_m);
     IcpTerm term(context, data.source, grid, std::move(data.source_covariances),
                  std::move(data.target_covariances));
     const IcpTermOptions t = TermOptions(o, scale);

@@ -149,7 +149,11 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                             int32_t* out_index, float* out_distance2,
                             const float* source_intensities, const NearestWarmStart* warm) {
   const PointGrid::Storage& s = grid.storage();
-  const CpuGrid& g = s.cpu;
+  const int mode = int(options.mode);
+  // The nearest search descends the tree; the others walk the grid's cells (each built on the
+  // first search that needs it).
+  const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid) : nullptr;
+  const CpuGrid* cells = mode == 0 ? nullptr : &CellsCpu(grid);
   shader::SearchPush push{};
   SetTransformRows(T_target_source, &push);
   const shader::vec4 r0 = push.row0, r1 = push.row1, r2 = push.row2;
@@ -157,7 +161,6 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const float inv_cell = 1.0f / s.cell_size_m;
   const float radius = options.max_distance_m;
   const float radius2 = radius * radius;
-  const int mode = int(options.mode);
   const bool target_normals = !s.normals.empty();
   const bool target_intensities = !s.intensities.empty();
   int flags = 0;
@@ -172,8 +175,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
                             0.f, 0.f);
   const Eigen::Vector4f* target_n = s.normals.data();
   const float* target_i = s.intensities.data();
-  const uint32_t* order = g.order.data();
-  const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid, threads) : nullptr;
+  const uint32_t* order = cells != nullptr ? cells->order.data() : nullptr;
   const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
   const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;
   float* out_others2 = warm != nullptr ? warm->out_others2 : nullptr;
@@ -242,13 +244,14 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
           best_d2 = d2;
         }
       }
-      const float slack = 0.001f * s.cell_size_m +
-                          0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
+      // The tree's bounds are the same float differences, squares and sums as Distance2 (rounding
+      // is monotonic, so they never exceed a distance they bound); the slack is a margin only.
+      const float slack = 0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
       NearestInTree(*tree, q.x, q.y, q.z, radius2, slack, &best, &best_d2, &others2);
       best_key = best_d2;
     } else if (usable) {
       auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };
-      ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
+      ForEachWithin(*cells, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
                     [&](uint32_t k, vec3 t, float d2) {
         const int j = int(order[k]);
         float key = d2;
@@ -276,7 +279,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
 void FindKNearestCpu(const PointGrid& grid, const Eigen::Vector4f* queries, size_t count, int k,
                      float radius_m, int threads, int32_t* out_index, float* out_distance2) {
   const PointGrid::Storage& s = grid.storage();
-  const CpuGrid& g = s.cpu;
+  const CpuGrid& g = CellsCpu(grid);
   const uint32_t mask = s.slot_count - 1u;
   const float inv_cell = 1.0f / s.cell_size_m;
   const float radius2 = radius_m * radius_m;

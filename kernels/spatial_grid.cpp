@@ -71,9 +71,7 @@ PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGrid
     s.device = context.vulkan();
     BuildPointGridVulkan(*s.device, &s);
   } else {
-    BuildGridCpu(target.points, options.cell_size_m, context.cpu_threads(), &s.cpu);
-    BuildSearchLayoutCpu(context.cpu_threads(), &s.cpu);
-    s.occupied = s.cpu.occupied;
+    s.cpu_threads = context.cpu_threads();
     if (target.has_normals()) {
       s.normals.resize(target.size());
       for (size_t i = 0; i < target.size(); ++i) s.normals[i] << target.normals[i], 0.f;
@@ -87,13 +85,24 @@ PointGrid& PointGrid::operator=(PointGrid&&) noexcept = default;
 
 size_t PointGrid::size() const { return storage_->target.size(); }
 float PointGrid::cell_size_m() const { return storage_->cell_size_m; }
-size_t PointGrid::occupied_cells() const { return storage_->occupied; }
+size_t PointGrid::occupied_cells() const {
+  return storage_->backend == Backend::kCpu ? CellsCpu(*this).occupied : storage_->occupied;
+}
 Backend PointGrid::backend() const { return storage_->backend; }
 const PointCloud& PointGrid::target() const { return storage_->target; }
 
-const PointTree& NearestTreeCpu(const PointGrid& grid, int threads) {
+const CpuGrid& CellsCpu(const PointGrid& grid) {
   const PointGrid::Storage& s = grid.storage();
-  std::call_once(s.tree_once, [&] { BuildPointTree(s.target.points, threads, &s.tree); });
+  std::call_once(s.cells_once, [&] {
+    BuildGridCpu(s.target.points, s.cell_size_m, s.cpu_threads, &s.cpu);
+    BuildSearchLayoutCpu(s.cpu_threads, &s.cpu);
+  });
+  return s.cpu;
+}
+
+const PointTree& NearestTreeCpu(const PointGrid& grid) {
+  const PointGrid::Storage& s = grid.storage();
+  std::call_once(s.tree_once, [&] { BuildPointTree(s.target.points, s.cpu_threads, &s.tree); });
   return s.tree;
 }
 

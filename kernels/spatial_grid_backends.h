@@ -118,11 +118,13 @@ struct PointGrid::Storage {
   float cell_size_m = 0.f;
   uint32_t slot_count = 0;
   size_t occupied = 0;
-  // CPU backend
-  CpuGrid cpu;
-  // The nearest search's tree, built by the first search that needs it (NearestTreeCpu): grids
-  // that serve only k-NN searches (normals, covariances) never pay for it.
-  mutable std::once_flag tree_once;
+  // CPU backend: the cells and the nearest search's tree, each built by the first call that
+  // needs it (CellsCpu, NearestTreeCpu), on cpu_threads: a grid that serves only nearest
+  // searches (ICP's) never builds its cells, one that serves only k-NN searches (normals,
+  // covariances) never builds the tree.
+  int cpu_threads = 1;
+  mutable std::once_flag cells_once, tree_once;
+  mutable CpuGrid cpu;
   mutable PointTree tree;
   std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
   std::vector<float> intensities;        // MatchingIntensities(target), both backends
@@ -139,9 +141,10 @@ struct PointGrid::Storage {
   }
 };
 
-// The CPU grid's tree over its target points for nearest searches, built on first use, on up to
-// `threads` threads (safe to call from several threads).
-const PointTree& NearestTreeCpu(const PointGrid& grid, int threads);
+// A CPU grid's cells and its tree over the target points for nearest searches, each built on
+// first use (safe to call from several threads).
+const CpuGrid& CellsCpu(const PointGrid& grid);
+const PointTree& NearestTreeCpu(const PointGrid& grid);
 
 // The grid's target points (vec4 xyz1, target index order) and normals (vec4 (n, 0), null
 // without normals) on the device, for kernels chained after a search.
