@@ -98,6 +98,56 @@ struct PairSums {
   }
 };
 
+// Point-to-plane pair terms (IcpPairTerm with metric 1, no normal test) of the eight source
+// points from i on, computed across the eight at once: IcpPairTerm's operations in its order
+// (IcpTransform's and dot's sums left to right, cross's products), lane by lane, so the same
+// values; the loss, which may call log, stays IcpLossWeightCost per pair. Checked with the
+// other instantiations in IcpCpuReductionTest.EqualsTheShaderSumsBitForBit.
+inline void PointToPlanePairs8(const IcpTerm::Storage& s, const shader::IcpPush& u, int i,
+                               shader::IcpPair* out) {
+  using Lanes = Eigen::Array<float, 8, 1>;
+  Lanes px, py, pz, sx, sy, sz, nx, ny, nz;
+  bool found[8];
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector4f& p = s.source_points[size_t(i + k)];
+    const int j = s.pairs[size_t(i + k)];
+    found[k] = j >= 0;
+    const Eigen::Vector4f& t = s.target_points[size_t(found[k] ? j : 0)];
+    const Eigen::Vector4f& n = s.target_normals[size_t(found[k] ? j : 0)];
+    px[k] = p.x(), py[k] = p.y(), pz[k] = p.z();
+    sx[k] = t.x(), sy[k] = t.y(), sz[k] = t.z();
+    nx[k] = n.x(), ny[k] = n.y(), nz[k] = n.z();
+  }
+  const shader::vec4 r0 = u.rotation_row0, r1 = u.rotation_row1, r2 = u.rotation_row2;
+  const Lanes qx = ((r0.x * px + r0.y * py) + r0.z * pz) + r0.w;
+  const Lanes qy = ((r1.x * px + r1.y * py) + r1.z * pz) + r1.w;
+  const Lanes qz = ((r2.x * px + r2.y * py) + r2.z * pz) + r2.w;
+  const Lanes dx = qx - sx, dy = qy - sy, dz = qz - sz;
+  const Lanes d2 = (dx * dx + dy * dy) + dz * dz;
+  const Lanes r = (nx * dx + ny * dy) + nz * dz;
+  const Lanes cx = qy * nz - ny * qz, cy = qz * nx - nz * qx, cz = qx * ny - nx * qy;
+  const Lanes e2 = r * r;
+  for (int k = 0; k < 8; ++k) {
+    shader::IcpPair& pair = out[k];
+    pair.rows[0] = shader::NoResidual(1.0f);
+    pair.rows[1] = shader::NoResidual(0.0f);
+    pair.rows[2] = shader::NoResidual(0.0f);
+    pair.row_count = 1;
+    pair.weight = 0.0f;
+    pair.cost = u.limits.w;
+    pair.accepted = 0.0f;
+    pair.inlier_d2 = 0.0f;
+    if (!found[k] || !(d2[k] <= u.limits.y)) continue;
+    pair.rows[0].translation_r = shader::vec4(nx[k], ny[k], nz[k], r[k]);
+    pair.rows[0].rotation_flag = shader::vec4(cx[k], cy[k], cz[k], 2.0f);
+    const shader::vec2 wc = shader::IcpLossWeightCost(e2[k], u);
+    pair.weight = wc.x;
+    pair.cost = wc.y;
+    pair.accepted = 1.0f;
+    pair.inlier_d2 = d2[k];
+  }
+}
+
 // Cloned for AVX-512, AVX2 and baseline x86-64 (picked at load time); the same operations in
 // the same order in each, so the same sums.
 // kMetric and kNormalTest are u.mode.x and u.mode.z, made constants so that each instantiation
@@ -112,8 +162,16 @@ shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& pu
   const bool normals = kMetric == 1 || kNormalTest == 1;
   const bool gicp = kMetric == 2;
   PairSums sum;
+  int i = begin;
+  if constexpr (kMetric == 1 && kNormalTest == 0) {
+    shader::IcpPair pairs[8];
+    for (; i + 8 <= end; i += 8) {
+      PointToPlanePairs8(s, u, i, pairs);
+      for (const shader::IcpPair& pair : pairs) sum.Add(pair);
+    }
+  }
   shader::mat3 c_source(0.0f), c_target(0.0f);  // stay zero unless GICP
-  for (int i = begin; i < end; ++i) {
+  for (; i < end; ++i) {
     const int j = s.pairs[i];
     const bool found = j >= 0;
     const int jj = found ? j : 0;
