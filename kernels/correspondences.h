@@ -18,7 +18,9 @@
 // query's own cell first, then every other cell unless a lower bound of its distance from q
 // (CellLowerBound2 in spatial_grid.glsl, loosened for float rounding) exceeds the best distance
 // found so far (kNearest, kCompatible) or the radius (kNormalShooting). A cell about half the
-// radius visits far fewer points than a cell of the radius on dense clouds.
+// radius visits far fewer points than a cell of the radius on dense clouds. (On the CPU,
+// kNearest runs on a tree of boxes over the grid's points instead, kernels/point_tree.h: the
+// same answers.)
 //
 // Results (Correspondences): one entry per source point; target_index -1 and distance2 0 where
 // no target qualifies, the source point is not finite, or q lies beyond 2^25 cells.

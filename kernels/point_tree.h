@@ -5,8 +5,8 @@
 // probes every cell in reach, and with one (a converged query) the search scans the start's
 // leaf and mostly stops there, where the grid scans the query's whole cell and probes its
 // neighbours. Measured on one thread, p2l (the grid's ring search -> this tree): bunny pair
-// 92 -> 69 ms (its first search 26.2 -> 12.4 ms), TUM pair 83 -> 72 ms, Velodyne pair 5.7 ->
-// 5.4 ms. Leaves of 16 / 32 / 64 / 96 / 128 points: 79 / 77 / 76 / 72 / 75 ms on TUM.
+// 92 -> 66 ms (its first search 26.2 -> 12.4 ms), TUM pair 83 -> 71 ms, Velodyne pair 5.7 ->
+// 5.2 ms. Leaves of 16 / 32 / 64 / 96 / 128 points: 79 / 77 / 76 / 72 / 75 ms on TUM.
 //
 // Layout: a binary tree split at the median of its box's longest axis (std::nth_element) down to
 // leaves of at most kPointTreeLeaf points. Each inner node holds both children's boxes, so one

@@ -12,9 +12,11 @@
 // Backends: on Vulkan the grid is built on the device in one submit (compare-and-swap insert,
 // atomicMin owners, atomicAdd counts, a multi-block exclusive scan, a scatter; 32-bit integer
 // atomics only) and stays there: searches read the device buffers, nothing is uploaded again.
-// On the CPU it is built serially in index order. Slot positions and the order of points inside
-// a cell may differ between the backends and between Vulkan runs; no result depends on either
-// (searches order candidates by distance, then index; voxel sums are integers).
+// On the CPU it is built serially in index order, the first time a search walks its cells (the
+// CPU nearest search, ICP's, descends a tree over the same points instead and never needs
+// them). Slot positions and the order of points inside a cell may differ between the backends
+// and between Vulkan runs; no result depends on either (searches order candidates by distance,
+// then index; voxel sums are integers).
 //
 // The grid copies what it needs from `target` (points; normals and intensities when present)
 // and keeps a host copy (target()). It refers to `context`, which must outlive it, and can only
