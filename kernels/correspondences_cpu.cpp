@@ -5,6 +5,9 @@
 // the nearest search, ICP's, descends a tree of boxes instead (kernels/point_tree.h), with the
 // same warm start and certificate as the device's.
 #include <omp.h>
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -51,6 +54,18 @@ inline CellRange FindCell(const CpuGrid& grid, uint32_t, ivec3 cell) {
   return c == nullptr ? CellRange{} : CellRange{c->begin, c->end};
 }
 
+// The lanes of d2 that are <= bound, as bits (lane k: bit k): one compare and a sign-bit mask
+// on SSE.
+inline unsigned LanesAtMost(const Eigen::Array4f& d2, float bound) {
+#if defined(__SSE__)
+  return unsigned(_mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(d2.data()), _mm_set1_ps(bound))));
+#else
+  unsigned lanes = 0;
+  for (int k = 0; k < 4; ++k) lanes |= d2[k] <= bound ? 1u << k : 0u;
+  return lanes;
+#endif
+}
+
 inline bool Finite(vec3 q) {
   return std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
 }
@@ -62,14 +77,29 @@ template <typename Bound, typename Visit>
 inline void ForEachWithin(const CpuGrid& grid, uint32_t mask, float inv_cell, float cell_size,
                           float radius, float radius2, vec3 q, bool own_first, Bound&& bound,
                           Visit&& visit) {
-  const Eigen::Vector4f* sorted = grid.sorted.data();
+  const float* xs = grid.sorted_x.data();
+  const float* ys = grid.sorted_y.data();
+  const float* zs = grid.sorted_z.data();
+  const Eigen::Array4f qx(q.x, q.x, q.x, q.x), qy(q.y, q.y, q.y, q.y), qz(q.z, q.z, q.z, q.z);
+  // Four candidates at a time from the coordinate columns (Distance2's operations in its order);
+  // only those within bound() (<= the radius) are visited, in position order: the visitors
+  // refuse the others anyway, since bound() only shrinks as they accept candidates.
   auto visit_cell = [&](ivec3 cell) {
     const CellRange range = FindCell(grid, mask, cell);
-    for (uint32_t k = range.begin; k < range.end; ++k) {
-      const vec3 t(sorted[k].x(), sorted[k].y(), sorted[k].z());
-      const float d2 = shader::Distance2(t, q);
-      if (d2 > radius2) continue;
-      visit(k, t, d2);
+    for (uint32_t k = range.begin; k < range.end; k += 4) {
+      const Eigen::Array4f dx = Eigen::Map<const Eigen::Array4f>(xs + k) - qx;
+      const Eigen::Array4f dy = Eigen::Map<const Eigen::Array4f>(ys + k) - qy;
+      const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + k) - qz;
+      const Eigen::Array4f d2 = dx * dx + dy * dy + dz * dz;
+      // Lanes past the cell's end belong to other cells (or the +inf padding).
+      unsigned lanes = LanesAtMost(d2, std::min(bound(), radius2)) &
+                       ((1u << std::min(4u, range.end - k)) - 1u);
+      while (lanes != 0) {
+        const int lane = __builtin_ctz(lanes);
+        lanes &= lanes - 1u;
+        const uint32_t at = k + uint32_t(lane);
+        visit(at, vec3(xs[at], ys[at], zs[at]), d2[lane]);
+      }
     }
   };
   const ivec3 own = shader::CellOf(q, inv_cell);
