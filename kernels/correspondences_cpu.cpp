@@ -172,40 +172,16 @@ constexpr int kQueryChunk = 256;
 
 }  // namespace
 
-void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
-                            const Eigen::Vector4f* source_normals, size_t count,
-                            const Eigen::Matrix4f& T_target_source,
-                            const CorrespondenceOptions& options, int threads,
-                            int32_t* out_index, float* out_distance2,
-                            const float* source_intensities, const NearestWarmStart* warm) {
-  const PointGrid::Storage& s = grid.storage();
-  const int mode = int(options.mode);
-  // The nearest search descends the tree; the others walk the grid's cells (each built on the
-  // first search that needs it).
-  const PointTree* tree = mode == 0 ? &NearestTreeCpu(grid) : nullptr;
-  const CpuGrid* cells = mode == 0 ? nullptr : &CellsCpu(grid);
-  shader::SearchPush push{};
-  SetTransformRows(T_target_source, &push);
+namespace {
+
+// FindCorrespondencesCpu's nearest mode (ICP's search): the warm start's certificate, then the
+// tree (kernels/point_tree.h) from the last pair or the previous query's answer.
+void NearestCpu(const PointGrid::Storage& s, const PointTree& tree,
+                const Eigen::Vector4f* source_points, size_t count, const shader::SearchPush& push,
+                float radius2, int threads, int32_t* out_index, float* out_distance2,
+                const NearestWarmStart* warm) {
   const shader::vec4 r0 = push.row0, r1 = push.row1, r2 = push.row2;
-  const uint32_t mask = s.slot_count - 1u;
   const float inv_cell = 1.0f / s.cell_size_m;
-  const float radius = options.max_distance_m;
-  const float radius2 = radius * radius;
-  const bool target_normals = !s.normals.empty();
-  const bool target_intensities = !s.intensities.empty();
-  int flags = 0;
-  if (target_normals) flags |= shader::kSearchTargetNormals;
-  if (target_intensities) flags |= shader::kSearchTargetIntensities;
-  if (source_normals != nullptr) flags |= shader::kSearchSourceNormals;
-  if (source_intensities != nullptr) flags |= shader::kSearchSourceIntensities;
-  const shader::vec4 limits(std::cos(options.max_normal_angle_deg * float(M_PI) / 180.f),
-                            std::isinf(options.max_intensity_difference)
-                                ? -1.f
-                                : options.max_intensity_difference,
-                            0.f, 0.f);
-  const Eigen::Vector4f* target_n = s.normals.data();
-  const float* target_i = s.intensities.data();
-  const uint32_t* order = cells != nullptr ? cells->order.data() : nullptr;
   const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
   const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;
   float* out_others2 = warm != nullptr ? warm->out_others2 : nullptr;
@@ -221,35 +197,28 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   for (int64_t i = 0; i < int64_t(count); ++i) {
     const Eigen::Vector4f& p = source_points[i];
     const vec3 q = shader::TransformPoint(r0, r1, r2, vec3(p.x(), p.y(), p.z()));
-    vec3 n(0.f);
-    if (source_normals != nullptr) {
-      const Eigen::Vector4f& sn = source_normals[i];
-      n = shader::RotateVector(r0, r1, r2, vec3(sn.x(), sn.y(), sn.z()));
-    }
-    const float source_intensity = source_intensities != nullptr ? source_intensities[i] : 0.f;
     int best = -1;
-    float best_key = 0.f, best_d2 = 0.f;
-    const bool usable =
-        Finite(q) && shader::QueryInRange(q, inv_cell) && (mode != 1 || shader::Dot3(n, n) > 0.f);
-    // Warm start (nearest mode): the previous pair, when still within the radius, bounds the
-    // search from the first cell on. It is a real candidate, so the result is what a cold search
-    // gives; only fewer cells are probed.
+    float best_d2 = 0.f;
+    const bool usable = Finite(q) && shader::QueryInRange(q, inv_cell);
+    // Warm start: the previous pair, when still within the radius, bounds the search from the
+    // start. It is a real candidate, so the result is what a cold search gives; only less of
+    // the tree is searched.
     float others2 = 0.f;  // no certificate for the next search unless the tree search gives one
     bool certified = false;
-    if (usable && mode == 0 && previous_index != nullptr && previous_index[i] < 0 &&
+    if (usable && previous_index != nullptr && previous_index[i] < 0 &&
         previous_others2 != nullptr) {
       // No target point was within the radius, and every one was at least sqrt(others2) away.
       const vec3 q_last = shader::TransformPoint(l0, l1, l2, vec3(p.x(), p.y(), p.z()));
       const float lower = CertifiedLower(previous_others2[i], q, q_last, s.cell_size_m);
       certified = lower > 0.f && lower * lower > radius2;
       if (certified) others2 = lower * lower;
-    } else if (usable && mode == 0 && previous_index != nullptr && previous_index[i] >= 0 &&
-        size_t(previous_index[i]) < s.target.size()) {
+    } else if (usable && previous_index != nullptr && previous_index[i] >= 0 &&
+               size_t(previous_index[i]) < s.target.size()) {
       const Eigen::Vector3f& pt = s.target.points[size_t(previous_index[i])];
       const float d2 = shader::Distance2(vec3(pt.x(), pt.y(), pt.z()), q);
       if (d2 <= radius2) {
         best = previous_index[i];
-        best_key = best_d2 = d2;
+        best_d2 = d2;
       }
       if (previous_others2 != nullptr) {
         const vec3 q_last = shader::TransformPoint(l0, l1, l2, vec3(p.x(), p.y(), p.z()));
@@ -259,9 +228,7 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
         if (certified) others2 = bound;
       }
     }
-    if (certified) {
-      // best is the previous answer, certainly still the nearest.
-    } else if (usable && tree != nullptr) {
+    if (!certified && usable) {
       // The previous query's answer, a real candidate too: source clouds come in scan or voxel
       // order, so it is usually near this one's and bounds a cold search from its start.
       // (Within a chunk, which one thread runs in order: the same start whatever the threads.)
@@ -277,11 +244,70 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
       // The tree's bounds are the same float differences, squares and sums as Distance2 (rounding
       // is monotonic, so they never exceed a distance they bound); the slack is a margin only.
       const float slack = 0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
-      NearestInTree(*tree, q.x, q.y, q.z, radius2, slack, &best, &best_d2, &others2);
-      best_key = best_d2;
-    } else if (usable) {
+      NearestInTree(tree, q.x, q.y, q.z, radius2, slack, &best, &best_d2, &others2);
+    }
+    out_index[i] = best;
+    out_distance2[i] = best < 0 ? 0.f : best_d2;
+    if (out_others2 != nullptr) out_others2[i] = others2;
+  }
+}
+
+}  // namespace
+
+void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
+                            const Eigen::Vector4f* source_normals, size_t count,
+                            const Eigen::Matrix4f& T_target_source,
+                            const CorrespondenceOptions& options, int threads,
+                            int32_t* out_index, float* out_distance2,
+                            const float* source_intensities, const NearestWarmStart* warm) {
+  const PointGrid::Storage& s = grid.storage();
+  const int mode = int(options.mode);
+  shader::SearchPush push{};
+  SetTransformRows(T_target_source, &push);
+  const float radius = options.max_distance_m;
+  const float radius2 = radius * radius;
+  if (mode == 0) {
+    NearestCpu(s, NearestTreeCpu(grid), source_points, count, push, radius2, threads, out_index,
+               out_distance2, warm);
+    return;
+  }
+  // Normal shooting and compatible points walk the grid's cells as the shader does.
+  const CpuGrid& cells = CellsCpu(grid);
+  const shader::vec4 r0 = push.row0, r1 = push.row1, r2 = push.row2;
+  const uint32_t mask = s.slot_count - 1u;
+  const float inv_cell = 1.0f / s.cell_size_m;
+  const bool target_normals = !s.normals.empty();
+  const bool target_intensities = !s.intensities.empty();
+  int flags = 0;
+  if (target_normals) flags |= shader::kSearchTargetNormals;
+  if (target_intensities) flags |= shader::kSearchTargetIntensities;
+  if (source_normals != nullptr) flags |= shader::kSearchSourceNormals;
+  if (source_intensities != nullptr) flags |= shader::kSearchSourceIntensities;
+  const shader::vec4 limits(std::cos(options.max_normal_angle_deg * float(M_PI) / 180.f),
+                            std::isinf(options.max_intensity_difference)
+                                ? -1.f
+                                : options.max_intensity_difference,
+                            0.f, 0.f);
+  const Eigen::Vector4f* target_n = s.normals.data();
+  const float* target_i = s.intensities.data();
+  const uint32_t* order = cells.order.data();
+#pragma omp parallel for num_threads(threads) schedule(dynamic, kQueryChunk) if (count > 2048)
+  for (int64_t i = 0; i < int64_t(count); ++i) {
+    const Eigen::Vector4f& p = source_points[i];
+    const vec3 q = shader::TransformPoint(r0, r1, r2, vec3(p.x(), p.y(), p.z()));
+    vec3 n(0.f);
+    if (source_normals != nullptr) {
+      const Eigen::Vector4f& sn = source_normals[i];
+      n = shader::RotateVector(r0, r1, r2, vec3(sn.x(), sn.y(), sn.z()));
+    }
+    const float source_intensity = source_intensities != nullptr ? source_intensities[i] : 0.f;
+    int best = -1;
+    float best_key = 0.f, best_d2 = 0.f;
+    const bool usable =
+        Finite(q) && shader::QueryInRange(q, inv_cell) && (mode != 1 || shader::Dot3(n, n) > 0.f);
+    if (usable) {
       auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };
-      ForEachWithin(*cells, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
+      ForEachWithin(cells, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
                     [&](uint32_t k, vec3 t, float d2) {
         const int j = int(order[k]);
         float key = d2;
@@ -302,7 +328,6 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
     }
     out_index[i] = best;
     out_distance2[i] = best < 0 ? 0.f : best_d2;
-    if (out_others2 != nullptr) out_others2[i] = others2;
   }
 }
 
