@@ -6,7 +6,8 @@
 // leaf and mostly stops there, where the grid scans the query's whole cell and probes its
 // neighbours. Measured on one thread, p2l (the grid's ring search -> this tree): bunny pair
 // 92 -> 66 ms (its first search 26.2 -> 12.4 ms), TUM pair 83 -> 71 ms, Velodyne pair 5.7 ->
-// 5.2 ms. Leaves of 16 / 32 / 64 / 96 / 128 points: 79 / 77 / 76 / 72 / 75 ms on TUM.
+// 5.2 ms. Leaves of 16 / 32 / 96 points: 79 / 77 / 72 ms on TUM; later, with the SSE block
+// test, 64 / 96 / 128 points: 67.8 / 63.6 / 64.7 ms.
 //
 // Layout: a binary tree split at the median of its box's longest axis (std::nth_element) down to
 // leaves of at most kPointTreeLeaf points. Each inner node holds both children's boxes, so one
