@@ -148,13 +148,6 @@ void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, Poi
 
 namespace {
 
-// Tests the candidates at positions begin..end of the coordinate columns xs / ys / zs (target
-// index order[k] at position k) against q, four at a time (Distance2's operations in its order,
-// so the same values). A block may run past `end` into the next positions: those are target
-// points too (or the columns' +inf padding), and a search over more of the target's points
-// than it needs still finds the same nearest one. best / best_d2 is the answer so far (best <
-// 0: none, then best_d2 is the radius squared); others2 takes the minimum with every squared
-// distance that is not the answer's (the start's point met again is skipped).
 // Whether a lane of d2 is <= bound. One compare and a sign-bit mask on SSE: Eigen's any() of
 // the comparison was a lane-by-lane reduction here, and this test runs on every block a search
 // scans (measured, one thread: bunny 70.2 -> 57.3 ms, TUM 69.5 -> 63.8 ms).
@@ -166,6 +159,13 @@ inline bool AnyAtMost(const Eigen::Array4f& d2, float bound) {
 #endif
 }
 
+// Tests the candidates at positions begin..end of the coordinate columns xs / ys / zs (target
+// index order[k] at position k) against q, four at a time (Distance2's operations in its order,
+// so the same values). A block may run past `end` into the next positions: those are target
+// points too (or the columns' +inf padding), and a search over more of the target's points
+// than it needs still finds the same nearest one. best / best_d2 is the answer so far (best <
+// 0: none, then best_d2 is the radius squared); others2 takes the minimum with every squared
+// distance that is not the answer's (the start's point met again is skipped).
 inline void ScanNearestBlocks(const float* xs, const float* ys, const float* zs,
                               const uint32_t* order, uint32_t begin, uint32_t end,
                               const Eigen::Array4f& qx, const Eigen::Array4f& qy,
@@ -202,6 +202,7 @@ inline void ScanNearestBlocks(const float* xs, const float* ys, const float* zs,
 // Subtrees of at most this many points are scanned whole (a leaf always is): descending the
 // last levels costs more than the distance tests it saves.
 constexpr uint32_t kScanPoints = 96;
+static_assert(uint32_t(kPointTreeLeaf) <= kScanPoints, "a child too large to scan is a node");
 
 // The descent of the search: from inner node `node`, the nearer child first and the farther
 // one kept for after it, every child whose box lies beyond bound() skipped (reported to
@@ -287,7 +288,9 @@ void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
       // The ball of the best distance inside this cell: every point outside it is farther.
       float gap = std::numeric_limits<float>::infinity();
       const float qc[3] = {qx, qy, qz};
-      for (int a = 0; a < 3; ++a) gap = std::min({gap, qc[a] - place->lo[a], place->hi[a] - qc[a]});
+      for (int a = 0; a < 3; ++a) {
+        gap = std::min({gap, qc[a] - place->lo[a], place->hi[a] - qc[a]});
+      }
       gap -= slack;
       const float outside2 = gap > 0.f ? gap * gap : 0.f;
       // (Strictly: a point outside as far as the answer may still win a tie by index.)
