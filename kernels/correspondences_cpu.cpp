@@ -334,35 +334,22 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
 void FindKNearestCpu(const PointGrid& grid, const Eigen::Vector4f* queries, size_t count, int k,
                      float radius_m, int threads, int32_t* out_index, float* out_distance2) {
   const PointGrid::Storage& s = grid.storage();
-  const CpuGrid& g = CellsCpu(grid);
-  const uint32_t mask = s.slot_count - 1u;
+  const PointTree& tree = NearestTreeCpu(grid);
   const float inv_cell = 1.0f / s.cell_size_m;
   const float radius2 = radius_m * radius_m;
-  const uint32_t* order = g.order.data();
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) if (count > 2048)
+#pragma omp parallel for num_threads(threads) schedule(dynamic, kQueryChunk) if (count > 2048)
   for (int64_t i = 0; i < int64_t(count); ++i) {
     const vec3 q(queries[i].x(), queries[i].y(), queries[i].z());
     int32_t* found_index = out_index + size_t(i) * size_t(k);
     float* found_d2 = out_distance2 + size_t(i) * size_t(k);
     int found = 0;
     if (Finite(q) && shader::QueryInRange(q, inv_cell)) {
-      auto bound = [&] { return found == k ? found_d2[found - 1] : radius2; };
-      ForEachWithin(g, mask, inv_cell, s.cell_size_m, radius_m, radius2, q, true, bound,
-                    [&](uint32_t pos, vec3, float d2) {
-        const int j = int(order[pos]);
-        if (found == k && !shader::Precedes(d2, j, found_d2[found - 1], found_index[found - 1])) {
-          return;
-        }
-        int at = found < k ? found : k - 1;
-        if (found < k) ++found;
-        while (at > 0 && shader::Precedes(d2, j, found_d2[at - 1], found_index[at - 1])) {
-          found_d2[at] = found_d2[at - 1];
-          found_index[at] = found_index[at - 1];
-          --at;
-        }
-        found_d2[at] = d2;
-        found_index[at] = j;
-      });
+      // The tree climbs from the previous query's nearest point (queries come in scan or voxel
+      // order, so it is usually close; within a chunk, so the same whatever the threads).
+      const int start = i % kQueryChunk != 0 ? out_index[size_t(i - 1) * size_t(k)] : -1;
+      const float slack = 0.000001f * (std::abs(q.x) + std::abs(q.y) + std::abs(q.z));
+      found = KNearestInTree(tree, q.x, q.y, q.z, radius2, slack, k, start, found_index,
+                             found_d2);
     }
     for (int m = found; m < k; ++m) {
       found_index[m] = -1;

@@ -76,4 +76,11 @@ void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, Poi
 void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float radius2,
                    float slack, int* best_out, float* best_d2_out, float* others2_out);
 
+// The k nearest target points to q within sqrt(radius2), as the grid's k-NN search lists them
+// (nearest first, ties to the lowest index), into found_index / found_d2[0 .. returned count).
+// start: a target index to climb from (a point near q, such as the previous query's nearest),
+// or -1 to descend from the root; the answer does not depend on it.
+int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float radius2,
+                   float slack, int k, int start, int32_t* found_index, float* found_d2);
+
 }  // namespace vkslam

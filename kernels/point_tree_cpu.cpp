@@ -148,16 +148,20 @@ void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, Poi
 
 namespace {
 
-// Whether a lane of d2 is <= bound. One compare and a sign-bit mask on SSE: Eigen's any() of
+// The lanes of d2 that are <= bound (lane k: bit k), and whether there is one. One compare and a
+// sign-bit mask on SSE: Eigen's any() of
 // the comparison was a lane-by-lane reduction here, and this test runs on every block a search
 // scans (measured, one thread: bunny 70.2 -> 57.3 ms, TUM 69.5 -> 63.8 ms).
-inline bool AnyAtMost(const Eigen::Array4f& d2, float bound) {
+inline unsigned LanesAtMost(const Eigen::Array4f& d2, float bound) {
 #if defined(__SSE__)
-  return _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(d2.data()), _mm_set1_ps(bound))) != 0;
+  return unsigned(_mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(d2.data()), _mm_set1_ps(bound))));
 #else
-  return (d2 <= bound).any();
+  unsigned lanes = 0;
+  for (int k = 0; k < 4; ++k) lanes |= d2[k] <= bound ? 1u << k : 0u;
+  return lanes;
 #endif
 }
+inline bool AnyAtMost(const Eigen::Array4f& d2, float bound) { return LanesAtMost(d2, bound) != 0; }
 
 // Tests the candidates at positions begin..end of the coordinate columns xs / ys / zs (target
 // index order[k] at position k) against q, four at a time (Distance2's operations in its order,
@@ -256,6 +260,51 @@ inline void Descend(const PointTree& tree, uint32_t node, shader::vec3 q, float 
   }
 }
 
+// A whole search: without a start (start < 0) the descent from the root; with one, the start's
+// leaf, then the climb through the cells above it, searching each sibling whose box lies within
+// bound(), up to the first cell that holds the ball of radius sqrt(bound()) around q.
+template <typename Bound, typename Scan, typename Pruned>
+inline void Search(const PointTree& tree, int start, shader::vec3 q, float slack, Bound&& bound,
+                   Scan&& scan, Pruned&& pruned) {
+  if (tree.nodes.empty()) {
+    scan(0u, tree.root_count);
+    return;
+  }
+  if (start < 0) {
+    Descend(tree, 0, q, slack, bound, scan, pruned);
+    return;
+  }
+  const PointTree::Leaf& leaf = tree.leaves[tree.leaf_of[size_t(start)]];
+  scan(leaf.begin, leaf.count);
+  const float qc[3] = {q.x, q.y, q.z};
+  for (const PointTree::Place* place = &leaf.place;; place = &tree.places[place->parent]) {
+    // The ball inside this cell: every point outside it is farther.
+    float gap = std::numeric_limits<float>::infinity();
+    for (int a = 0; a < 3; ++a) {
+      gap = std::min({gap, qc[a] - place->lo[a], place->hi[a] - qc[a]});
+    }
+    gap -= slack;
+    const float outside2 = gap > 0.f ? gap * gap : 0.f;
+    // (Strictly: a point outside as far as the bound may still win a tie by index.)
+    if (outside2 > bound() || place->parent == PointTree::kNone) {
+      pruned(outside2);
+      return;
+    }
+    const PointTree::Node& parent = tree.nodes[place->parent];
+    const int other = 1 - int(place->side);
+    const float b = shader::BoxLowerBound2(
+        shader::vec3(parent.lo[other][0], parent.lo[other][1], parent.lo[other][2]),
+        shader::vec3(parent.hi[other][0], parent.hi[other][1], parent.hi[other][2]), q, slack);
+    if (b > bound()) {
+      pruned(b);
+    } else if (parent.size[other] <= kScanPoints) {
+      scan(parent.first[other], parent.size[other]);
+    } else {
+      Descend(tree, parent.child[other], q, slack, bound, scan, pruned);
+    }
+  }
+}
+
 }  // namespace
 
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
@@ -276,46 +325,51 @@ void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
                       &others2);
   };
   const auto pruned = [&](float b) { others2 = std::min(others2, b); };
-  if (tree.nodes.empty()) {
-    scan(0u, tree.root_count);
-  } else if (best < 0) {
-    Descend(tree, 0, q, slack, bound, scan, pruned);
-  } else {
-    const PointTree::Leaf& leaf = tree.leaves[tree.leaf_of[size_t(best)]];
-    scan(leaf.begin, leaf.count);
-    const PointTree::Place* place = &leaf.place;
-    for (;;) {
-      // The ball of the best distance inside this cell: every point outside it is farther.
-      float gap = std::numeric_limits<float>::infinity();
-      const float qc[3] = {qx, qy, qz};
-      for (int a = 0; a < 3; ++a) {
-        gap = std::min({gap, qc[a] - place->lo[a], place->hi[a] - qc[a]});
-      }
-      gap -= slack;
-      const float outside2 = gap > 0.f ? gap * gap : 0.f;
-      // (Strictly: a point outside as far as the answer may still win a tie by index.)
-      if (outside2 > best_d2 || place->parent == PointTree::kNone) {
-        others2 = std::min(others2, outside2);
-        break;
-      }
-      const PointTree::Node& parent = tree.nodes[place->parent];
-      const int other = 1 - int(place->side);
-      const float b = shader::BoxLowerBound2(
-          shader::vec3(parent.lo[other][0], parent.lo[other][1], parent.lo[other][2]),
-          shader::vec3(parent.hi[other][0], parent.hi[other][1], parent.hi[other][2]), q, slack);
-      if (b > best_d2) {
-        pruned(b);
-      } else if (parent.size[other] <= kScanPoints) {
-        scan(parent.first[other], parent.size[other]);
-      } else {
-        Descend(tree, parent.child[other], q, slack, bound, scan, pruned);
-      }
-      place = &tree.places[place->parent];
-    }
-  }
+  Search(tree, best, q, slack, bound, scan, pruned);
   *best_out = best;
   *best_d2_out = best >= 0 ? best_d2 : 0.f;
   *others2_out = others2;
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float radius2,
+                   float slack, int k, int start, int32_t* found_index, float* found_d2) {
+  const float* xs = tree.xs.data();
+  const float* ys = tree.ys.data();
+  const float* zs = tree.zs.data();
+  const uint32_t* order = tree.order.data();
+  const Eigen::Array4f qx4(qx, qx, qx, qx), qy4(qy, qy, qy, qy), qz4(qz, qz, qz, qz);
+  int found = 0;
+  const auto bound = [&] { return found == k ? found_d2[k - 1] : radius2; };
+  const auto scan = [&](uint32_t begin, uint32_t count) {
+    const uint32_t end = begin + count;
+    for (uint32_t p = begin; p < end; p += 4) {
+      const Eigen::Array4f dx = Eigen::Map<const Eigen::Array4f>(xs + p) - qx4;
+      const Eigen::Array4f dy = Eigen::Map<const Eigen::Array4f>(ys + p) - qy4;
+      const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + p) - qz4;
+      const Eigen::Array4f d2 = dx * dx + dy * dy + dz * dz;
+      // Only this run's own points: one met twice would be listed twice.
+      unsigned lanes = LanesAtMost(d2, bound()) & ((1u << std::min(4u, end - p)) - 1u);
+      while (lanes != 0) {
+        const int lane = __builtin_ctz(lanes);
+        lanes &= lanes - 1u;
+        const int j = int(order[p + uint32_t(lane)]);
+        const float e = d2[lane];
+        if (found == k && !shader::Precedes(e, j, found_d2[k - 1], found_index[k - 1])) continue;
+        int at = found < k ? found : k - 1;
+        if (found < k) ++found;
+        while (at > 0 && shader::Precedes(e, j, found_d2[at - 1], found_index[at - 1])) {
+          found_d2[at] = found_d2[at - 1];
+          found_index[at] = found_index[at - 1];
+          --at;
+        }
+        found_d2[at] = e;
+        found_index[at] = j;
+      }
+    }
+  };
+  Search(tree, start, shader::vec3(qx, qy, qz), slack, bound, scan, [](float) {});
+  return found;
 }
 
 }  // namespace vkslam

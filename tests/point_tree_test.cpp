@@ -1,6 +1,7 @@
-// The CPU nearest search's tree (kernels/point_tree.h) against brute force: the same answer as
-// the grid searches' rule (nearest within the radius, ties to the lowest index, the same float
-// squared distance), from any start, and a bound on the other points that holds.
+// The CPU nearest and k-nearest searches' tree (kernels/point_tree.h) against brute force: the
+// same answers as the grid searches' rule (within the radius, nearest first, ties to the lowest
+// index, the same float squared distance), from any start, and a bound on the other points
+// that holds.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -100,6 +101,42 @@ TEST(PointTreeTest, NearestMatchesBruteForceOnSurfaces) {
     const std::vector<Eigen::Vector3f> points = Surface(n, &rng);
     ExpectSearchesMatch(points, 0.05f, &rng);
     ExpectSearchesMatch(points, 10.f, &rng);  // every point in reach
+  }
+}
+
+TEST(PointTreeTest, KNearestMatchesBruteForceFromAnyStart) {
+  std::mt19937 rng(5);
+  const std::vector<Eigen::Vector3f> points = Surface(6000, &rng);
+  PointTree tree;
+  BuildPointTree(points, 2, &tree);
+  std::uniform_real_distribution<float> u(-1.2f, 1.2f);
+  std::uniform_int_distribution<int> pick(0, int(points.size()) - 1);
+  const float radius2 = 0.08f * 0.08f;
+  for (int k : {1, 7, 20}) {
+    for (int query = 0; query < 150; ++query) {
+      Eigen::Vector3f q = points[size_t(pick(rng))];
+      if (query % 3 == 1) q += 0.03f * Eigen::Vector3f(u(rng), u(rng), u(rng));
+      if (query % 3 == 2) q = Eigen::Vector3f(u(rng), u(rng), u(rng));
+      // Brute force: within the radius, by distance then index.
+      std::vector<std::pair<float, int>> want;
+      for (int j = 0; j < int(points.size()); ++j) {
+        const float d2 = Distance2(points[size_t(j)], q);
+        if (d2 <= radius2) want.emplace_back(d2, j);
+      }
+      std::sort(want.begin(), want.end());
+      if (int(want.size()) > k) want.resize(size_t(k));
+      for (int start : {-1, pick(rng), want.empty() ? -1 : want.front().second}) {
+        std::vector<int32_t> index(size_t(k), -2);
+        std::vector<float> d2(size_t(k), -1.f);
+        const int found = KNearestInTree(tree, q.x(), q.y(), q.z(), radius2, 1e-6f, k, start,
+                                         index.data(), d2.data());
+        ASSERT_EQ(found, int(want.size())) << "k " << k << " query " << query;
+        for (int m = 0; m < found; ++m) {
+          EXPECT_EQ(index[size_t(m)], want[size_t(m)].second) << "k " << k << " rank " << m;
+          EXPECT_EQ(d2[size_t(m)], want[size_t(m)].first);
+        }
+      }
+    }
   }
 }
 
