@@ -91,7 +91,9 @@ constexpr float kSearchCellsPerRadius = 0.99f;
 // start): 64 points per cell 173 ms, 12 per cell 456 ms, the radius (363 per cell) 258 ms; in
 // instructions with the cells' bounding boxes, 16 / 32 / 64 / 128 / 256 points per cell cost
 // 1.28 / 1.16 / 1 / 1.20 / 1.67; on lavapipe, GICP on the bunny test (its k-NN covariances)
-// went from 705 to 550 ms. On the TUM pair at 1 cm (15 per cell) the radius was best.
+// went from 705 to 550 ms. On the TUM pair at 1 cm (15 per cell) the radius was best. (The CPU
+// nearest and k-NN searches descend a tree instead and never build the cells: on the CPU only
+// the other correspondence modes take this grid.)
 constexpr double kDenseCellPoints = 64.0;
 constexpr double kCellPoints = 64.0;
 std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& target,
@@ -108,7 +110,11 @@ std::shared_ptr<const PointGrid> SearchGrid(Context& context, const PointCloud& 
 
 // The k-NN neighbourhoods of a cloud's own points within radius_m.
 NeighbourLists Neighbours(Context& context, const PointCloud& cloud, int k, float radius_m) {
-  const std::shared_ptr<const PointGrid> grid = SearchGrid(context, cloud, radius_m);
+  // The CPU k-NN search descends its own tree (kernels/point_tree.h), not the grid's cells.
+  const std::shared_ptr<const PointGrid> grid =
+      context.backend() == Backend::kCpu
+          ? std::make_shared<PointGrid>(context, cloud, PointGridOptions{radius_m})
+          : SearchGrid(context, cloud, radius_m);
   KNearest knn = FindKNearest(context, *grid, cloud.points, k, radius_m);
   NeighbourLists lists;
   lists.k = knn.k;
