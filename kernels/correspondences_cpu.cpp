@@ -42,11 +42,6 @@ inline const CpuGrid::Cell* FindCellEntry(const CpuGrid& grid, ivec3 cell) {
   }
 }
 
-// shader::BoxLowerBound2 of a cell's box lo..hi (as float[3]).
-inline float BoxLowerBound2(const float* lo, const float* hi, vec3 q, float slack) {
-  return shader::BoxLowerBound2(vec3(lo[0], lo[1], lo[2]), vec3(hi[0], hi[1], hi[2]), q, slack);
-}
-
 // The positions of `cell`'s points (empty range when the cell holds none).
 // (Looked up in the CPU grid's compact cell table: the same cells as the slot table.)
 inline CellRange FindCell(const CpuGrid& grid, uint32_t, ivec3 cell) {

@@ -95,7 +95,7 @@ const CpuGrid& CellsCpu(const PointGrid& grid) {
   const PointGrid::Storage& s = grid.storage();
   std::call_once(s.cells_once, [&] {
     BuildGridCpu(s.target.points, s.cell_size_m, s.cpu_threads, &s.cpu);
-    BuildSearchLayoutCpu(s.cpu_threads, &s.cpu);
+    BuildSearchLayoutCpu(&s.cpu);
   });
   return s.cpu;
 }

@@ -96,9 +96,6 @@ struct CpuGrid {
   struct Cell {
     int32_t x, y, z;
     uint32_t begin, end;  // positions in sorted / order; end == 0: an empty entry
-    // The bounding box of the cell's points: a surface crossing a cell fills a thin slab of
-    // it, so the box bounds a query's distance far better than the cell does.
-    float lo[3], hi[3];
   };
   std::vector<Cell> cells;
   uint32_t cell_mask = 0;
@@ -110,7 +107,7 @@ constexpr size_t kGridColumnPadding = 3;
 void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m, int threads,
                   CpuGrid* grid);
 // The search layout of a grid BuildGridCpu built.
-void BuildSearchLayoutCpu(int threads, CpuGrid* grid);
+void BuildSearchLayoutCpu(CpuGrid* grid);
 
 struct PointGrid::Storage {
   PointCloud target;

@@ -65,19 +65,18 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
   }
 }
 
-void BuildSearchLayoutCpu(int threads, CpuGrid* grid) {
+void BuildSearchLayoutCpu(CpuGrid* grid) {
   const uint32_t slot_count = uint32_t(grid->slots.size());
   uint32_t cell_slots = 64;
   while (cell_slots < 2 * grid->occupied) cell_slots *= 2;
-  grid->cells.assign(cell_slots, CpuGrid::Cell{0, 0, 0, 0, 0, {0, 0, 0}, {0, 0, 0}});
+  grid->cells.assign(cell_slots, CpuGrid::Cell{0, 0, 0, 0, 0});
   grid->cell_mask = cell_slots - 1u;
   for (uint32_t slot = 0; slot < slot_count; ++slot) {
     const shader::ivec4& c = grid->slots[slot];
     if (c.w == shader::kGridNoOwner) continue;
     uint32_t at = shader::CellHash(shader::ivec3(c.x, c.y, c.z)) & grid->cell_mask;
     while (grid->cells[at].end != 0) at = (at + 1u) & grid->cell_mask;
-    grid->cells[at] = {c.x, c.y, c.z, grid->starts[slot], grid->starts[slot + 1], {0, 0, 0},
-                       {0, 0, 0}};
+    grid->cells[at] = {c.x, c.y, c.z, grid->starts[slot], grid->starts[slot + 1]};
   }
   const size_t n = grid->sorted.size();
   const size_t padded = n + kGridColumnPadding;
@@ -90,19 +89,6 @@ void BuildSearchLayoutCpu(int threads, CpuGrid* grid) {
     grid->sorted_x[k] = p.x();
     grid->sorted_y[k] = p.y();
     grid->sorted_z[k] = p.z();
-  }
-  const int64_t cells = int64_t(grid->cells.size());
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256) if (n > 20000)
-  for (int64_t e = 0; e < cells; ++e) {
-    CpuGrid::Cell& c = grid->cells[size_t(e)];
-    if (c.end == 0) continue;
-    const float* columns[3] = {grid->sorted_x.data(), grid->sorted_y.data(),
-                               grid->sorted_z.data()};
-    for (int a = 0; a < 3; ++a) {
-      const auto [lo, hi] = std::minmax_element(columns[a] + c.begin, columns[a] + c.end);
-      c.lo[a] = *lo;
-      c.hi[a] = *hi;
-    }
   }
 }
 
