@@ -336,8 +336,9 @@ json NearestNeighbourSection(const BenchPair& p, const std::vector<std::unique_p
               "found");
   CorrespondenceOptions c;
   c.max_distance_m = p.max_distance_m;
-  // On the CPU the nearest search's tree is built by a grid's first nearest search: a one-point
-  // search after the grid counts it in the build time, as the peers' tree builds are.
+  // A grid builds its search structure (the CPU's tree, the device's cells) on its first
+  // search: a one-point search after the grid counts it in the build time, as the peers' tree
+  // builds are.
   const PointCloud one_point = MakePointCloud({p.source.points.front()});
   std::vector<int32_t> reference;
   for (size_t i = 0; i < ours.size(); ++i) {
@@ -347,9 +348,7 @@ json NearestNeighbourSection(const BenchPair& p, const std::vector<std::unique_p
     for (int run = 0; run <= runs; ++run) {
       auto start = Clock::now();
       PointGrid grid(context, p.target, PointGridOptions{p.max_distance_m});
-      if (context.backend() == Backend::kCpu) {
-        FindCorrespondences(context, grid, one_point, Eigen::Matrix4f::Identity(), c);
-      }
+      FindCorrespondences(context, grid, one_point, Eigen::Matrix4f::Identity(), c);
       const double b = MsSince(start);
       start = Clock::now();
       result = FindCorrespondences(context, grid, p.source, Eigen::Matrix4f::Identity(), c);

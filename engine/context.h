@@ -30,6 +30,19 @@ Backend ParseBackend(const std::string& text);
 // "VKSLAM_BACKEND" when it is set. Throws like ParseBackend on a bad value.
 Backend BackendFromEnvironment(std::string* origin = nullptr);
 
+// The structure ICP's nearest search walks on the Vulkan backend (FindCorrespondences' other
+// searches always walk the grid).
+enum class DeviceNearestStructure {
+  // The tree on a CPU device (lavapipe), the grid on a GPU.
+  kAuto,
+  // The grid of cells, built on the device with the target (no host work per target).
+  kGrid,
+  // The tree of boxes of the CPU backend (kernels/point_tree.h), built by the host for each
+  // target and uploaded: on a CPU device the host is the device's own processor, and there
+  // the tree searches faster than the grid (measured on lavapipe: bunny pair 309 -> 180 ms).
+  kTree,
+};
+
 struct ContextOptions {
   // Enable VK_LAYER_KHRONOS_validation and count every message it emits (see
   // Context::validation_messages()). Also switched on by VKSLAM_VALIDATION=1. Throws if the
@@ -46,6 +59,8 @@ struct ContextOptions {
   // buffers, as on a discrete GPU, even where memory is unified (tests use it to exercise
   // that path on lavapipe).
   bool force_staging_buffers = false;
+  // Vulkan only: see DeviceNearestStructure.
+  DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
 };
 
 // One Vulkan physical device as seen by the loader.

@@ -241,6 +241,9 @@ VulkanDevice::VulkanDevice(const ContextOptions& options) {
       }
     }
     info_ = chosen->info;
+    nearest_on_tree_ = options.device_nearest == DeviceNearestStructure::kTree ||
+                       (options.device_nearest == DeviceNearestStructure::kAuto &&
+                        info_.type == "cpu");
     physical_device_ = chosen->handle;
     queue_family_ = chosen->compute_family;
 

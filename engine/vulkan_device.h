@@ -47,6 +47,8 @@ class VulkanDevice {
   const DeviceInfo& info() const { return info_; }
   const VkPhysicalDeviceLimits& limits() const { return limits_; }
   bool force_staging_buffers() const { return force_staging_; }
+  // Whether ICP's nearest search walks the host-built tree (ContextOptions::device_nearest).
+  bool nearest_on_tree() const { return nearest_on_tree_; }
   bool has_timestamps() const { return timestamp_period_ns_ > 0; }
   double timestamp_period_ns() const { return timestamp_period_ns_; }
 
@@ -94,6 +96,7 @@ class VulkanDevice {
   VkPhysicalDeviceLimits limits_{};
   double timestamp_period_ns_ = 0;
   bool force_staging_ = false;
+  bool nearest_on_tree_ = false;
   DeviceInfo info_;
   struct KernelKey {
     std::string shader;

@@ -390,10 +390,10 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
       internal::SkipScale(report, "fewer than 3 points after downsampling", &result);
       continue;
     }
-    // The CPU nearest search descends its own tree (kernels/point_tree.h): its grid's cells are
-    // never built, so their size does not matter there.
+    // A nearest search that walks the tree (kernels/point_tree.h) never builds the grid's
+    // cells, so their size does not matter there.
     std::shared_ptr<const PointGrid> grid =
-        context.backend() == Backend::kCpu && o.correspondence == CorrespondenceMode::kNearest
+        o.correspondence == CorrespondenceMode::kNearest && NearestSearchWalksTree(context)
             ? std::make_shared<PointGrid>(context, data.target,
                                           PointGridOptions{scale.max_distance_m})
             : SearchGrid(context, data.target, scale.max_distance_m);

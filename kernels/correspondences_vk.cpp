@@ -1,5 +1,7 @@
-// Vulkan searches on a PointGrid's device buffers: correspondence_search.comp and
-// correspondence_knn.comp, recorded into the caller's stream.
+// Vulkan searches on a PointGrid's device buffers: correspondence_search.comp,
+// correspondence_knn.comp and ICP's correspondence_nearest(_tree).comp, recorded into the
+// caller's stream.
+#include <algorithm>
 #include <cmath>
 
 #include "vkslam/engine/error.h"
@@ -30,7 +32,7 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
                                  const engine::DeviceBuffer& out_index,
                                  const engine::DeviceBuffer& out_distance2,
                                  const engine::DeviceBuffer* source_intensities) {
-  const PointGrid::Storage& s = grid.storage();
+  const PointGrid::Storage& s = CellsVulkan(grid);
   engine::VulkanDevice& device = *s.device;
   const engine::Workgroup wg = GridWorkgroup(device);
   const engine::ComputeKernel& search =
@@ -81,8 +83,11 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
   const PointGrid::Storage& s = grid.storage();
   engine::VulkanDevice& device = *s.device;
   const engine::Workgroup wg = GridWorkgroup(device);
+  // The host-built tree where the device is the host's processor, the device-built grid else.
+  const bool on_tree = device.nearest_on_tree();
   const engine::ComputeKernel& nearest =
-      device.Kernel("correspondence_nearest", 11, sizeof(shader::NearestPush), wg);
+      device.Kernel(on_tree ? "correspondence_nearest_tree" : "correspondence_nearest", 11,
+                    sizeof(shader::NearestPush), wg);
   shader::SearchPush rows{};
   SetTransformRows(T_target_source, &rows);
   shader::SearchPush motion{};
@@ -96,14 +101,30 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
   push.motion2 = motion.row2;
   push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, radius_m, radius_m * radius_m);
   const GridGroups g = GridGroupsFor(count, wg.x);
+  // Bindings 0-4: the structure searched (the shaders' headers); the rest are shared.
+  const engine::DeviceBuffer* structure[5];
+  int structure_size = 0;
+  if (on_tree) {
+    const PointGrid::Storage::DeviceTree& tree = NearestTreeVulkan(grid);
+    structure_size = int(tree.node_count);
+    const engine::DeviceBuffer* t[5] = {tree.nodes.get(), tree.places.get(), tree.leaves.get(),
+                                        tree.leaf_of.get(), tree.columns.get()};
+    std::copy(t, t + 5, structure);
+  } else {
+    CellsVulkan(grid);
+    structure_size = int(s.slot_count);
+    const engine::DeviceBuffer* c[5] = {s.slots.get(), s.scan.get(), s.order.get(),
+                                        s.sorted.get(), s.boxes.get()};
+    std::copy(c, c + 5, structure);
+  }
   auto dispatch = [&](int phase) {
-    push.size = shader::ivec4(int(count), int(s.slot_count), phase, 0);
+    push.size = shader::ivec4(int(count), structure_size, phase, 0);
     stream.Dispatch(nearest,
-                    {{s.slots.get(), Access::kRead},
-                     {s.scan.get(), Access::kRead},
-                     {s.order.get(), Access::kRead},
-                     {s.sorted.get(), Access::kRead},
-                     {s.boxes.get(), Access::kRead},
+                    {{structure[0], Access::kRead},
+                     {structure[1], Access::kRead},
+                     {structure[2], Access::kRead},
+                     {structure[3], Access::kRead},
+                     {structure[4], Access::kRead},
                      {s.points.get(), Access::kRead},
                      {&source_points, Access::kRead},
                      {&pairs, Access::kReadWrite},
@@ -116,8 +137,8 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
     dispatch(kNearestSearchAll);
     return;
   }
-  const uint32_t empty = 0;
-  stream.Upload(queue, &empty, sizeof(empty));
+  const uint32_t empty[2] = {0, 0};
+  stream.Upload(queue, empty, sizeof(empty));
   dispatch(kNearestCertify);
   // Over every query again: the invocations past the queue's length return at once.
   dispatch(kNearestSearchQueued);
@@ -127,7 +148,7 @@ void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                           const engine::DeviceBuffer& queries, uint32_t count, int k,
                           float radius_m, const engine::DeviceBuffer& out_index,
                           const engine::DeviceBuffer& out_distance2) {
-  const PointGrid::Storage& s = grid.storage();
+  const PointGrid::Storage& s = CellsVulkan(grid);
   engine::VulkanDevice& device = *s.device;
   const engine::Workgroup wg = GridWorkgroup(device);
   const engine::ComputeKernel& knn =

@@ -1,13 +1,15 @@
-// Internal (CPU backend): a bounding-box tree over a target cloud's points, the CPU nearest
-// search of ICP. The device walks the grid's cells (correspondence_nearest.comp); on the CPU a
-// tree does better: without a start (the first ICP iterations, queries off the target) its
-// boxes rule out large empty or distant parts of the radius in a few tests where the grid
-// probes every cell in reach, and with one (a converged query) the search scans the start's
-// leaf and mostly stops there, where the grid scans the query's whole cell and probes its
-// neighbours. Measured on one thread, p2l (the grid's ring search -> this tree): bunny pair
-// 92 -> 66 ms (its first search 26.2 -> 12.4 ms), TUM pair 83 -> 71 ms, Velodyne pair 5.7 ->
-// 5.2 ms. Leaves of 16 / 32 / 96 points: 79 / 77 / 72 ms on TUM; later, with the SSE block
-// test, 64 / 96 / 128 points: 67.8 / 63.6 / 64.7 ms.
+// Internal: a bounding-box tree over a target cloud's points, the nearest search of ICP on the
+// CPU backend and on a CPU Vulkan device (lavapipe: correspondence_nearest_tree.comp walks the
+// same tree, built here on the host with smaller leaves; a GPU walks the device-built grid's
+// cells, correspondence_nearest.comp). On the CPU a tree does better than the grid: without a
+// start (the first ICP iterations, queries off the target) its boxes rule out large empty or
+// distant parts of the radius in a few tests where the grid probes every cell in reach, and
+// with one (a converged query) the search scans the start's leaf and mostly stops there, where
+// the grid scans the query's whole cell and probes its neighbours. Measured on one thread, p2l
+// (the grid's ring search -> this tree): bunny pair 92 -> 66 ms (its first search 26.2 -> 12.4
+// ms), TUM pair 83 -> 71 ms, Velodyne pair 5.7 -> 5.2 ms. Leaves of 16 / 32 / 96 points: 79 /
+// 77 / 72 ms on TUM; later, with the SSE block test, 64 / 96 / 128 points: 67.8 / 63.6 / 64.7
+// ms.
 //
 // Layout: a binary tree split at the median of its box's longest axis (std::nth_element) down to
 // leaves of at most kPointTreeLeaf points. Each inner node holds both children's boxes, so one
@@ -56,13 +58,15 @@ struct PointTree {
   std::vector<Leaf> leaves;   // in position order
   std::vector<uint32_t> leaf_of;  // the leaf holding each target index
   uint32_t root_count = 0;  // the points of a tree that is a single leaf (then nodes is empty)
+  uint32_t leaf_points = kPointTreeLeaf;  // a subtree over at most this many points is a leaf
   std::vector<float> xs, ys, zs;  // coordinates at each leaf-order position, +inf padded
   std::vector<uint32_t> order;    // the target index at each position (0 in the padding)
 };
 
 // Builds the tree over `points` (at least one) on up to `threads` threads (the same tree with
-// any number).
-void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, PointTree* tree);
+// any number), with leaves of at most leaf_points points (the device's tree has smaller ones).
+void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, PointTree* tree,
+                    int leaf_points = kPointTreeLeaf);
 
 // The nearest target point to q within sqrt(radius2): best / best_d2 come in
 // as a start (best < 0: none; a start must be a real target point with its squared distance)

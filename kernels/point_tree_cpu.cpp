@@ -35,13 +35,13 @@ struct Item {
 
 // Inner nodes and leaves of the subtree over m points: fixed by m alone (median splits), which
 // lets the two halves of a node be built at once into ranges known in advance.
-uint32_t InnerNodes(uint32_t m) {
-  if (m <= uint32_t(kPointTreeLeaf)) return 0;
-  return 1 + InnerNodes(m / 2) + InnerNodes(m - m / 2);
+uint32_t InnerNodes(uint32_t m, uint32_t leaf) {
+  if (m <= leaf) return 0;
+  return 1 + InnerNodes(m / 2, leaf) + InnerNodes(m - m / 2, leaf);
 }
-uint32_t Leaves(uint32_t m) {
-  if (m <= uint32_t(kPointTreeLeaf)) return 1;
-  return Leaves(m / 2) + Leaves(m - m / 2);
+uint32_t Leaves(uint32_t m, uint32_t leaf) {
+  if (m <= leaf) return 1;
+  return Leaves(m / 2, leaf) + Leaves(m - m / 2, leaf);
 }
 
 // Subtrees over more points than this build their two halves as parallel tasks.
@@ -63,7 +63,7 @@ Subtree Build(Item* items, uint32_t begin, uint32_t end, uint32_t at, uint32_t l
       s.hi[a] = std::max(s.hi[a], items[k].p[a]);
     }
   }
-  if (end - begin <= uint32_t(kPointTreeLeaf)) {
+  if (end - begin <= tree->leaf_points) {
     tree->leaves[leaf_at] = {begin, end - begin, place};
     for (uint32_t k = begin; k < end; ++k) tree->leaf_of[items[k].index] = leaf_at;
     s.first = begin;
@@ -91,8 +91,8 @@ Subtree Build(Item* items, uint32_t begin, uint32_t end, uint32_t at, uint32_t l
   halves[0].hi[axis] = split;
   halves[1].lo[axis] = split;
   Subtree children[2];
-  const uint32_t right_at = at + 1 + InnerNodes(middle - begin);
-  const uint32_t right_leaf_at = leaf_at + Leaves(middle - begin);
+  const uint32_t right_at = at + 1 + InnerNodes(middle - begin, tree->leaf_points);
+  const uint32_t right_leaf_at = leaf_at + Leaves(middle - begin, tree->leaf_points);
 #pragma omp task shared(children, halves) if (end - begin > kTaskPoints)
   children[0] = Build(items, begin, middle, at + 1, leaf_at, halves[0], tree);
   children[1] = Build(items, middle, end, right_at, right_leaf_at, halves[1], tree);
@@ -115,13 +115,16 @@ constexpr size_t kColumnPadding = 3;  // a four-point block from the last positi
 
 }  // namespace
 
-void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, PointTree* tree) {
+void BuildPointTree(const std::vector<Eigen::Vector3f>& points, int threads, PointTree* tree,
+                    int leaf_points) {
   const uint32_t n = uint32_t(points.size());
+  tree->leaf_points = uint32_t(std::max(1, leaf_points));
+  const uint32_t leaf = tree->leaf_points;
   std::vector<Item> items(n);
   for (uint32_t i = 0; i < n; ++i) items[i] = {{points[i].x(), points[i].y(), points[i].z()}, i};
-  tree->nodes.assign(InnerNodes(n), PointTree::Node{});
+  tree->nodes.assign(InnerNodes(n, leaf), PointTree::Node{});
   tree->places.assign(tree->nodes.size(), PointTree::Place{});
-  tree->leaves.assign(Leaves(n), PointTree::Leaf{});
+  tree->leaves.assign(Leaves(n, leaf), PointTree::Leaf{});
   tree->leaf_of.assign(n, 0u);
   PointTree::Place whole;  // the root's cell: all of space
   for (int a = 0; a < 3; ++a) {
@@ -203,10 +206,8 @@ inline void ScanNearestBlocks(const float* xs, const float* ys, const float* zs,
   *others2 = std::min(*others2, beyond.minCoeff());
 }
 
-// Subtrees of at most this many points are scanned whole (a leaf always is): descending the
-// last levels costs more than the distance tests it saves.
-constexpr uint32_t kScanPoints = 96;
-static_assert(uint32_t(kPointTreeLeaf) <= kScanPoints, "a child too large to scan is a node");
+// A child of at most tree.leaf_points points is a leaf and is scanned whole; a larger one is
+// an inner node.
 
 // The descent of the search: from inner node `node`, the nearer child first and the farther
 // one kept for after it, every child whose box lies beyond bound() skipped (reported to
@@ -239,7 +240,7 @@ inline void Descend(const PointTree& tree, uint32_t node, shader::vec3 q, float 
     bool descend = false;
     if (near_bound > bound()) {
       pruned(near_bound);
-    } else if (nd.size[near] <= kScanPoints) {
+    } else if (nd.size[near] <= tree.leaf_points) {
       scan(nd.first[near], nd.size[near]);
     } else {
       node = nd.child[near];
@@ -249,7 +250,7 @@ inline void Descend(const PointTree& tree, uint32_t node, shader::vec3 q, float 
       const Pending p = stack[--top];
       if (p.bound > bound()) {
         pruned(p.bound);
-      } else if (p.size <= kScanPoints) {
+      } else if (p.size <= tree.leaf_points) {
         scan(p.first, p.size);
       } else {
         node = p.child;
@@ -297,7 +298,7 @@ inline void Search(const PointTree& tree, int start, shader::vec3 q, float slack
         shader::vec3(parent.hi[other][0], parent.hi[other][1], parent.hi[other][2]), q, slack);
     if (b > bound()) {
       pruned(b);
-    } else if (parent.size[other] <= kScanPoints) {
+    } else if (parent.size[other] <= tree.leaf_points) {
       scan(parent.first[other], parent.size[other]);
     } else {
       Descend(tree, parent.child[other], q, slack, bound, scan, pruned);

@@ -48,7 +48,7 @@ void SetTransformRows(const Eigen::Matrix4f& T, shader::SearchPush* push) {
   push->row2 = shader::vec4(T(2, 0), T(2, 1), T(2, 2), T(2, 3));
 }
 
-void BuildPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage);
+void UploadPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage);
 
 PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGridOptions& options)
     : storage_(std::make_unique<Storage>()) {
@@ -67,11 +67,11 @@ PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGrid
   s.backend = context.backend();
   s.cell_size_m = options.cell_size_m;
   s.slot_count = GridSlotsFor(target.size());
+  s.cpu_threads = context.cpu_threads();
   if (s.backend == Backend::kVulkan) {
     s.device = context.vulkan();
-    BuildPointGridVulkan(*s.device, &s);
+    UploadPointGridVulkan(*s.device, &s);
   } else {
-    s.cpu_threads = context.cpu_threads();
     if (target.has_normals()) {
       s.normals.resize(target.size());
       for (size_t i = 0; i < target.size(); ++i) s.normals[i] << target.normals[i], 0.f;
@@ -86,10 +86,14 @@ PointGrid& PointGrid::operator=(PointGrid&&) noexcept = default;
 size_t PointGrid::size() const { return storage_->target.size(); }
 float PointGrid::cell_size_m() const { return storage_->cell_size_m; }
 size_t PointGrid::occupied_cells() const {
-  return storage_->backend == Backend::kCpu ? CellsCpu(*this).occupied : storage_->occupied;
+  return storage_->backend == Backend::kCpu ? CellsCpu(*this).occupied : CellsVulkan(*this).occupied;
 }
 Backend PointGrid::backend() const { return storage_->backend; }
 const PointCloud& PointGrid::target() const { return storage_->target; }
+
+bool NearestSearchWalksTree(const Context& context) {
+  return context.backend() == Backend::kCpu || context.vulkan()->nearest_on_tree();
+}
 
 const CpuGrid& CellsCpu(const PointGrid& grid) {
   const PointGrid::Storage& s = grid.storage();

@@ -66,4 +66,10 @@ class PointGrid {
   std::unique_ptr<Storage> storage_;
 };
 
+// Whether IcpTerm's nearest search (ICP's correspondences) walks the grid's tree of boxes
+// rather than its cells on this context: on the CPU backend and on a CPU Vulkan device
+// (ContextOptions::device_nearest). There the cells of a grid that serves only that search are
+// never built, so their size does not matter.
+bool NearestSearchWalksTree(const Context& context);
+
 }  // namespace vkslam

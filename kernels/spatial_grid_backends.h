@@ -115,22 +115,33 @@ struct PointGrid::Storage {
   float cell_size_m = 0.f;
   uint32_t slot_count = 0;
   size_t occupied = 0;
-  // CPU backend: the cells and the nearest search's tree, each built by the first call that
-  // needs it (CellsCpu, NearestTreeCpu), on cpu_threads: a grid that serves only nearest
-  // searches (ICP's) never builds its cells, one that serves only k-NN searches (normals,
-  // covariances) never builds the tree.
+  // The cells and the nearest search's tree, each built by the first call that needs it
+  // (CellsCpu / CellsVulkan, NearestTreeCpu / NearestTreeVulkan), the host's part on
+  // cpu_threads: a grid that serves only nearest searches walking the tree (ICP's on the CPU
+  // backend and on a CPU device) never builds its cells, one that serves only k-NN searches
+  // (normals, covariances) never builds the tree.
   int cpu_threads = 1;
   mutable std::once_flag cells_once, tree_once;
   mutable CpuGrid cpu;
   mutable PointTree tree;
   std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
   std::vector<float> intensities;        // MatchingIntensities(target), both backends
-  // Vulkan backend
+  // Vulkan backend: points, normals and intensities uploaded with the grid, the cells' buffers
+  // (slots .. stats, boxes) made by CellsVulkan.
   engine::VulkanDevice* device = nullptr;
   std::unique_ptr<engine::DeviceBuffer> points, slots, scan, point_slots, order, sorted, stats;
   std::unique_ptr<engine::DeviceBuffer> normals_buffer;      // vec4, null without normals
   std::unique_ptr<engine::DeviceBuffer> intensities_buffer;  // float, null without intensities
   std::unique_ptr<engine::DeviceBuffer> boxes;  // grid_cell_boxes.comp's (2 vec4 per position)
+  // A CPU device's nearest search tree (leaves of kDeviceTreeLeaf points), built on the host
+  // by the first nearest search and packed as correspondence_nearest_tree.comp reads it
+  // (NearestTreeVulkan).
+  struct DeviceTree {
+    std::unique_ptr<engine::DeviceBuffer> nodes, places, leaves, leaf_of, columns;
+    uint32_t node_count = 0;
+  };
+  mutable std::once_flag device_tree_once;
+  mutable DeviceTree device_tree;
 
   DeviceGridBuffers buffers() const {
     return {points.get(), slots.get(), scan.get(), point_slots.get(), order.get(),
@@ -142,6 +153,11 @@ struct PointGrid::Storage {
 // first use (safe to call from several threads).
 const CpuGrid& CellsCpu(const PointGrid& grid);
 const PointTree& NearestTreeCpu(const PointGrid& grid);
+// The device grid's cells, built on first use; the tree of a CPU device's nearest search, built
+// on the host and uploaded on first use. Both return the grid's storage / tree (safe to call
+// from several threads).
+const PointGrid::Storage& CellsVulkan(const PointGrid& grid);
+const PointGrid::Storage::DeviceTree& NearestTreeVulkan(const PointGrid& grid);
 
 // The grid's target points (vec4 xyz1, target index order) and normals (vec4 (n, 0), null
 // without normals) on the device, for kernels chained after a search.
@@ -179,7 +195,7 @@ struct NearestWarmStart {
 // The Vulkan nearest search of ICP (correspondence_nearest.comp) with the same warm start, on
 // the device: `pairs` / `others2` (count entries each) hold the last search's answers and bounds
 // when `warm`, and receive this one's; T_previous is the last search's pose. `queue` holds
-// count + 1 words.
+// count + 2 words.
 void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                          const engine::DeviceBuffer& source_points, uint32_t count,
                          const Eigen::Matrix4f& T_target_source,

@@ -1,6 +1,7 @@
 // Vulkan grid build (grid_clear, grid_insert, scan_blocks / scan_add, grid_scatter), recorded
 // into one stream; PointGrid's Vulkan storage uploads the target and builds it in one submit.
 #include <algorithm>
+#include <cstring>
 #include <vector>
 
 #include "vkslam/engine/error.h"
@@ -110,19 +111,11 @@ void RecordGridBuildVulkan(engine::VulkanDevice& device, engine::CommandStream& 
   if (stats_out != nullptr) stream.Download(*b.stats, stats_out, sizeof(uint32_t));
 }
 
-void BuildPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage) {
+void UploadPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage) {
   PointGrid::Storage& s = *storage;
   const PointCloud& target = s.target;
   const size_t n = target.size();
-  const uint32_t block = ScanBlockWords(GridWorkgroup(device));
   s.points = MakeBuffer(device, n * 16, "point grid target points");
-  s.slots = MakeBuffer(device, size_t(s.slot_count) * 16, "point grid hash table");
-  s.scan = MakeBuffer(device, GridScanWords(size_t(s.slot_count) + 1, block) * 4,
-                      "point grid cell starts");
-  s.point_slots = MakeBuffer(device, n * 8, "point grid point slots");
-  s.order = MakeBuffer(device, n * 4, "point grid order");
-  s.sorted = MakeBuffer(device, n * 16, "point grid sorted points");
-  s.stats = MakeBuffer(device, 16, "point grid stats");
   std::vector<Eigen::Vector4f> staging(n);
   for (size_t i = 0; i < n; ++i) staging[i] << target.points[i], 1.f;
   engine::CommandStream stream(device);
@@ -136,25 +129,45 @@ void BuildPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* stor
     s.intensities_buffer = MakeBuffer(device, n * 4, "point grid target intensities");
     stream.Upload(*s.intensities_buffer, s.intensities.data(), n * 4);
   }
-  uint32_t occupied = 0;
-  RecordGridBuildVulkan(device, stream, s.buffers(), uint32_t(n), s.slot_count, s.cell_size_m,
-                        &occupied);
-  s.boxes = MakeBuffer(device, n * 32, "point grid cell boxes");
-  const engine::Workgroup wg = GridWorkgroup(device);
-  const engine::ComputeKernel& boxes =
-      device.Kernel("grid_cell_boxes", 4, sizeof(shader::GridBuildPush), wg);
-  shader::GridBuildPush push{};
-  push.size = shader::ivec4(int(n), int(s.slot_count), 0, 0);
-  push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, 0.f, 0.f);
-  const GridGroups over_slots = GridGroupsFor(s.slot_count, wg.x);
-  stream.Dispatch(boxes,
-                  {{s.slots.get(), Access::kRead},
-                   {s.scan.get(), Access::kRead},
-                   {s.sorted.get(), Access::kRead},
-                   {s.boxes.get(), Access::kWrite}},
-                  push, over_slots.x, over_slots.y);
   stream.Submit();
-  s.occupied = occupied;
+}
+
+const PointGrid::Storage& CellsVulkan(const PointGrid& grid) {
+  // Built once on first use, as CpuGrid is: the grid is const to its users, not its cells.
+  PointGrid::Storage& s = const_cast<PointGrid::Storage&>(grid.storage());
+  std::call_once(s.cells_once, [&] {
+    engine::VulkanDevice& device = *s.device;
+    const size_t n = s.target.size();
+    const uint32_t block = ScanBlockWords(GridWorkgroup(device));
+    s.slots = MakeBuffer(device, size_t(s.slot_count) * 16, "point grid hash table");
+    s.scan = MakeBuffer(device, GridScanWords(size_t(s.slot_count) + 1, block) * 4,
+                        "point grid cell starts");
+    s.point_slots = MakeBuffer(device, n * 8, "point grid point slots");
+    s.order = MakeBuffer(device, n * 4, "point grid order");
+    s.sorted = MakeBuffer(device, n * 16, "point grid sorted points");
+    s.stats = MakeBuffer(device, 16, "point grid stats");
+    engine::CommandStream stream(device);
+    uint32_t occupied = 0;
+    RecordGridBuildVulkan(device, stream, s.buffers(), uint32_t(n), s.slot_count, s.cell_size_m,
+                          &occupied);
+    s.boxes = MakeBuffer(device, n * 32, "point grid cell boxes");
+    const engine::Workgroup wg = GridWorkgroup(device);
+    const engine::ComputeKernel& boxes =
+        device.Kernel("grid_cell_boxes", 4, sizeof(shader::GridBuildPush), wg);
+    shader::GridBuildPush push{};
+    push.size = shader::ivec4(int(n), int(s.slot_count), 0, 0);
+    push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, 0.f, 0.f);
+    const GridGroups over_slots = GridGroupsFor(s.slot_count, wg.x);
+    stream.Dispatch(boxes,
+                    {{s.slots.get(), Access::kRead},
+                     {s.scan.get(), Access::kRead},
+                     {s.sorted.get(), Access::kRead},
+                     {s.boxes.get(), Access::kWrite}},
+                    push, over_slots.x, over_slots.y);
+    stream.Submit();
+    s.occupied = occupied;
+  });
+  return s;
 }
 
 const engine::DeviceBuffer& GridTargetPointsVulkan(const PointGrid& grid) {
@@ -163,6 +176,63 @@ const engine::DeviceBuffer& GridTargetPointsVulkan(const PointGrid& grid) {
 
 const engine::DeviceBuffer* GridTargetNormalsVulkan(const PointGrid& grid) {
   return grid.storage().normals_buffer.get();
+}
+
+const PointGrid::Storage::DeviceTree& NearestTreeVulkan(const PointGrid& grid) {
+  const PointGrid::Storage& s = grid.storage();
+  std::call_once(s.device_tree_once, [&] {
+    PointTree tree;
+    BuildPointTree(s.target.points, 1, &tree, shader::kDeviceTreeLeaf);
+    engine::VulkanDevice& device = *s.device;
+    const auto bits = [](uint32_t u) {
+      float f;
+      std::memcpy(&f, &u, 4);
+      return f;
+    };
+    // Layouts: correspondence_nearest.comp's bindings 0 .. 4.
+    std::vector<Eigen::Vector4f> nodes(std::max<size_t>(1, 4 * tree.nodes.size()),
+                                       Eigen::Vector4f::Zero());
+    for (size_t n = 0; n < tree.nodes.size(); ++n) {
+      const PointTree::Node& nd = tree.nodes[n];
+      const float w[4] = {bits(nd.child[1]), bits(nd.size[0]), bits(nd.size[1]),
+                          bits(nd.first[0])};
+      for (int c = 0; c < 2; ++c) {
+        nodes[4 * n + 2 * c] << nd.lo[c][0], nd.lo[c][1], nd.lo[c][2], w[2 * c];
+        nodes[4 * n + 2 * c + 1] << nd.hi[c][0], nd.hi[c][1], nd.hi[c][2], w[2 * c + 1];
+      }
+    }
+    std::vector<Eigen::Vector4f> places(2 * (tree.places.size() + tree.leaves.size()));
+    const auto place = [&](size_t at, const PointTree::Place& pl) {
+      places[2 * at] << pl.lo[0], pl.lo[1], pl.lo[2], bits(pl.parent);
+      places[2 * at + 1] << pl.hi[0], pl.hi[1], pl.hi[2], bits(pl.side);
+    };
+    for (size_t m = 0; m < tree.places.size(); ++m) place(m, tree.places[m]);
+    std::vector<shader::uvec2> leaves(tree.leaves.size());
+    for (size_t l = 0; l < tree.leaves.size(); ++l) {
+      place(tree.places.size() + l, tree.leaves[l].place);
+      leaves[l] = shader::uvec2(tree.leaves[l].begin, tree.leaves[l].count);
+    }
+    const size_t n = s.target.size();
+    std::vector<Eigen::Vector4f> columns(n);
+    for (size_t k = 0; k < n; ++k) {
+      columns[k] << tree.xs[k], tree.ys[k], tree.zs[k], bits(tree.order[k]);
+    }
+    PointGrid::Storage::DeviceTree& d = s.device_tree;
+    d.node_count = uint32_t(tree.nodes.size());
+    d.nodes = MakeBuffer(device, nodes.size() * 16, "point tree nodes");
+    d.places = MakeBuffer(device, places.size() * 16, "point tree cells");
+    d.leaves = MakeBuffer(device, leaves.size() * 8, "point tree leaves");
+    d.leaf_of = MakeBuffer(device, n * 4, "point tree leaf of each point");
+    d.columns = MakeBuffer(device, n * 16, "point tree points");
+    engine::CommandStream stream(device);
+    stream.Upload(*d.nodes, nodes.data(), nodes.size() * 16);
+    stream.Upload(*d.places, places.data(), places.size() * 16);
+    stream.Upload(*d.leaves, leaves.data(), leaves.size() * 8);
+    stream.Upload(*d.leaf_of, tree.leaf_of.data(), n * 4);
+    stream.Upload(*d.columns, columns.data(), n * 16);
+    stream.Submit();
+  });
+  return s.device_tree;
 }
 
 }  // namespace vkslam

@@ -1,11 +1,7 @@
 #version 450
-// ICP's nearest search, warm-started by the last one (the CPU twin is the nearest mode of
-// kernels/correspondences_cpu.cpp; both give exactly a cold search's answers). Each search
-// leaves, per query, others2: a lower bound of the squared distance to every target point other
-// than its answer (or to every point when it has none). Phase kNearestCertify keeps the last
-// answer when it is certainly still the nearest after the query's motion (CertifiedLower), and
-// queues every other query; kNearestSearchQueued searches the queued ones, starting from the
-// last answer as the best so far; kNearestSearchAll searches every query from nothing.
+// ICP's nearest search on the device-built grid, warm-started by the last one (the phases:
+// common/nearest_phases.glsl; both give exactly a cold search's answers). It serves GPUs;
+// a CPU device (lavapipe) walks the host-built tree instead (correspondence_nearest_tree.comp).
 // A search visits the query's own cell, then the rings of cells around it, skipping a cell when
 // the box of its points (grid_cell_boxes.comp) is farther than the best so far.
 // Bindings: 0 slots (ivec4), 1 scan words (starts), 2 order (uint), 3 sorted target points
@@ -28,12 +24,7 @@ layout(std430, binding = 8) writeonly buffer Distance2s { float distance2[]; };
 layout(std430, binding = 9) buffer Others2 { float others2[]; };
 layout(std430, binding = 10) buffer Queue { uint queue[]; };
 layout(push_constant) uniform Push { NearestPush p; };
-
-struct Search {
-  int best;
-  float best_d2;
-  float others2;  // lower bound of the squared distance to every point but `best`
-};
+#include "common/nearest_phases.glsl"
 
 // Offers the points of `cell` to the search when the box of its points can beat the bound.
 void VisitCell(ivec3 cell, vec3 q, float slack, inout Search s) {
@@ -123,53 +114,4 @@ void SearchNearest(vec3 q, inout Search s) {
   }
 }
 
-void main() {
-  uint k = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-           gl_GlobalInvocationID.x;
-  int phase = p.size.z;
-  if (phase == kNearestSearchQueued && k >= queue[0]) return;
-  if (phase != kNearestSearchQueued && k >= uint(p.size.x)) return;
-  int i = phase == kNearestSearchQueued ? int(queue[1u + k]) : int(k);
-  vec3 source = source_points[i].xyz;
-  vec3 q = TransformPoint(p.row0, p.row1, p.row2, source);
-  bool usable = !any(isnan(q)) && !any(isinf(q)) && QueryInRange(q, p.cell.x);
-  if (!usable) {  // (never queued)
-    pairs[i] = -1;
-    distance2[i] = 0.0f;
-    others2[i] = 0.0f;
-    return;
-  }
-  float radius2 = p.cell.w;
-  Search s;
-  s.best = -1;
-  s.best_d2 = 0.0f;
-  s.others2 = 0.0f;
-  if (phase != kNearestSearchAll) {
-    int last = pairs[i];
-    if (last >= 0) {
-      float d2 = Distance2(target_points[last].xyz, q);
-      if (d2 <= radius2) {
-        s.best = last;
-        s.best_d2 = d2;
-      }
-    }
-    if (phase == kNearestCertify) {
-      vec3 motion = TransformPoint(p.motion0, p.motion1, p.motion2, source);
-      float lower = CertifiedLower(others2[i], sqrt(Dot3(motion, motion)), q, p.cell.y);
-      bool certain = lower > 0.0f &&
-                     (last >= 0 ? s.best == last && sqrt(s.best_d2) < lower
-                                : lower * lower > radius2);
-      if (certain) {  // the last answer stands (pairs[i] unchanged)
-        distance2[i] = s.best >= 0 ? s.best_d2 : 0.0f;
-        others2[i] = lower * lower;
-      } else {
-        queue[1u + atomicAdd(queue[0], 1u)] = uint(i);
-      }
-      return;
-    }
-  }
-  SearchNearest(q, s);
-  pairs[i] = s.best;
-  distance2[i] = s.best >= 0 ? s.best_d2 : 0.0f;
-  others2[i] = s.others2;
-}
+void main() { RunNearestPhase(); }

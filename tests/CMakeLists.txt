@@ -28,6 +28,7 @@ add_executable(vkslam_tests
   point_sampling_test.cpp
   icp_registration_test.cpp
   icp_search_reduce_test.cpp
+  device_nearest_test.cpp
   mesh_registration_test.cpp)
 # The test code itself is light at run time and heavy to compile (GoogleTest, Eigen): -O1 (it
 # comes after the build type's flags, so it wins) roughly halves its compile time; the library

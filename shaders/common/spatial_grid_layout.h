@@ -34,7 +34,13 @@ struct SearchPush {
   vec4 limits;  // cos(max normal angle), max intensity difference (< 0: no limit), unused x2
 };
 
-// The warm nearest search of ICP (correspondence_nearest): 128 bytes, the push-constant size
+// Leaf size of the tree a CPU device's nearest search walks (correspondence_nearest_tree.comp;
+// the CPU backend's own tree has kPointTreeLeaf). On lavapipe, leaves of 32 / 48 / 64 / 80 / 96
+// points: bunny pair 184 / 185 / 175-184 / 196 / 192-206 ms, TUM pair 196 / 180 / 181-184 /
+// 193 / 197-210 ms (2 threads, noisy).
+const int kDeviceTreeLeaf = 64;
+
+// The warm nearest search of ICP (correspondence_nearest*): 128 bytes, the push-constant size
 // every device offers.
 struct NearestPush {
   vec4 row0;     // T_target_source row 0 (r00 r01 r02 t0)
@@ -43,7 +49,7 @@ struct NearestPush {
   vec4 motion0;  // (T_target_source - the last search's T) row 0: a query's motion is these
   vec4 motion1;  //   rows times (p, 1)
   vec4 motion2;
-  ivec4 size;    // queries, table slots S, phase (kNearest* below), unused
+  ivec4 size;    // queries, table slots S (the tree's inner nodes), phase (kNearest*), unused
   vec4 cell;     // 1 / cell size (1/m), cell size (m), search radius (m), radius^2 (m^2)
 };
 
