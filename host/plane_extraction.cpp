@@ -1,5 +1,6 @@
 // The plane-extraction pipeline of plane_extraction.h: kernels/planes.h stages for the pixel
 // work, and here the small host steps between them (mode and peak search, plane fits, merging).
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/host/plane_extraction.h"
 
 #include <algorithm>
@@ -397,9 +398,7 @@ struct SphereBinVotes {
 // (m . b >= c_window), k = weight exp(kappa (m . b - 1)) from the table (kernel[j] at
 // 1 - c = j step, linear in between, j at most steps), summed as (sum of k b, sum of k).
 // Compiled for AVX-512, AVX2 and baseline x86-64 (FMA where there is one), picked at load time.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-#endif
+VKSLAM_CPU_CLONES
 Eigen::Vector4d MeanShiftSums(const std::vector<SphereBinVotes>& near, const Eigen::Vector3d& m,
                               double c_window, const std::vector<double>& kernel,
                               double kernel_step, int steps) {

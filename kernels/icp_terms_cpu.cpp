@@ -6,6 +6,7 @@
 #include <array>
 #include <vector>
 
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/kernels/icp_terms_backends.h"
 #include "vkslam/kernels/rgbd_alignment_backends.h"
 
@@ -153,7 +154,7 @@ inline void PointToPlanePairs8(const IcpTerm::Storage& s, const shader::IcpPush&
 // kMetric and kNormalTest are u.mode.x and u.mode.z, made constants so that each instantiation
 // keeps only its metric's arithmetic (the same operations as the general IcpPairTerm).
 template <int kMetric, int kNormalTest>
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+VKSLAM_CPU_CLONES
 shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& push, int begin,
                             int end) {
   shader::IcpPush u = push;

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <vector>
 
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/kernels/normals_backends.h"
 
 namespace vkslam {
@@ -299,23 +300,14 @@ inline void NormalsBand(const T* raw, const NormalsPush& push, const NormalsCell
   }
 }
 
-// One band, compiled for several instruction sets (AVX-512, AVX2, baseline x86-64) and picked
-// at load time by the CPU: the library stays portable and still uses the machine's vector width.
+// One band, compiled for several instruction sets and picked at load time by the CPU
+// (kernels/cpu_clones.h): the library stays portable and still uses the machine's vector width.
 // flatten inlines the shared per-pixel functions into the loop so it vectorizes.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define VKSLAM_VECTOR_CLONES \
-  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-#elif defined(__SANITIZE_ADDRESS__)
-#define VKSLAM_VECTOR_CLONES  // flatten would make the instrumented build take minutes
-#else
-#define VKSLAM_VECTOR_CLONES __attribute__((flatten))
-#endif
-
 #define VKSLAM_BAND(name, method, radius, type)                                             \
-  VKSLAM_VECTOR_CLONES void name(const type* raw, const NormalsPush& p,                     \
-                                 const NormalsCellPush& mask, const uint8_t* cells,          \
-                                 int v_begin, int v_end, float* points, float* normals,      \
-                                 uint8_t* valid, NormalRowSink* sink) {                      \
+  VKSLAM_CPU_CLONES void name(const type* raw, const NormalsPush& p,                        \
+                              const NormalsCellPush& mask, const uint8_t* cells,             \
+                              int v_begin, int v_end, float* points, float* normals,         \
+                              uint8_t* valid, NormalRowSink* sink) {                         \
     NormalsBand<method, radius>(raw, p, mask, cells, v_begin, v_end, points, normals, valid, \
                                 sink);                                                       \
   }

@@ -10,6 +10,7 @@
 #include <optional>
 #include <vector>
 
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/kernels/planes_backends.h"
 
 namespace vkslam {
@@ -25,17 +26,6 @@ using shader::vec4;
 
 inline vec3 Xyz(const Eigen::Vector4f& v) { return vec3(v.x(), v.y(), v.z()); }
 inline vec3 Xyz(const vec4& v) { return vec3(v.x, v.y, v.z); }
-
-// Hot loops compiled for AVX-512, AVX2 and baseline x86-64, picked at load time (as the normal
-// bands, kernels/normals_cpu.cpp); flatten inlines the shared per-pixel functions.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define VKSLAM_PLANES_CLONES \
-  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-#elif defined(__SANITIZE_ADDRESS__)
-#define VKSLAM_PLANES_CLONES  // flatten would make the instrumented build take minutes
-#else
-#define VKSLAM_PLANES_CLONES __attribute__((flatten))
-#endif
 
 // Grow-only per-thread scratch: after the first frame a call allocates (and page-faults)
 // nothing of image size. Contents are undefined; callers fill what they use.
@@ -99,8 +89,10 @@ inline float ApproximateAtan2(float y, float x) {
 // libm's errors) falls in one column: all but ~0.1 % of normals. Vectorises (the exact atan2
 // call does not).
 constexpr int kSphereBlock = 64;
-VKSLAM_PLANES_CLONES void SphereBinsWhereClear(const NormalMap& normals, int64_t first, int n,
-                                               int rows, int cols, int* bins) {
+// (VKSLAM_CPU_CLONES: compiled for the machine's vector width, the per-pixel functions
+// flattened into the loop, kernels/cpu_clones.h.)
+VKSLAM_CPU_CLONES void SphereBinsWhereClear(const NormalMap& normals, int64_t first, int n,
+                                            int rows, int cols, int* bins) {
   constexpr float kSlack = 2e-5f;
   const float per_radian = 0.15915494f * float(cols);  // as SphereBin
   auto column = [&](float azimuth) {
@@ -155,9 +147,9 @@ namespace {
 // the pixels in the inner loop so that it vectorizes (modes are few, pixels many): the same
 // ModeScore and tie rule (the first best mode) as the shader's loop over modes.
 constexpr int kModeBlock = 64;
-VKSLAM_PLANES_CLONES void BestModes(const NormalMap& normals, int64_t first, int n,
-                                    const std::vector<vec4>& modes, int num_modes, float cos_max,
-                                    int* best_k) {
+VKSLAM_CPU_CLONES void BestModes(const NormalMap& normals, int64_t first, int n,
+                                 const std::vector<vec4>& modes, int num_modes, float cos_max,
+                                 int* best_k) {
   float nx[kModeBlock], ny[kModeBlock], nz[kModeBlock], best[kModeBlock];
   for (int j = 0; j < n; ++j) {
     const Eigen::Vector4f& normal = normals.normals[size_t(first + j)];
@@ -564,8 +556,8 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
   }
 }
 
-VKSLAM_PLANES_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int v_end,
-                                         std::vector<SegmentMoments>* mine) {
+VKSLAM_CPU_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int v_end,
+                                      std::vector<SegmentMoments>* mine) {
   const size_t w = size_t(job.p.size.x);
   for (int v = v_begin; v < v_end; ++v) RefineRow(job, v, MapRowSource{job.full, size_t(v) * w}, mine);
 }
@@ -577,9 +569,9 @@ class RefineRowSink : public NormalRowSink {
   void Row(int v, const NormalRowView& row) override { RefineViewRow(job_, v, row, mine_); }
 
  private:
-  VKSLAM_PLANES_CLONES static void RefineViewRow(const RefineRows& job, int v,
-                                                 const NormalRowView& row,
-                                                 std::vector<SegmentMoments>* mine) {
+  VKSLAM_CPU_CLONES static void RefineViewRow(const RefineRows& job, int v,
+                                              const NormalRowView& row,
+                                              std::vector<SegmentMoments>* mine) {
     RefineRow(job, v, ViewRowSource{row}, mine);
   }
   const RefineRows& job_;

@@ -1,6 +1,7 @@
 // The CPU nearest search's tree (kernels/point_tree.h): median splits down to leaves of at most
 // kPointTreeLeaf points; a search climbs from its start's leaf, or descends from the root
 // nearer child first, and skips every box lying beyond the best distance so far.
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/kernels/point_tree.h"
 
 #include <omp.h>
@@ -308,7 +309,7 @@ inline void Search(const PointTree& tree, int start, shader::vec3 q, float slack
 
 }  // namespace
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+VKSLAM_CPU_CLONES
 void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float radius2,
                    float slack, int* best_out, float* best_d2_out, float* others2_out) {
   const float* xs = tree.xs.data();
@@ -332,7 +333,7 @@ void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
   *others2_out = others2;
 }
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
+VKSLAM_CPU_CLONES
 int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float radius2,
                    float slack, int k, int start, int32_t* found_index, float* found_d2) {
   const float* xs = tree.xs.data();

@@ -1,6 +1,7 @@
 // CPU twin of depth_to_metres.comp (float mode) and depth_downsample.comp.
 #include <cstring>
 
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/kernels/normals_backends.h"
 #include "vkslam/kernels/pyramid_backends.h"
 
@@ -20,9 +21,7 @@ constexpr float kNoMaxDepth = 3.0e38f;
 // read as 0, as the shader reads pixels outside the image), for a fine row of fine_w pixels:
 // the blocks inside the row without bounds tests, so the loop vectorizes (clones as in
 // normals_cpu.cpp), then an odd width's last column.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-#endif
+VKSLAM_CPU_CLONES
 void DownsampleRow(const float* top, const float* bottom, int fine_w, int coarse_w,
                    float max_jump_ratio, float* out) {
   const int whole = fine_w / 2;  // blocks with both columns inside the row

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <vector>
 
+#include "vkslam/kernels/cpu_clones.h"
 #include "vkslam/kernels/rgbd_alignment_backends.h"
 
 namespace vkslam {
@@ -89,9 +90,7 @@ CompactRows Columns(AlignmentWorkspace* ws, size_t n) {
   return c;
 }
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), flatten))
-#endif
+VKSLAM_CPU_CLONES
 void ResidualPass(const RgbdLevelHost& ref, const RgbdLevelHost& cur, int width, int rows,
                   const PreparedTerm& term, bool photometric, int threads, const CompactRows& c,
                   AlignmentWorkspace* ws) {
