@@ -11,6 +11,7 @@ VKSLAM_PACKAGES=(
   libglm-dev libeigen3-dev libembree-dev libceres-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libpng-dev
   clang libclang-rt-14-dev  # libFuzzer targets of the file readers (tools/fuzz.sh)
+  g++-aarch64-linux-gnu     # the ARM compile check of tools/test.sh (tools/check_arm.sh)
 )
 VKSLAM_PEER_PACKAGES=(libpcl-dev libopen3d-dev)
 

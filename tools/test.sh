@@ -6,7 +6,8 @@
 #   3. the libFuzzer targets of the point-cloud readers, briefly (tools/fuzz.sh), while step 4
 #      compiles;
 #   4. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
-#      then every test that uses a Vulkan context on lavapipe.
+#      then every test that uses a Vulkan context on lavapipe;
+#   5. every library source compiled for 64-bit ARM (tools/check_arm.sh).
 # Usage: tools/test.sh            (from anywhere; builds in build/test-*)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -68,3 +69,6 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 # whole script under 20 minutes on 2 cores.
 (cd build/test-asan && VKSLAM_BACKEND=vulkan ctest --output-on-failure -j"$jobs" -E '^(install|cli)\.' \
   -R '(Parity|Engine)')
+
+echo "== the library's sources compiled for 64-bit ARM (aarch64 cross compiler, no ARM libraries)"
+tools/check_arm.sh build/test-release
