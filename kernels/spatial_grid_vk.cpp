@@ -1,5 +1,8 @@
 // Vulkan grid build (grid_clear, grid_insert, scan_blocks / scan_add, grid_scatter), recorded
-// into one stream; PointGrid's Vulkan storage uploads the target and builds it in one submit.
+// into one stream. PointGrid's Vulkan storage uploads the target with the grid; its cells are
+// built in one submit by the first search that walks them (CellsVulkan), and a CPU device's
+// nearest search tree is built on the host and uploaded by the first nearest search
+// (NearestTreeVulkan).
 #include <algorithm>
 #include <cstring>
 #include <vector>
@@ -189,7 +192,7 @@ const PointGrid::Storage::DeviceTree& NearestTreeVulkan(const PointGrid& grid) {
       std::memcpy(&f, &u, 4);
       return f;
     };
-    // Layouts: correspondence_nearest.comp's bindings 0 .. 4.
+    // Layouts: correspondence_nearest_tree.comp's bindings 0 .. 4.
     std::vector<Eigen::Vector4f> nodes(std::max<size_t>(1, 4 * tree.nodes.size()),
                                        Eigen::Vector4f::Zero());
     for (size_t n = 0; n < tree.nodes.size(); ++n) {
