@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "vkslam/shaders/common/glsl_cpp.h"
@@ -341,8 +342,13 @@ int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
   const float* zs = tree.zs.data();
   const uint32_t* order = tree.order.data();
   const Eigen::Array4f qx4(qx, qx, qx, qx), qy4(qy, qy, qy, qy), qz4(qz, qz, qz, qz);
+  // The list as 64-bit keys (squared distance bits, then index): a squared distance is never
+  // negative, so its bits order as the float does, and one integer comparison is Precedes.
+  // (Measured, k = 20, one thread: bunny 59.7 -> 54.5 ms, TUM frame at 1 cm 35.5 -> 32.4 ms.)
+  uint64_t keys[64];
   int found = 0;
-  const auto bound = [&] { return found == k ? found_d2[k - 1] : radius2; };
+  float kth = radius2;  // the bound: the k-th distance once k are found
+  const auto bound = [&] { return kth; };
   const auto scan = [&](uint32_t begin, uint32_t count) {
     const uint32_t end = begin + count;
     for (uint32_t p = begin; p < end; p += 4) {
@@ -351,26 +357,34 @@ int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
       const Eigen::Array4f dz = Eigen::Map<const Eigen::Array4f>(zs + p) - qz4;
       const Eigen::Array4f d2 = dx * dx + dy * dy + dz * dz;
       // Only this run's own points: one met twice would be listed twice.
-      unsigned lanes = LanesAtMost(d2, bound()) & ((1u << std::min(4u, end - p)) - 1u);
+      unsigned lanes = LanesAtMost(d2, kth) & ((1u << std::min(4u, end - p)) - 1u);
       while (lanes != 0) {
         const int lane = __builtin_ctz(lanes);
         lanes &= lanes - 1u;
-        const int j = int(order[p + uint32_t(lane)]);
-        const float e = d2[lane];
-        if (found == k && !shader::Precedes(e, j, found_d2[k - 1], found_index[k - 1])) continue;
+        uint32_t bits;
+        std::memcpy(&bits, &d2[lane], 4);
+        const uint64_t key = (uint64_t(bits) << 32) | order[p + uint32_t(lane)];
+        if (found == k && !(key < keys[k - 1])) continue;
         int at = found < k ? found : k - 1;
         if (found < k) ++found;
-        while (at > 0 && shader::Precedes(e, j, found_d2[at - 1], found_index[at - 1])) {
-          found_d2[at] = found_d2[at - 1];
-          found_index[at] = found_index[at - 1];
+        while (at > 0 && key < keys[at - 1]) {
+          keys[at] = keys[at - 1];
           --at;
         }
-        found_d2[at] = e;
-        found_index[at] = j;
+        keys[at] = key;
+        if (found == k) {
+          const uint32_t kth_bits = uint32_t(keys[k - 1] >> 32);
+          std::memcpy(&kth, &kth_bits, 4);
+        }
       }
     }
   };
   Search(tree, start, shader::vec3(qx, qy, qz), slack, bound, scan, [](float) {});
+  for (int m = 0; m < found; ++m) {
+    const uint32_t bits = uint32_t(keys[m] >> 32);
+    std::memcpy(&found_d2[m], &bits, 4);
+    found_index[m] = int32_t(uint32_t(keys[m]));
+  }
   return found;
 }
 
