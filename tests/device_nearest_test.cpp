@@ -137,6 +137,19 @@ TEST_P(DeviceNearestParityTest, TinyTarget) {
   EXPECT_GT(pairs, 21u * 400u);
 }
 
+// Hundreds of copies of one point and a few others: every search ends in a tie, which both
+// backends must give to the lowest index.
+TEST_P(DeviceNearestParityTest, TiesOfCopiedPoints) {
+  std::vector<Eigen::Vector3f> t(700, Eigen::Vector3f(0.2f, 0.1f, 0.3f));
+  for (int i = 0; i < 20; ++i) t.emplace_back(0.2f + 0.01f * float(i), 0.1f, 0.3f);
+  std::vector<Eigen::Vector3f> s;
+  for (int i = 0; i < 300; ++i) s.emplace_back(0.2f + 0.0007f * float(i), 0.1005f, 0.3f);
+  const size_t pairs = ExpectColdAnswers(MakePointCloud(std::move(s)),
+                                         MakePointCloud(std::move(t)), 0.05f,
+                                         IcpPath(0.02, {0.002, 0.001, 0.0}));
+  EXPECT_GT(pairs, 21u * 250u);
+}
+
 // The bundled bunny scans around their ground-truth alignment (started 10 deg and 2 cm off).
 TEST_P(DeviceNearestParityTest, BunnyScans) {
   const PointCloud target = ReadPointCloud(testing::DataPath("stanford_bunny/bun000.ply"));
