@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages vkslam needs (as root, or through sudo). Sourced by
 # tools/test.sh and tools/demo.sh; `tools/install_deps.sh --peers` also installs the benchmark
-# peers (PCL, Open3D). Does nothing when everything is already installed.
+# peers (PCL, Open3D), `--test` the test suite's extra tools (clang for libFuzzer, the aarch64
+# cross compiler). Does nothing when everything is already installed.
 set -euo pipefail
 
 VKSLAM_PACKAGES=(
@@ -10,14 +11,18 @@ VKSLAM_PACKAGES=(
   glslang-tools glslang-dev spirv-tools
   libglm-dev libeigen3-dev libembree-dev libceres-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libpng-dev
-  clang libclang-rt-14-dev  # libFuzzer targets of the file readers (tools/fuzz.sh)
-  g++-aarch64-linux-gnu     # the ARM compile check of tools/test.sh (tools/check_arm.sh)
 )
 VKSLAM_PEER_PACKAGES=(libpcl-dev libopen3d-dev)
+# Only the test suite's (tools/test.sh) extra checks use these.
+VKSLAM_TEST_PACKAGES=(
+  clang libclang-rt-14-dev  # libFuzzer targets of the file readers (tools/fuzz.sh)
+  g++-aarch64-linux-gnu     # the ARM compile check (tools/check_arm.sh)
+)
 
 vkslam_install_deps() {
   local wanted=("${VKSLAM_PACKAGES[@]}")
   if [[ "${1:-}" == "--peers" ]]; then wanted+=("${VKSLAM_PEER_PACKAGES[@]}"); fi
+  if [[ "${1:-}" == "--test" ]]; then wanted+=("${VKSLAM_TEST_PACKAGES[@]}"); fi
   local missing=()
   for p in "${wanted[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

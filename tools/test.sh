@@ -12,7 +12,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/install_deps.sh
-vkslam_install_deps
+vkslam_install_deps --test
 
 jobs=$(nproc)
 export MESA_SHADER_CACHE_DISABLE=true  # lavapipe: deterministic, no cache left behind
