@@ -64,10 +64,14 @@ void CommandStream::Hazard(const DeviceBuffer& buffer, bool writes) {
     barrier.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
     barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
     barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT |
-                            VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-    const VkPipelineStageFlags stages =
+                            VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT |
+                            VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
+    const VkPipelineStageFlags src_stages =
         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-    vk_.vkCmdPipelineBarrier(commands_, stages, stages, 0, 1, &barrier, 0, nullptr, 0, nullptr);
+    // An indirect dispatch reads its workgroup counts in the draw-indirect stage.
+    const VkPipelineStageFlags dst_stages = src_stages | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT;
+    vk_.vkCmdPipelineBarrier(commands_, src_stages, dst_stages, 0, 1, &barrier, 0, nullptr, 0,
+                             nullptr);
     pending_writes_.clear();
     pending_reads_.clear();
   }
@@ -99,7 +103,6 @@ void CommandStream::DispatchRaw(const ComputeKernel& kernel,
                                 std::initializer_list<BufferAccess> buffers, const void* push,
                                 size_t push_bytes, uint32_t groups_x, uint32_t groups_y,
                                 uint32_t groups_z) {
-  kernel.CheckInterface(static_cast<uint32_t>(buffers.size()), static_cast<uint32_t>(push_bytes));
   const uint32_t* max_groups = device_.limits().maxComputeWorkGroupCount;
   if (groups_x > max_groups[0] || groups_y > max_groups[1] || groups_z > max_groups[2]) {
     throw Error(Error::Category::kUnsupported,
@@ -107,6 +110,32 @@ void CommandStream::DispatchRaw(const ComputeKernel& kernel,
                     "x" + std::to_string(groups_y) + "x" + std::to_string(groups_z) +
                     " workgroups, over the device limit");
   }
+  BindForDispatch(kernel, buffers, push, push_bytes);
+  vk_.vkCmdDispatch(commands_, groups_x, groups_y, groups_z);
+}
+
+void CommandStream::DispatchIndirectRaw(const ComputeKernel& kernel,
+                                        std::initializer_list<BufferAccess> buffers,
+                                        const void* push, size_t push_bytes,
+                                        const DeviceBuffer& groups, size_t offset) {
+  if (offset % 4 != 0 || offset + 3 * sizeof(uint32_t) > groups.bytes()) {
+    throw Error(Error::Category::kInvalidArgument,
+                "indirect dispatch of kernel '" + kernel.name() +
+                    "': the workgroup counts at byte " + std::to_string(offset) +
+                    " do not fit buffer '" + groups.what() + "' of " +
+                    std::to_string(groups.bytes()) + " bytes (or are not 4-byte aligned)");
+  }
+  Begin();
+  Hazard(groups, false);  // the counts' writer before this read
+  BindForDispatch(kernel, buffers, push, push_bytes);
+  pending_reads_.insert(groups.handle());
+  vk_.vkCmdDispatchIndirect(commands_, groups.handle(), offset);
+}
+
+void CommandStream::BindForDispatch(const ComputeKernel& kernel,
+                                    std::initializer_list<BufferAccess> buffers, const void* push,
+                                    size_t push_bytes) {
+  kernel.CheckInterface(static_cast<uint32_t>(buffers.size()), static_cast<uint32_t>(push_bytes));
   if (buffers.size() > kMaxBindingsPerSet) {
     throw Error(Error::Category::kUnsupported, "kernel '" + kernel.name() + "' binds too many buffers");
   }
@@ -162,7 +191,6 @@ void CommandStream::DispatchRaw(const ComputeKernel& kernel,
     vk_.vkCmdPushConstants(commands_, kernel.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
                            static_cast<uint32_t>(push_bytes), push);
   }
-  vk_.vkCmdDispatch(commands_, groups_x, groups_y, groups_z);
 }
 
 void CommandStream::Download(const DeviceBuffer& src, size_t bytes,

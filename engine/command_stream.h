@@ -57,6 +57,19 @@ class CommandStream {
                    const void* push, size_t push_bytes, uint32_t groups_x, uint32_t groups_y,
                    uint32_t groups_z);
 
+  // As Dispatch, with the workgroup counts (three uint32: x, y, z) read by the device from
+  // `groups` at byte `offset` when the dispatch runs: an earlier kernel in the stream sizes the
+  // work, and no round trip to the host is needed. The counts must be within the device's
+  // maxComputeWorkGroupCount (the kernel that writes them folds large counts into y).
+  template <typename Push>
+  void DispatchIndirect(const ComputeKernel& kernel, std::initializer_list<BufferAccess> buffers,
+                        const Push& push, const DeviceBuffer& groups, size_t offset) {
+    DispatchIndirectRaw(kernel, buffers, &push, sizeof(Push), groups, offset);
+  }
+  void DispatchIndirectRaw(const ComputeKernel& kernel,
+                           std::initializer_list<BufferAccess> buffers, const void* push,
+                           size_t push_bytes, const DeviceBuffer& groups, size_t offset);
+
   // After Submit's fence wait, `consume` receives a host pointer to the first `bytes` of `src`
   // as they were at this point in the stream.
   void Download(const DeviceBuffer& src, size_t bytes, std::function<void(const void*)> consume);
@@ -69,6 +82,10 @@ class CommandStream {
  private:
   void Begin();
   void Hazard(const DeviceBuffer& buffer, bool writes);
+  // Everything of a dispatch but the dispatch command itself: checks, descriptors, barriers,
+  // pipeline and push constants.
+  void BindForDispatch(const ComputeKernel& kernel, std::initializer_list<BufferAccess> buffers,
+                       const void* push, size_t push_bytes);
 
   VulkanDevice& device_;
   const VulkanApi& vk_;

@@ -18,8 +18,11 @@ DeviceBuffer::DeviceBuffer(VulkanDevice& device, size_t bytes, const std::string
   VkBufferCreateInfo info{};
   info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
   info.size = bytes < 16 ? 16 : (bytes + 3) & ~size_t(3);  // never 0, multiple of 4
+  // A device buffer may also hold the workgroup counts of an indirect dispatch.
   info.usage = VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
-               (kind == MemoryKind::kDevice ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT : 0);
+               (kind == MemoryKind::kDevice
+                    ? VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
+                    : 0);
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   CheckVk(vk.vkCreateBuffer(device.device(), &info, nullptr, &buffer_), "vkCreateBuffer");
 

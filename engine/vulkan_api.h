@@ -59,6 +59,7 @@ namespace vkslam::engine {
   X(vkCmdBindDescriptorSets)                  \
   X(vkCmdPushConstants)                       \
   X(vkCmdDispatch)                            \
+  X(vkCmdDispatchIndirect)                    \
   X(vkCmdPipelineBarrier)                     \
   X(vkCmdCopyBuffer)                          \
   X(vkCmdResetQueryPool)                      \

@@ -14,8 +14,7 @@ using engine::Access;
 
 constexpr int kFlagTargetNormals = 1, kFlagTargetIntensities = 2, kFlagSourceNormals = 4,
               kFlagSourceIntensities = 8;  // kSearch* in spatial_grid.glsl
-constexpr int kNearestCertify = 0, kNearestSearchQueued = 1,
-              kNearestSearchAll = 2;  // kNearest* in spatial_grid.glsl
+constexpr int kNearestSearchQueued = 1, kNearestSearchAll = 2;  // kNearest* in spatial_grid.glsl
 
 // Stands in for an absent optional buffer (a binding always needs one).
 const engine::DeviceBuffer& Placeholder(engine::VulkanDevice& device) {
@@ -117,31 +116,52 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                                         s.sorted.get(), s.boxes.get()};
     std::copy(c, c + 5, structure);
   }
-  auto dispatch = [&](int phase) {
+  if (queue.bytes() < NearestQueueWords(count) * 4) {
+    throw Error(Error::Category::kInvalidArgument,
+                "nearest search: queue buffer '" + queue.what() + "' of " +
+                    std::to_string(queue.bytes()) + " bytes, " +
+                    std::to_string(NearestQueueWords(count) * 4) + " needed");
+  }
+  // The search over every query (cold) or over the queued ones (an indirect dispatch).
+  auto search = [&](int phase) {
     push.size = shader::ivec4(int(count), structure_size, phase, 0);
-    stream.Dispatch(nearest,
-                    {{structure[0], Access::kRead},
-                     {structure[1], Access::kRead},
-                     {structure[2], Access::kRead},
-                     {structure[3], Access::kRead},
-                     {structure[4], Access::kRead},
-                     {s.points.get(), Access::kRead},
-                     {&source_points, Access::kRead},
-                     {&pairs, Access::kReadWrite},
-                     {&distance2, Access::kWrite},
-                     {&others2, Access::kReadWrite},
-                     {&queue, Access::kReadWrite}},
-                    push, g.x, g.y);
+    const std::initializer_list<engine::BufferAccess> buffers = {
+        {structure[0], Access::kRead},   {structure[1], Access::kRead},
+        {structure[2], Access::kRead},   {structure[3], Access::kRead},
+        {structure[4], Access::kRead},   {s.points.get(), Access::kRead},
+        {&source_points, Access::kRead}, {&pairs, Access::kReadWrite},
+        {&distance2, Access::kWrite},    {&others2, Access::kReadWrite},
+        {&queue, Access::kRead}};
+    if (phase == kNearestSearchAll) {
+      stream.Dispatch(nearest, buffers, push, g.x, g.y);
+    } else {
+      stream.DispatchIndirect(nearest, buffers, push, queue, (size_t(count) + 2) * 4);
+    }
   };
   if (!warm) {
-    dispatch(kNearestSearchAll);
+    search(kNearestSearchAll);
     return;
   }
+  // Certify, size the queued search's groups on the device, search only the queued queries.
+  const engine::ComputeKernel& certify =
+      device.Kernel("correspondence_nearest_certify", 6, sizeof(shader::NearestPush), wg);
+  const engine::ComputeKernel& queue_groups = device.Kernel(
+      "nearest_queue_groups", 1, sizeof(shader::QueueGroupsPush), engine::Workgroup{1, 1, 1});
   const uint32_t empty[2] = {0, 0};
   stream.Upload(queue, empty, sizeof(empty));
-  dispatch(kNearestCertify);
-  // Over every query again: the invocations past the queue's length return at once.
-  dispatch(kNearestSearchQueued);
+  push.size = shader::ivec4(int(count), structure_size, 0, 0);
+  stream.Dispatch(certify,
+                  {{s.points.get(), Access::kRead},
+                   {&source_points, Access::kRead},
+                   {&pairs, Access::kReadWrite},
+                   {&distance2, Access::kWrite},
+                   {&others2, Access::kReadWrite},
+                   {&queue, Access::kReadWrite}},
+                  push, g.x, g.y);
+  shader::QueueGroupsPush groups_push{};
+  groups_push.size = shader::ivec4(int(count), int(wg.x), int(kGridMaxGroupsX), 0);
+  stream.Dispatch(queue_groups, {{&queue, Access::kReadWrite}}, groups_push, 1);
+  search(kNearestSearchQueued);
 }
 
 void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,

@@ -270,7 +270,7 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
         if (!s.device_others2) {
           s.device_others2 = std::make_unique<engine::DeviceBuffer>(device, n * 4,
                                                                     "icp search bounds");
-          s.device_queue = std::make_unique<engine::DeviceBuffer>(device, (n + 2) * 4,
+          s.device_queue = std::make_unique<engine::DeviceBuffer>(device, NearestQueueWords(n) * 4,
                                                                   "icp search queue");
         }
         const bool warm = s.has_pairs && s.pairs_radius_m == options.search.max_distance_m;

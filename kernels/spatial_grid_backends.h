@@ -37,6 +37,7 @@ static_assert(sizeof(SearchPush) == 96 && offsetof(SearchPush, size) == 48 &&
               offsetof(SearchPush, cell) == 64 && offsetof(SearchPush, limits) == 80);
 static_assert(sizeof(NearestPush) == 128 && offsetof(NearestPush, size) == 96 &&
               offsetof(NearestPush, cell) == 112);
+static_assert(sizeof(QueueGroupsPush) == 16);
 static_assert(sizeof(ivec4) == 16 && sizeof(vec4) == 16 && sizeof(uvec2) == 8);
 }  // namespace shader
 
@@ -67,6 +68,8 @@ engine::Workgroup GridWorkgroup(const engine::VulkanDevice& device);
 struct GridGroups {
   uint32_t x = 1, y = 1;
 };
+// Workgroups in x of a folded dispatch: the least maxComputeWorkGroupCount[0] Vulkan allows.
+constexpr uint32_t kGridMaxGroupsX = 65535;
 GridGroups GridGroupsFor(size_t items, uint32_t group_size);
 
 // Records the build of a grid over the n points already uploaded (or to be uploaded earlier in
@@ -195,7 +198,9 @@ struct NearestWarmStart {
 // The Vulkan nearest search of ICP (correspondence_nearest.comp) with the same warm start, on
 // the device: `pairs` / `others2` (count entries each) hold the last search's answers and bounds
 // when `warm`, and receive this one's; T_previous is the last search's pose. `queue` holds
-// count + 2 words.
+// NearestQueueWords(count) words: two counts, the queued queries, the queued search's
+// indirect workgroup counts.
+inline size_t NearestQueueWords(size_t count) { return count + 5; }
 void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                          const engine::DeviceBuffer& source_points, uint32_t count,
                          const Eigen::Matrix4f& T_target_source,

@@ -34,10 +34,9 @@ engine::Workgroup GridWorkgroup(const engine::VulkanDevice& device) {
 }
 
 GridGroups GridGroupsFor(size_t items, uint32_t group_size) {
-  constexpr size_t kMaxGroupsX = 65535;
   const size_t groups = std::max<size_t>(1, (items + group_size - 1) / group_size);
   GridGroups g;
-  g.x = uint32_t(std::min(groups, kMaxGroupsX));
+  g.x = uint32_t(std::min<size_t>(groups, kGridMaxGroupsX));
   g.y = uint32_t((groups + g.x - 1) / g.x);
   return g;
 }

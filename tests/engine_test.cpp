@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
 
 #include "test_support.h"
 #include "vkslam/engine/command_stream.h"
 #include "vkslam/engine/shader_registry.h"
 #include "vkslam/engine/spirv_reflect.h"
 #include "vkslam/kernels/normals_backends.h"
+#include "vkslam/kernels/spatial_grid_backends.h"
 
 namespace vkslam::testing {
 namespace {
@@ -198,6 +200,76 @@ TEST_F(EngineTest, DepthToMetresUnpacksUint16) {
   for (size_t i = 0; i < raw.size(); ++i) {
     const float z = float(raw[i]) * (1.0f / 5000.0f);  // the shader's rounding
     ASSERT_EQ(metres[i], z >= 0.5f && z <= 10.0f ? z : 0.0f) << i;
+  }
+}
+
+// An indirect dispatch runs the groups a kernel earlier in the same stream wrote: the nearest
+// search's queue counts (300 + 77 invocations, one per group, at most 50 groups in x: 50 x 8)
+// sized by nearest_queue_groups, then stream_write dispatched with them writes exactly that
+// block of a larger image. A zero count runs nothing; counts outside the buffer are refused.
+TEST_F(EngineTest, IndirectDispatchRunsTheGroupsAKernelWrote) {
+  engine::VulkanDevice& d = *gpu().vulkan();
+  const engine::Workgroup wg = d.ImageWorkgroup();
+  const engine::ComputeKernel& groups_kernel =
+      d.Kernel("nearest_queue_groups", 1, sizeof(shader::QueueGroupsPush), engine::Workgroup{});
+  const engine::ComputeKernel& write = d.Kernel("stream_write", 3, 16, wg);
+  const int width = int(64 * wg.x), height = int(12 * wg.y);
+  const size_t pixels = size_t(width) * height;
+  engine::DeviceBuffer depth(d, pixels * 2, "test.depth");
+  engine::DeviceBuffer first(d, pixels * 16, "test.first");
+  engine::DeviceBuffer second(d, pixels * 16, "test.second");
+  const uint32_t n = 400;
+  engine::DeviceBuffer queue(d, NearestQueueWords(n) * 4, "test.queue");
+  const std::vector<uint16_t> raw(pixels, 0x3f80);  // the high half of 1.0f in every odd pixel
+  for (const uint32_t queued : {377u, 0u}) {
+    const std::vector<float> unwritten(pixels * 4, -1.0f);
+    const uint32_t counts[2] = {queued > 0 ? 300u : 0u, queued > 0 ? queued - 300u : 0u};
+    shader::QueueGroupsPush push{};
+    push.size = shader::ivec4(int(n), 1, 50, 0);
+    const int32_t write_push[4] = {width, height, 0, 0};
+    std::vector<float> out(pixels * 4);
+    uint32_t args[3] = {};
+    engine::CommandStream stream(d);
+    stream.Upload(depth, raw.data(), pixels * 2);
+    stream.Upload(first, unwritten.data(), pixels * 16);
+    stream.Upload(queue, counts, sizeof(counts));
+    stream.Dispatch(groups_kernel, {{&queue, engine::Access::kReadWrite}}, push, 1);
+    stream.DispatchIndirect(write,
+                            {{&depth, engine::Access::kRead},
+                             {&first, engine::Access::kWrite},
+                             {&second, engine::Access::kWrite}},
+                            write_push, queue, (n + 2) * 4);
+    stream.Download(first, out.data(), out.size() * 4);
+    stream.Download(queue, (n + 5) * 4, [&](const void* words) {
+      std::memcpy(args, static_cast<const uint32_t*>(words) + n + 2, sizeof(args));
+    });
+    stream.Submit();
+    const uint32_t expect_x = queued > 0 ? 50 : 0, expect_y = queued > 0 ? 8 : 1;
+    EXPECT_EQ(args[0], expect_x);
+    EXPECT_EQ(args[1], expect_y);
+    EXPECT_EQ(args[2], 1u);
+    size_t written = 0;
+    for (int v = 0; v < height; ++v) {
+      for (int u = 0; u < width; ++u) {
+        const bool inside = uint32_t(u) < expect_x * wg.x && uint32_t(v) < expect_y * wg.y;
+        const float value = out[4 * (size_t(v) * width + u)];
+        ASSERT_EQ(value != -1.0f, inside) << "pixel " << u << ", " << v << ", queued " << queued;
+        written += inside;
+      }
+    }
+    EXPECT_EQ(written, size_t(expect_x) * wg.x * expect_y * wg.y);
+  }
+  engine::CommandStream stream(d);
+  const int32_t write_push[4] = {width, height, 0, 0};
+  try {
+    stream.DispatchIndirect(write,
+                            {{&depth, engine::Access::kRead},
+                             {&first, engine::Access::kWrite},
+                             {&second, engine::Access::kWrite}},
+                            write_push, queue, (n + 3) * 4);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("do not fit buffer 'test.queue'"));
   }
 }
 

@@ -1,10 +1,10 @@
-// The phases of ICP's warm nearest search (NearestPush::size.z), shared by its two shaders:
-// correspondence_nearest.comp (the device-built grid) and correspondence_nearest_tree.comp (the
-// host-built tree), which declare the buffers below and define SearchNearest.
-// - kNearestCertify keeps the last answer when it is certainly still the nearest after the
-//   query's motion (CertifiedLower) and queues every other query;
-// - kNearestSearchQueued searches the queued ones, starting from the last answer as the best so
-//   far;
+// The search phases of ICP's warm nearest search (NearestPush::size.z), shared by its two
+// shaders: correspondence_nearest.comp (the device-built grid) and
+// correspondence_nearest_tree.comp (the host-built tree), which declare the buffers below and
+// define SearchNearest.
+// - kNearestSearchQueued searches the queries that correspondence_nearest_certify.comp queued,
+//   starting from the last answer as the best so far; an indirect dispatch sized by
+//   nearest_queue_groups.comp runs only their groups;
 // - kNearestSearchAll searches every query from nothing.
 // The queue (queue[0], queue[1]: counts, then one entry per query) holds the queries with a
 // warm start from its front and those without one from its back: those are searched from
@@ -27,6 +27,8 @@ struct Search {
 // s.others2.
 void SearchNearest(vec3 q, inout Search s);
 
+// (Written with `phase` tested at each use: the same logic around one `queued` flag made
+// lavapipe's tree search 5-10 % slower, bunny pair 158 -> 174 ms.)
 void RunNearestPhase() {
   uint k = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
            gl_GlobalInvocationID.x;
@@ -60,22 +62,6 @@ void RunNearestPhase() {
         s.best = last;
         s.best_d2 = d2;
       }
-    }
-    if (phase == kNearestCertify) {
-      vec3 motion = TransformPoint(p.motion0, p.motion1, p.motion2, source);
-      float lower = CertifiedLower(others2[i], sqrt(Dot3(motion, motion)), q, p.cell.y);
-      bool certain = lower > 0.0f &&
-                     (last >= 0 ? s.best == last && sqrt(s.best_d2) < lower
-                                : lower * lower > radius2);
-      if (certain) {  // the last answer stands (pairs[i] unchanged)
-        distance2[i] = s.best >= 0 ? s.best_d2 : 0.0f;
-        others2[i] = lower * lower;
-      } else if (s.best >= 0) {
-        queue[2u + atomicAdd(queue[0], 1u)] = uint(i);
-      } else {
-        queue[2u + n - 1u - atomicAdd(queue[1], 1u)] = uint(i);
-      }
-      return;
     }
   }
   SearchNearest(q, s);

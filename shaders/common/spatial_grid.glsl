@@ -19,8 +19,8 @@ const int kSearchTargetNormals = 1;
 const int kSearchTargetIntensities = 2;
 const int kSearchSourceNormals = 4;
 const int kSearchSourceIntensities = 8;
-// Phases of the warm nearest search (NearestPush::size.z).
-const int kNearestCertify = 0;       // certify the last answers, queue the rest
+// Phases of the nearest search (NearestPush::size.z); correspondence_nearest_certify.comp
+// queues the queries that kNearestSearchQueued searches.
 const int kNearestSearchQueued = 1;  // search the queued queries, warm-started
 const int kNearestSearchAll = 2;     // search every query, cold
 // Voxel attributes (GridBuildPush::size.z).

@@ -53,4 +53,10 @@ struct NearestPush {
   vec4 cell;     // 1 / cell size (1/m), cell size (m), search radius (m), radius^2 (m^2)
 };
 
+// nearest_queue_groups.comp: the queued search's workgroups from the queue's counts.
+struct QueueGroupsPush {
+  ivec4 size;  // queries n (the counts go to queue[n + 2 ..]), workgroup size, most groups in x,
+               // unused
+};
+
 #endif
