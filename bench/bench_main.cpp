@@ -589,6 +589,7 @@ class Bench {
   void LoadFrames();
   void MeasureMachineLimits();
   void MeasureVulkanStream();
+  void MeasureVulkanLoadFloor();
   void MeasureEngine();
   void MeasureKernels(const ImplSpec& spec);
   void MeasurePeers();
@@ -756,6 +757,7 @@ void Bench::MeasureMachineLimits() {
   }
   meta_["bandwidth_limits"] = limits;
   MeasureVulkanStream();
+  MeasureVulkanLoadFloor();
 }
 
 void Bench::MeasureVulkanStream() {
@@ -785,6 +787,44 @@ void Bench::MeasureVulkanStream() {
     }
   } catch (const std::exception& e) {
     Skip("vulkan-stream", e.what());
+  }
+}
+
+// What one buffer read costs the device, by address pattern (engine/diagnostics.h): a search
+// reads one vec4 per point it tests, so this bounds its queries from below per point.
+void Bench::MeasureVulkanLoadFloor() {
+  if (!options_.run_vulkan) {
+    Skip("vulkan-load", "--backends excludes vulkan");
+    return;
+  }
+  try {
+    ContextOptions context_options;
+    context_options.quiet = true;
+    Context context(Backend::kVulkan, context_options);
+    nlohmann::json floor = nlohmann::json::object();
+    std::string line;
+    int invocations = 0, loads = 0;
+    for (LoadPattern pattern :
+         {LoadPattern::kUniform, LoadPattern::kContiguous, LoadPattern::kScattered}) {
+      const LoadFloorStats stats = MeasureLoadFloor(context, pattern, kBandwidthRuns);
+      invocations = stats.invocations;
+      loads = stats.loads;
+      floor[LoadPatternName(pattern)] = {{"ns_per_load", stats.NsPerLoad()},
+                                         {"device_ms", stats.device_ms}};
+      char part[64];
+      std::snprintf(part, sizeof(part), "%s%s %.3f", line.empty() ? "" : " / ",
+                    LoadPatternName(pattern), stats.NsPerLoad());
+      line += part;
+    }
+    floor["invocations"] = invocations;
+    floor["loads_per_invocation"] = loads;
+    meta_["vulkan_load_floor"] = floor;
+    std::printf("vulkan-load on %s: one vec4 read per invocation costs %s ns (device medians, "
+                "%d invocations x %d reads of a 1 MiB buffer); the least a search can spend per "
+                "point it tests there\n",
+                context.device_name().c_str(), line.c_str(), invocations, loads);
+  } catch (const std::exception& e) {
+    Skip("vulkan-load", e.what());
   }
 }
 

@@ -10,6 +10,23 @@
 #include "vkslam/engine/error.h"
 
 namespace vkslam {
+namespace {
+
+// The Vulkan device of `context` for a measurement `what` timed by device timestamps.
+engine::VulkanDevice* TimedDevice(Context& context, const char* what) {
+  engine::VulkanDevice* device = context.vulkan();
+  if (device == nullptr) {
+    throw Error(Error::Category::kUnsupported, std::string(what) + " needs the Vulkan backend");
+  }
+  if (!device->has_timestamps()) {
+    throw Error(Error::Category::kUnsupported,
+                std::string(what) + " needs timestamp queries, which '" +
+                    context.device_name() + "' does not support");
+  }
+  return device;
+}
+
+}  // namespace
 
 RoundTripStats MeasureEmptyDispatchRoundTrip(Context& context, int runs) {
   engine::VulkanDevice* device = context.vulkan();
@@ -34,15 +51,7 @@ RoundTripStats MeasureEmptyDispatchRoundTrip(Context& context, int runs) {
 
 StreamWriteStats MeasureStreamWrite(Context& context, int width, int height, int runs, int warmup,
                                     int group_x, int group_y) {
-  engine::VulkanDevice* device = context.vulkan();
-  if (device == nullptr) {
-    throw Error(Error::Category::kUnsupported, "stream-write floor needs the Vulkan backend");
-  }
-  if (!device->has_timestamps()) {
-    throw Error(Error::Category::kUnsupported,
-                "stream-write floor needs timestamp queries, which '" + context.device_name() +
-                    "' does not support");
-  }
+  engine::VulkanDevice* device = TimedDevice(context, "stream-write floor");
   if (width < 1 || height < 1 || runs < 1 || warmup < 0) {
     throw Error(Error::Category::kInvalidArgument,
                 "stream-write floor: size " + std::to_string(width) + "x" +
@@ -81,6 +90,66 @@ StreamWriteStats MeasureStreamWrite(Context& context, int width, int height, int
     stats.wall_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     stats.device_ms.push_back(device_ms);
   }
+  return stats;
+}
+
+const char* LoadPatternName(LoadPattern pattern) {
+  switch (pattern) {
+    case LoadPattern::kUniform: return "uniform";
+    case LoadPattern::kContiguous: return "contiguous";
+    case LoadPattern::kScattered: return "scattered";
+  }
+  return "?";
+}
+
+double LoadFloorStats::NsPerLoad() const {
+  if (device_ms.empty() || invocations < 1 || loads < 1) return 0.0;
+  std::vector<double> sorted = device_ms;
+  std::sort(sorted.begin(), sorted.end());
+  return sorted[sorted.size() / 2] * 1e6 / (double(invocations) * double(loads));
+}
+
+LoadFloorStats MeasureLoadFloor(Context& context, LoadPattern pattern, int runs, int invocations,
+                                int loads, int warmup) {
+  engine::VulkanDevice* device = TimedDevice(context, "load floor");
+  if (invocations < 1 || loads < 1 || runs < 1 || warmup < 0) {
+    throw Error(Error::Category::kInvalidArgument,
+                "load floor: " + std::to_string(invocations) + " invocations, " +
+                    std::to_string(loads) + " loads, runs " + std::to_string(runs) +
+                    ", warmup " + std::to_string(warmup) +
+                    " (need invocations, loads and runs >= 1, warmup >= 0)");
+  }
+  constexpr uint32_t kDataCount = 1u << 16;  // 1 MiB of vec4: cache-resident
+  const engine::Workgroup wg{64, 1, 1};
+  const engine::ComputeKernel& kernel = device->Kernel("load_floor", 2, 16, wg);
+  engine::DeviceBuffer& data = device->Workspace("diagnostics.load_data", size_t(kDataCount) * 16);
+  std::vector<float> values(size_t(kDataCount) * 4);
+  for (size_t k = 0; k < kDataCount; ++k) {  // x * y + z = 5 at every element
+    values[4 * k] = 1.0f;
+    values[4 * k + 1] = 2.0f;
+    values[4 * k + 2] = 3.0f;
+    values[4 * k + 3] = 0.0f;
+  }
+  const int32_t push[4] = {int32_t(kDataCount), int32_t(pattern), loads, 0};
+  // Whole groups: the shader has no bound, so the buffer holds every invocation of the last.
+  const uint32_t groups = engine::GroupsFor(uint32_t(invocations), wg.x);
+  const size_t total = size_t(groups) * wg.x;
+  std::vector<float> sums(total);
+  engine::DeviceBuffer out(*device, total * 4, "diagnostics.load_out");
+  engine::CommandStream stream(*device);
+  stream.Upload(data, values.data(), values.size() * 4);
+  LoadFloorStats stats;
+  stats.pattern = pattern;
+  stats.invocations = int(total);
+  stats.loads = loads;
+  for (int i = -warmup; i < runs; ++i) {
+    stream.Dispatch(kernel, {{&data, engine::Access::kRead}, {&out, engine::Access::kWrite}},
+                    push, groups);
+    if (i == runs - 1) stream.Download(out, sums.data(), sums.size() * 4);
+    const double device_ms = stream.Submit();
+    if (i >= 0) stats.device_ms.push_back(device_ms);
+  }
+  for (float v : sums) stats.checksum += v;
   return stats;
 }
 

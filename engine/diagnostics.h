@@ -40,4 +40,25 @@ struct StreamWriteStats {
 StreamWriteStats MeasureStreamWrite(Context& context, int width, int height, int runs,
                                     int warmup = 3, int group_x = 0, int group_y = 0);
 
+// Device cost of one buffer read (shaders/load_floor.comp): `invocations` invocations each read
+// `loads` vec4 from a 1 MiB buffer, all at the same address, at contiguous ones across a
+// subgroup, or at scattered ones. No search can read its data for less than this per read on
+// this device. One dispatch per submit after `warmup` untimed ones.
+enum class LoadPattern { kUniform = 0, kContiguous = 1, kScattered = 2 };
+const char* LoadPatternName(LoadPattern pattern);
+
+struct LoadFloorStats {
+  LoadPattern pattern = LoadPattern::kUniform;
+  int invocations = 0;
+  int loads = 0;                  // per invocation
+  std::vector<double> device_ms;  // Vulkan timestamps around the dispatch, one per submit
+  double checksum = 0;            // sum of every invocation's output (each read adds 5)
+  // The median device time per read and invocation, in ns.
+  double NsPerLoad() const;
+};
+
+// Throws as MeasureStreamWrite does (no Vulkan, no timestamps, a count or runs < 1).
+LoadFloorStats MeasureLoadFloor(Context& context, LoadPattern pattern, int runs,
+                                int invocations = 32768, int loads = 256, int warmup = 3);
+
 }  // namespace vkslam

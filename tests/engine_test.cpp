@@ -291,6 +291,23 @@ TEST_F(EngineTest, StreamWriteFloorTimesEveryRun) {
   EXPECT_THROW(MeasureStreamWrite(gpu(), 0, 63, 5), Error);
 }
 
+TEST_F(EngineTest, LoadFloorReadsEveryPatternAndTimesEveryRun) {
+  // 100 invocations round up to two groups of 64; every read adds 1 * 2 + 3 = 5, so a kernel
+  // that skipped or repeated reads, or a wrong address, changes the checksum.
+  for (LoadPattern pattern :
+       {LoadPattern::kUniform, LoadPattern::kContiguous, LoadPattern::kScattered}) {
+    const LoadFloorStats s = MeasureLoadFloor(gpu(), pattern, 4, 100, 33, 1);
+    EXPECT_EQ(s.invocations, 128) << LoadPatternName(pattern);
+    EXPECT_EQ(s.loads, 33);
+    EXPECT_EQ(s.checksum, 128.0 * 33 * 5) << LoadPatternName(pattern);
+    ASSERT_EQ(s.device_ms.size(), 4u);
+    for (double ms : s.device_ms) EXPECT_GT(ms, 0.0);
+    EXPECT_GT(s.NsPerLoad(), 0.0);
+  }
+  EXPECT_THROW(MeasureLoadFloor(gpu(), LoadPattern::kUniform, 0), Error);
+  EXPECT_THROW(MeasureLoadFloor(cpu(), LoadPattern::kUniform, 3), Error);
+}
+
 TEST_F(EngineTest, ValidationLayerIsActive) {
   // The layer must be loaded for "no messages" to mean anything: misuse on purpose (a buffer
   // with size 0 is invalid) on a separate context and expect it to be reported.
