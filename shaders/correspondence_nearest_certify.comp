@@ -9,6 +9,7 @@
 // The queue (uint): [0], [1] counts, then one entry per query: those with a warm start fill it
 // from its front, those without from its back (see common/nearest_phases.glsl); the counts of
 // the queued search's indirect dispatch follow at [n + 2 ..] (nearest_queue_groups.comp).
+// The CPU twin is the certificate of the nearest mode in kernels/correspondences_cpu.cpp.
 // Bindings: 0 target points (vec4), 1 source points (vec4), 2 pairs (int, -1 none; kept for a
 // certain query), 3 distance2 (float), 4 others2 (float, in and out), 5 queue.
 // Push: NearestPush (size.x: the queries n). Dispatch: one invocation per query, 1-D folded

@@ -50,12 +50,23 @@ run() {
   mkdir -p "$out"
   local root=/tmp/vkslam-gpu
   rm -rf "$root" && mkdir -p "$root"
-  tar -C "$root" -xJf "$archive"
+  tar -C "$root" -xJf "$archive" 2>/dev/null ||  # without xz, Python's lzma reads it too
+    python3 -c 'import sys, tarfile; tarfile.open(sys.argv[1]).extractall(sys.argv[2])' \
+      "$archive" "$root"
+  # The GCC runtime is backward compatible: where the machine has its own (newer) copy, ours
+  # must not shadow it for the driver's libraries loaded into the same process.
+  local lib
+  for lib in libstdc++.so.6 libgcc_s.so.1 libgomp.so.1 libquadmath.so.0 libgfortran.so.5; do
+    if ldconfig -p 2>/dev/null | grep -q "$lib "; then rm -f "$root/lib/$lib"; fi
+  done
   # The binaries name the fixtures by the path of the checkout they were built in.
   if [ ! -e /work/main/tests/data ] && [ "$PWD" != /work/main ]; then
     mkdir -p /work && ln -sfn "$PWD" /work/main
   fi
   export LD_LIBRARY_PATH=$root/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
+  for lib in /usr/local/nvidia/lib64 /usr/local/nvidia/lib; do  # the driver's own libraries
+    if [ -d "$lib" ]; then LD_LIBRARY_PATH=$LD_LIBRARY_PATH:$lib; fi
+  done
   export VK_LAYER_PATH=$root/layers
   local nvidia=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
   if ! ls /usr/share/vulkan/icd.d/nvidia* /etc/vulkan/icd.d/nvidia* >/dev/null 2>&1 &&
