@@ -157,6 +157,9 @@ struct Row {
   int iterations = -1;
   double fitness = NAN, rmse = NAN;
   PoseError error;
+  // Vulkan only: per registration (medians of the timed runs), the submits (host round trips)
+  // and their summed device time; -1 where not measured.
+  double submits = -1, device_ms = -1;
 };
 
 json RowJson(const Row& r) {
@@ -164,7 +167,8 @@ json RowJson(const Row& r) {
           {"threads", r.threads}, {"median_ms", r.median_ms}, {"iterations", r.iterations},
           {"fitness", r.fitness}, {"inlier_rmse_m", r.rmse},
           {"rotation_error_deg", r.error.rotation_deg},
-          {"translation_error_m", r.error.translation_m}};
+          {"translation_error_m", r.error.translation_m}, {"submits", r.submits},
+          {"device_ms", r.device_ms}};
 }
 
 Row RunOurs(Context& context, const std::string& impl, const BenchPair& p,
@@ -172,14 +176,23 @@ Row RunOurs(Context& context, const std::string& impl, const BenchPair& p,
   RegistrationOptions o;
   o.method = method;
   o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
-  std::vector<double> ms;
+  std::vector<double> ms, submits, device_ms;
   RegistrationResult r;
   for (int run = 0; run <= runs; ++run) {  // run 0: warm-up (pipelines, first touch)
+    const Context::DeviceTally before = context.device_tally();
     const auto start = Clock::now();
     r = Register(context, p.source, p.target, p.T_init, o);
-    if (run > 0) ms.push_back(MsSince(start));
+    if (run == 0) continue;
+    ms.push_back(MsSince(start));
+    const Context::DeviceTally after = context.device_tally();
+    submits.push_back(double(after.submits - before.submits));
+    device_ms.push_back(after.device_ms - before.device_ms);
   }
   Row row;
+  if (context.backend() == Backend::kVulkan && !ms.empty()) {
+    row.submits = Summarize(submits).median;
+    row.device_ms = Summarize(device_ms).median;
+  }
   row.pair = p.name;
   row.impl = impl;
   row.method = RegistrationMethodName(method);
@@ -323,6 +336,19 @@ void PrintRows(const std::vector<Row>& rows) {
     std::printf("%-16s %-16s %-28s %4d %10.2f %6d %8.4f %11.4f %10.4f %10.3f\n", r.pair.c_str(),
                 r.impl.c_str(), r.method.c_str(), r.threads, r.median_ms, r.iterations, r.fitness,
                 r.rmse * 1e3, r.error.rotation_deg, r.error.translation_m * 1e3);
+  }
+  // Where a device ran them: how much of each registration it worked, in how many submits.
+  bool header = false;
+  for (const Row& r : rows) {
+    if (r.submits < 0) continue;
+    if (!header) {
+      std::printf("device share (per registration, medians of the timed runs): submits, device "
+                  "ms of the wall ms\n");
+      header = true;
+    }
+    std::printf("  %-16s %-16s %-5s %4.0f submits, device %8.2f of %8.2f ms (%.0f %%)\n",
+                r.pair.c_str(), r.impl.c_str(), r.method.c_str(), r.submits, r.device_ms,
+                r.median_ms, r.median_ms > 0 ? 100.0 * r.device_ms / r.median_ms : 0.0);
   }
 }
 

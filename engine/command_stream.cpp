@@ -262,6 +262,8 @@ double CommandStream::Submit() {
     }
   }
   device_.last_device_time_ms = device_ms;
+  ++device_.submit_count;
+  if (device_ms > 0.0) device_.device_time_total_ms += device_ms;
 
   std::vector<PendingDownload> downloads;
   downloads.swap(downloads_);

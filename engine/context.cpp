@@ -86,6 +86,11 @@ double Context::last_device_time_ms() const {
   return vulkan_ ? vulkan_->last_device_time_ms : -1.0;
 }
 
+Context::DeviceTally Context::device_tally() const {
+  if (!vulkan_) return {};
+  return {vulkan_->submit_count, vulkan_->device_time_total_ms};
+}
+
 std::vector<std::string> Context::validation_messages() const {
   return vulkan_ ? vulkan_->validation_messages() : std::vector<std::string>{};
 }

@@ -105,6 +105,15 @@ class Context {
   // the CPU backend or where the device has no timestamps.
   double last_device_time_ms() const;
 
+  // Submits to the Vulkan device since the context was created, and their summed device time
+  // (ms, from timestamps): with a wall clock around a call, how much of it the device worked
+  // and how many host round trips it made. Zero on the CPU backend.
+  struct DeviceTally {
+    uint64_t submits = 0;
+    double device_ms = 0.0;
+  };
+  DeviceTally device_tally() const;
+
   // Messages the validation layer emitted since the context was created (enable_validation).
   std::vector<std::string> validation_messages() const;
 

@@ -79,6 +79,10 @@ class VulkanDevice {
   void AddValidationMessage(const std::string& message);
 
   double last_device_time_ms = -1.0;
+  // Every submit since the device was created, and the device time they took (timestamps;
+  // submits without them add nothing).
+  uint64_t submit_count = 0;
+  double device_time_total_ms = 0.0;
 
  private:
   void Release();  // destroys every handle; safe on a partly constructed device

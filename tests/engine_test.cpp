@@ -274,7 +274,13 @@ TEST_F(EngineTest, IndirectDispatchRunsTheGroupsAKernelWrote) {
 }
 
 TEST_F(EngineTest, EmptyDispatchRoundTrip) {
+  const Context::DeviceTally before = gpu().device_tally();
   const RoundTripStats s = MeasureEmptyDispatchRoundTrip(gpu(), 20);
+  // The tally counts every submit (20 timed, 3 warm-up) and the device time they took.
+  const Context::DeviceTally after = gpu().device_tally();
+  EXPECT_EQ(after.submits - before.submits, 23u);
+  EXPECT_GT(after.device_ms, before.device_ms);
+  EXPECT_EQ(cpu().device_tally().submits, 0u);
   EXPECT_EQ(s.runs, 20);
   EXPECT_GT(s.min_us, 0);
   EXPECT_LE(s.min_us, s.median_us);
