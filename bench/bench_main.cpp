@@ -98,6 +98,8 @@ struct Options {
   bool planes = true;
   bool odometry = true;
   bool registration = true;
+  // The structure ICP's nearest search walks on the Vulkan backend (ContextOptions).
+  DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
   std::string odometry_folder = VKSLAM_BENCH_ODOMETRY_FOLDER;
   int odometry_frames = kOdometryDefaultFrames;
   int odometry_vulkan_frames = 0;  // 0: min(odometry_frames, kOdometryVulkanDefaultFrames)
@@ -118,6 +120,9 @@ void PrintUsage() {
       "  --no-planes        skip the plane-extraction rows\n"
       "  --no-odometry      skip the RGB-D odometry rows\n"
       "  --no-registration  skip the nearest-neighbour and ICP registration rows\n"
+      "  --device-nearest auto|grid|tree\n"
+      "                     what the vulkan registrations' nearest search walks (default auto:\n"
+      "                     the tree on a CPU device, the grid on a GPU)\n"
       "  --odometry-folder PATH\n"
       "                     TUM RGB-D folder with groundtruth.txt (default %s)\n"
       "  --odometry-frames N\n"
@@ -186,6 +191,17 @@ Options ParseArgs(int argc, char** argv) {
       options.odometry = false;
     } else if (arg == "--no-registration") {
       options.registration = false;
+    } else if (arg == "--device-nearest") {
+      const std::string v = value();
+      if (v == "auto") {
+        options.device_nearest = DeviceNearestStructure::kAuto;
+      } else if (v == "grid") {
+        options.device_nearest = DeviceNearestStructure::kGrid;
+      } else if (v == "tree") {
+        options.device_nearest = DeviceNearestStructure::kTree;
+      } else {
+        throw std::runtime_error("--device-nearest: '" + v + "' (expected auto, grid or tree)");
+      }
     } else if (arg == "--odometry-folder") {
       options.odometry_folder = value();
     } else if (arg == "--odometry-frames" || arg == "--odometry-vulkan-frames") {
@@ -2174,6 +2190,7 @@ int Bench::Run() {
     r.runs = options_.quick ? 1 : 3;
     r.peers = options_.peers;
     r.quick = options_.quick;
+    r.device_nearest = options_.device_nearest;
     registration_ = RunRegistrationBench(r);
   } else {
     Skip("registration", "--no-registration");

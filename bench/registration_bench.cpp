@@ -13,6 +13,7 @@
 #include "bench_common.h"
 #include "vkslam/engine/context.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/vulkan_device.h"
 #include "vkslam/host/icp_registration.h"
 #include "vkslam/host/image_io.h"
 #include "vkslam/host/point_cloud_io.h"
@@ -489,8 +490,14 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
         contexts.push_back(std::make_unique<Context>(Backend::kCpu, one));
         names.push_back("vkslam-cpu-1t");
       } else if (b == "vulkan") {
-        contexts.push_back(std::make_unique<Context>(Backend::kVulkan, quiet));
+        ContextOptions device = quiet;
+        device.device_nearest = options.device_nearest;
+        contexts.push_back(std::make_unique<Context>(Backend::kVulkan, device));
         names.push_back("vkslam-vulkan");
+        const char* walks = contexts.back()->vulkan()->nearest_on_tree() ? "tree" : "grid";
+        std::printf("vkslam-vulkan on %s: ICP's nearest search walks the %s\n",
+                    contexts.back()->device_name().c_str(), walks);
+        out["vulkan_nearest_structure"] = walks;
       }
     } catch (const Error& e) {
       std::printf("SKIP registration on %s: %s\n", b.c_str(), e.what());

@@ -18,6 +18,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "vkslam/engine/context.h"
+
 namespace vkslam {
 namespace bench {
 
@@ -27,6 +29,8 @@ struct RegistrationBenchOptions {
   int runs = 3;                  // timed runs per implementation (median reported)
   bool peers = true;             // when built with peers
   bool quick = false;            // TUM pair only
+  // What the vulkan rows' ICP nearest search walks (ContextOptions::device_nearest).
+  DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
 };
 
 // Prints the tables to stdout; returns them as JSON (the "registration" key of the bench file).

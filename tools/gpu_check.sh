@@ -8,8 +8,9 @@
 #   tools/gpu_check.sh run    there, from the repository root, with `.gpu_pack` carried: unpacks,
 #                             finds the NVIDIA driver, then runs the Vulkan tests (validation
 #                             layer on, any message fails) and the bench on both backends, and
-#                             writes gpu_tests.log and gpu_bench.txt / .json under $OUT (or
-#                             ./gpu_check_out without one)
+#                             writes gpu_tests.log, gpu_bench.txt / .json and
+#                             gpu_bench_tree.txt (the registrations with --device-nearest tree)
+#                             under $OUT (or ./gpu_check_out without one)
 # A device call: run(command="bash tools/gpu_check.sh run", carry=[".gpu_pack"], timeout_s=480).
 # `run` works here too (on lavapipe), which is how the pack is checked before any device time.
 set -euo pipefail
@@ -85,6 +86,10 @@ run() {
   (cd /work/main && "$root/bin/vkslam-bench" --backends cpu,vulkan --no-odometry --runs 5 \
     --json "$out/gpu_bench.json") > "$out/gpu_bench.txt" 2>&1 || status=$?
   cat "$out/gpu_bench.txt"
+  echo "== registrations again, the search on the host-built tree (a GPU walks the grid by default)"
+  (cd /work/main && "$root/bin/vkslam-bench" --backends vulkan --no-planes --no-odometry \
+    --device-nearest tree --runs 5) > "$out/gpu_bench_tree.txt" 2>&1 || status=$?
+  grep -A 40 '^pair ' "$out/gpu_bench_tree.txt" || cat "$out/gpu_bench_tree.txt"
   return "$status"
 }
 
