@@ -38,107 +38,72 @@ if(VKSLAM_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# The build tree sees the sources as <vkslam/...>, exactly as an installed tree does.
-file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/include)
-file(CREATE_LINK ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/include/vkslam SYMBOLIC)
+# Layers, each an object library built from every .cpp below its folder (no source lists), and
+# each seeing only its own headers and those of the layers below it: a kernels file that
+# includes a host header does not compile. Include roots in the build tree hold one link per
+# layer, so every header is spelled <vkslam/<layer>/...> exactly as in an installed tree.
+#   engine  <- shaders  <- kernels  <- host  <- tools
+# The layers above the kernels see only the engine's application API (engine/*.h, probe/), never
+# its Vulkan internals (engine/vulkan/).
+set(VKSLAM_INCLUDE_ROOT ${CMAKE_BINARY_DIR}/include)
+foreach(layer engine shaders kernels host tools tests bench)
+  file(MAKE_DIRECTORY ${VKSLAM_INCLUDE_ROOT}/${layer}/vkslam)
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${layer} ${VKSLAM_INCLUDE_ROOT}/${layer}/vkslam/${layer} SYMBOLIC)
+endforeach()
+file(MAKE_DIRECTORY ${VKSLAM_INCLUDE_ROOT}/engine_api/vkslam/engine
+                    ${VKSLAM_INCLUDE_ROOT}/umbrella/vkslam)
+file(GLOB engine_api_headers CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.h)
+foreach(header ${engine_api_headers})
+  get_filename_component(name ${header} NAME)
+  file(CREATE_LINK ${header} ${VKSLAM_INCLUDE_ROOT}/engine_api/vkslam/engine/${name} SYMBOLIC)
+endforeach()
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/engine/probe ${VKSLAM_INCLUDE_ROOT}/engine_api/vkslam/engine/probe
+     SYMBOLIC)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/vkslam.h ${VKSLAM_INCLUDE_ROOT}/umbrella/vkslam/vkslam.h SYMBOLIC)
 
-add_subdirectory(shaders)  # defines vkslam_embedded_shaders (object library) and VKSLAM_SHADER_SPV
+# vkslam_add_layer(NAME SEES <include roots> LINKS <targets>): the object library vkslam_<NAME>
+# of every .cpp under the calling folder. LINKS gives compile-time usage requirements only: the
+# one library, vkslam, links them.
+function(vkslam_add_layer name)
+  cmake_parse_arguments(LAYER "" "" "SEES;LINKS" ${ARGN})
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+  add_library(vkslam_${name} OBJECT ${sources})
+  set_target_properties(vkslam_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  foreach(root ${name} ${LAYER_SEES})
+    target_include_directories(vkslam_${name} PRIVATE ${VKSLAM_INCLUDE_ROOT}/${root})
+  endforeach()
+  target_link_libraries(vkslam_${name} PRIVATE Eigen3::Eigen ${LAYER_LINKS})
+  target_compile_options(vkslam_${name} PRIVATE -Wall -Wextra)
+  # Most library files parse Eigen: parsed once per layer into a precompiled header, which takes
+  # about a fifth off each such file's compile.
+  target_precompile_headers(vkslam_${name} PRIVATE <Eigen/Core> <Eigen/Geometry> <algorithm>
+                            <cstdint> <memory> <string> <vector>)
+endfunction()
+
+add_subdirectory(shaders)  # vkslam_embedded_shaders (object library) and VKSLAM_SHADER_SPV
+add_subdirectory(engine)   # vkslam_engine
+add_subdirectory(kernels)  # vkslam_kernels
+add_subdirectory(host)     # vkslam_host
 
 add_library(vkslam
-  engine/error.cpp
-  engine/context.cpp
-  engine/diagnostics.cpp
-  engine/vulkan_api.cpp
-  engine/vulkan_device.cpp
-  engine/compute_kernel.cpp
-  engine/device_buffer.cpp
-  engine/command_stream.cpp
-  engine/spirv_reflect.cpp
-  kernels/camera.cpp
-  kernels/normals.cpp
-  kernels/normals_cpu.cpp
-  kernels/normals_vk.cpp
-  kernels/pyramid.cpp
-  kernels/pyramid_cpu.cpp
-  kernels/pyramid_vk.cpp
-  kernels/planes.cpp
-  kernels/planes_cpu.cpp
-  kernels/planes_vk.cpp
-  kernels/rgbd_frame.cpp
-  kernels/rgbd_frame_cpu.cpp
-  kernels/rgbd_frame_vk.cpp
-  kernels/rgbd_alignment.cpp
-  kernels/rgbd_alignment_cpu.cpp
-  kernels/rgbd_alignment_vk.cpp
-  host/image_io.cpp
-  host/ply_writer.cpp
-  host/synthetic_scene.cpp
-  host/plane_extraction.cpp
-  host/trajectory.cpp
-  host/tum_dataset.cpp
-  host/trajectory_evaluation.cpp
-  host/se3_manifold.cpp
-  host/compressed_dense_cost.cpp
-  host/dense_pose_solver.cpp
-  host/rgbd_odometry.cpp
-  # point clouds and ICP registration (issue 5)
-  kernels/point_cloud.cpp
-  host/point_cloud_io.cpp
-  host/closed_form_registration.cpp
-  kernels/spatial_grid.cpp
-  kernels/spatial_grid_cpu.cpp
-  kernels/spatial_grid_vk.cpp
-  kernels/voxel_downsample.cpp
-  kernels/voxel_downsample_cpu.cpp
-  kernels/voxel_downsample_vk.cpp
-  kernels/correspondences.cpp
-  kernels/correspondences_cpu.cpp
-  kernels/point_tree_cpu.cpp
-  kernels/correspondences_vk.cpp
-  kernels/point_normals.cpp
-  kernels/point_normals_cpu.cpp
-  kernels/point_normals_vk.cpp
-  kernels/point_sampling.cpp
-  kernels/point_sampling_cpu.cpp
-  kernels/point_sampling_vk.cpp
-  kernels/icp_terms.cpp
-  kernels/icp_terms_cpu.cpp
-  kernels/icp_terms_vk.cpp
-  host/icp_registration.cpp
-  host/triangle_mesh.cpp
-  host/embree_triangles.cpp
-  host/mesh_raycaster.cpp
-  host/mesh_registration.cpp
-  $<TARGET_OBJECTS:vkslam_embedded_shaders>
-)
+  $<TARGET_OBJECTS:vkslam_engine> $<TARGET_OBJECTS:vkslam_kernels> $<TARGET_OBJECTS:vkslam_host>
+  $<TARGET_OBJECTS:vkslam_embedded_shaders>)
 add_library(vkslam::vkslam ALIAS vkslam)
 set_target_properties(vkslam PROPERTIES POSITION_INDEPENDENT_CODE ON VERSION ${PROJECT_VERSION})
+# Applications (tools, tests, bench, installed consumers) see every layer's headers; the public
+# ones are installed.
 target_include_directories(vkslam PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/include>
+  $<BUILD_INTERFACE:${VKSLAM_INCLUDE_ROOT}/umbrella>
+  $<BUILD_INTERFACE:${VKSLAM_INCLUDE_ROOT}/engine>
+  $<BUILD_INTERFACE:${VKSLAM_INCLUDE_ROOT}/kernels>
+  $<BUILD_INTERFACE:${VKSLAM_INCLUDE_ROOT}/host>
+  $<BUILD_INTERFACE:${VKSLAM_SHADER_ID_ROOT}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Public headers use std::optional and std::variant: consumers compile as C++17 too.
+target_compile_features(vkslam PUBLIC cxx_std_17)
 target_link_libraries(vkslam
   PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:Vulkan::Headers> $<BUILD_INTERFACE:glm::glm>  # header-only
-          OpenMP::OpenMP_CXX PNG::PNG embree Ceres::ceres Threads::Threads ${CMAKE_DL_LIBS})
-target_compile_options(vkslam PRIVATE -Wall -Wextra)
-# The CPU twins must round like the shaders: no fused multiply-add contraction. They are built
-# at -O3 (vectorized), except under the sanitizers, where -O3 makes a single file take minutes.
-if(VKSLAM_SANITIZE)
-  set(VKSLAM_TWIN_OPT -O1)
-else()
-  set(VKSLAM_TWIN_OPT -O3)
-endif()
-set_source_files_properties(kernels/normals_cpu.cpp kernels/pyramid_cpu.cpp kernels/planes_cpu.cpp
-  kernels/rgbd_frame_cpu.cpp kernels/rgbd_alignment_cpu.cpp
-  kernels/spatial_grid_cpu.cpp kernels/voxel_downsample_cpu.cpp kernels/correspondences_cpu.cpp
-  kernels/point_tree_cpu.cpp
-  kernels/point_normals_cpu.cpp kernels/point_sampling_cpu.cpp kernels/icp_terms_cpu.cpp
-  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno;-fno-trapping-math;-fno-tree-pre;${VKSLAM_TWIN_OPT};-Wno-unused-function;-Wno-psabi"
-             SKIP_PRECOMPILE_HEADERS ON)  # their own floating-point flags: parsed with them
-# Most library files parse Eigen (51 of 62): parsed once into a precompiled header instead, which
-# takes about a fifth off each such file's compile.
-target_precompile_headers(vkslam PRIVATE <Eigen/Core> <Eigen/Geometry> <algorithm> <cstdint>
-                          <memory> <string> <vector>)
+  PRIVATE OpenMP::OpenMP_CXX PNG::PNG embree Ceres::ceres Threads::Threads ${CMAKE_DL_LIBS})
 
 if(VKSLAM_BUILD_TOOLS)
   add_subdirectory(tools)
@@ -157,18 +122,11 @@ install(TARGETS vkslam EXPORT vkslamTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES vkslam.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam)
-install(FILES engine/context.h engine/error.h engine/diagnostics.h
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/engine)
-install(FILES kernels/camera.h kernels/image.h kernels/normals.h kernels/pyramid.h kernels/planes.h
-  kernels/normal_equations.h kernels/rgbd_frame.h kernels/rgbd_alignment.h
-  kernels/point_cloud.h kernels/spatial_grid.h kernels/voxel_downsample.h kernels/correspondences.h
-  kernels/point_normals.h kernels/point_sampling.h kernels/icp_terms.h
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/kernels)
-install(FILES host/image_io.h host/ply_writer.h host/synthetic_scene.h host/plane_extraction.h
-  host/trajectory.h host/trajectory_evaluation.h host/tum_dataset.h host/dense_pose_solver.h
-  host/rgbd_odometry.h host/point_cloud_io.h host/closed_form_registration.h host/icp_registration.h
-  host/triangle_mesh.h host/mesh_raycaster.h host/mesh_registration.h
-  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam/host)
+# Public headers by pattern: every .h of engine, kernels and host except the layers' internals
+# (engine/vulkan/, *_backends.h, *_internal.h). Shared GLSL/C++ math is not part of the API.
+install(DIRECTORY engine kernels host DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vkslam
+  FILES_MATCHING PATTERN "*.h"
+  PATTERN "vulkan" EXCLUDE PATTERN "*_backends.h" EXCLUDE PATTERN "*_internal.h" EXCLUDE)
 install(EXPORT vkslamTargets NAMESPACE vkslam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)
 configure_package_config_file(vkslamConfig.cmake.in ${CMAKE_BINARY_DIR}/vkslamConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)

@@ -66,7 +66,7 @@ if(VKSLAM_BENCH_PEERS)
   message(STATUS "vkslam-bench peers: PCL ${PCL_VERSION}, Open3D ${Open3D_VERSION}")
 
   # One library per peer so neither sees the other's headers; neither sees vkslam's.
-  add_library(vkslam_bench_pcl STATIC peers_pcl.cpp peers_pcl_registration.cpp)
+  add_library(vkslam_bench_pcl STATIC peers/peers_pcl.cpp peers/peers_pcl_registration.cpp)
   target_compile_features(vkslam_bench_pcl PRIVATE cxx_std_17)
   target_include_directories(vkslam_bench_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_compile_definitions(vkslam_bench_pcl PRIVATE ${PCL_DEFINITIONS})
@@ -75,21 +75,21 @@ if(VKSLAM_BENCH_PEERS)
   # OpenMP: the parallel-query variant of the 1-NN peer (peers_registration.h).
   target_link_libraries(vkslam_bench_pcl PRIVATE ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 
-  add_library(vkslam_bench_open3d STATIC peers_open3d.cpp peers_open3d_odometry.cpp
-              peers_open3d_registration.cpp)
+  add_library(vkslam_bench_open3d STATIC peers/peers_open3d.cpp peers/peers_open3d_odometry.cpp
+              peers/peers_open3d_registration.cpp)
   target_compile_features(vkslam_bench_open3d PRIVATE cxx_std_17)
   target_link_libraries(vkslam_bench_open3d PRIVATE Open3D::Open3D OpenMP::OpenMP_CXX)
 
   # Open3D RGB-D odometry on TUM folders against ground truth (peers_odometry.h). Not a peer
   # library: it uses vkslam's readers and evaluation, and sees Open3D only through that header.
-  add_executable(vkslam_peer_odometry_check peer_odometry_check.cpp)
+  add_executable(vkslam_peer_odometry_check peers/peer_odometry_check.cpp)
   target_compile_features(vkslam_peer_odometry_check PRIVATE cxx_std_17)
   target_link_libraries(vkslam_peer_odometry_check PRIVATE vkslam::vkslam vkslam_bench_open3d)
 
   # PCL and Open3D ICP / GICP and 1-NN queries on the Stanford bunny and Velodyne pairs against
   # their references (peers_registration.h): the accuracy bar for vkslam's ICP. It reads the
   # clouds through the Open3D peer, so it needs only Eigen of vkslam's dependencies.
-  add_executable(vkslam_peer_registration_check peer_registration_check.cpp)
+  add_executable(vkslam_peer_registration_check peers/peer_registration_check.cpp)
   target_compile_features(vkslam_peer_registration_check PRIVATE cxx_std_17)
   target_compile_definitions(vkslam_peer_registration_check PRIVATE
     VKSLAM_BENCH_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../../shared/data")

@@ -10,8 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "vkslam/kernels/camera.h"
-#include "vkslam/kernels/image.h"
+#include "vkslam/kernels/core/camera.h"
+#include "vkslam/kernels/core/image.h"
 
 namespace vkslam {
 namespace bench {

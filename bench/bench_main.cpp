@@ -26,23 +26,23 @@
 #include "registration_bench.h"
 #include "machine_limits.h"
 #include "vkslam/engine/context.h"
-#include "vkslam/engine/diagnostics.h"
+#include "vkslam/engine/probe/diagnostics.h"
 #include "vkslam/engine/error.h"
-#include "vkslam/host/image_io.h"
-#include "vkslam/host/plane_extraction.h"
-#include "vkslam/host/rgbd_odometry.h"
-#include "vkslam/host/synthetic_scene.h"
-#include "vkslam/host/trajectory.h"
-#include "vkslam/host/trajectory_evaluation.h"
-#include "vkslam/host/tum_dataset.h"
-#include "vkslam/kernels/camera.h"
-#include "vkslam/kernels/image.h"
-#include "vkslam/kernels/normals.h"
-#include "vkslam/kernels/pyramid.h"
+#include "vkslam/host/io/image_io.h"
+#include "vkslam/host/planes/plane_extraction.h"
+#include "vkslam/host/odometry/rgbd_odometry.h"
+#include "vkslam/host/synthetic/synthetic_scene.h"
+#include "vkslam/host/io/trajectory.h"
+#include "vkslam/host/evaluation/trajectory_evaluation.h"
+#include "vkslam/host/io/tum_dataset.h"
+#include "vkslam/kernels/core/camera.h"
+#include "vkslam/kernels/core/image.h"
+#include "vkslam/kernels/image/normals.h"
+#include "vkslam/kernels/image/pyramid.h"
 
 #ifdef VKSLAM_BENCH_HAVE_PEERS
-#include "peers.h"
-#include "peers_odometry.h"
+#include "peers/peers.h"
+#include "peers/peers_odometry.h"
 #endif
 
 #ifndef VKSLAM_BENCH_DEFAULT_DEPTH
@@ -806,7 +806,7 @@ void Bench::MeasureVulkanStream() {
   }
 }
 
-// What one buffer read costs the device, by address pattern (engine/diagnostics.h): a search
+// What one buffer read costs the device, by address pattern (engine/probe/diagnostics.h): a search
 // reads one vec4 per point it tests, so this bounds its queries from below per point.
 void Bench::MeasureVulkanLoadFloor() {
   if (!options_.run_vulkan) {

@@ -10,7 +10,7 @@
 #include <new>
 #include <stdexcept>
 
-#include "vkslam/engine/diagnostics.h"
+#include "vkslam/engine/probe/diagnostics.h"
 
 namespace vkslam {
 namespace bench {

@@ -15,7 +15,7 @@
 // One untimed pass precedes the `runs` timed passes.
 //
 // The Vulkan device has its own ceiling (vulkan-stream): the engine's stream-write floor
-// (MeasureStreamWrite, shaders/stream_write.comp), a dispatch shaped like the normals kernels
+// (MeasureStreamWrite, shaders/probe/stream_write.comp), a dispatch shaped like the normals kernels
 // that reads each pixel's depth word and writes two vec4 with no math; bytes = 34 per pixel
 // (2 B depth read + 32 B written). No normals kernel on that device can beat its device time.
 #pragma once
@@ -24,6 +24,7 @@
 
 #include "bench_common.h"
 #include "vkslam/engine/context.h"
+#include "vkslam/engine/probe/diagnostics.h"
 
 namespace vkslam {
 namespace bench {

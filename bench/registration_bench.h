@@ -1,6 +1,6 @@
 // The registration section of vkslam-bench: nearest-neighbour queries per second and whole
 // ICP registrations, vkslam (CPU, 1 thread and all threads; Vulkan) against PCL and Open3D on
-// the same clouds in the same run (bench/peers_registration.h), with the error of every result
+// the same clouds in the same run (bench/peers/peers_registration.h), with the error of every result
 // against the pair's ground truth or reference.
 //
 // Pairs: the bundled TUM fr1/xyz depth pair unprojected and voxelised to 1 cm (the issue's

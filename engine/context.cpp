@@ -8,7 +8,7 @@
 #include <iostream>
 
 #include "vkslam/engine/error.h"
-#include "vkslam/engine/vulkan_device.h"
+#include "vkslam/engine/vulkan/vulkan_device.h"
 
 namespace vkslam {
 

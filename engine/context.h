@@ -37,7 +37,7 @@ enum class DeviceNearestStructure {
   kAuto,
   // The grid of cells, built on the device with the target (no host work per target).
   kGrid,
-  // The tree of boxes of the CPU backend (kernels/point_tree.h), built by the host for each
+  // The tree of boxes of the CPU backend (kernels/search/point_tree_backends.h), built by the host for each
   // target and uploaded: on a CPU device the host is the device's own processor, and there
   // the tree searches faster than the grid (measured on lavapipe: bunny pair 309 -> 180 ms).
   kTree,

@@ -2,34 +2,12 @@ vkslam_require(GTest libgtest-dev)
 include(GoogleTest)
 vkslam_require(nlohmann_json nlohmann-json3-dev 3)  # reads the PCL fixtures in data/pcl_omps
 
-add_executable(vkslam_tests
-  test_support.cpp
-  engine_test.cpp
-  normals_test.cpp
-  pyramid_test.cpp
-  image_io_test.cpp
-  synthetic_scene_test.cpp
-  planes_kernels_test.cpp
-  plane_extraction_test.cpp
-  plane_real_frames_test.cpp
-  trajectory_test.cpp
-  dense_pose_solver_test.cpp
-  rgbd_frame_test.cpp
-  rgbd_alignment_test.cpp
-  rgbd_odometry_test.cpp
-  rgbd_jacobian_test.cpp
-  point_cloud_io_test.cpp
-  closed_form_registration_test.cpp
-  spatial_grid_test.cpp
-  voxel_downsample_test.cpp
-  correspondences_test.cpp
-  point_tree_test.cpp
-  point_normals_test.cpp
-  point_sampling_test.cpp
-  icp_registration_test.cpp
-  icp_search_reduce_test.cpp
-  device_nearest_test.cpp
-  mesh_registration_test.cpp)
+# Every .cpp of the folders that mirror the sources (support/, engine/, kernels/, host/); the
+# fuzz targets and the install test are projects of their own.
+file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/host/*.cpp)
+add_executable(vkslam_tests ${test_sources})
 # The test code itself is light at run time and heavy to compile (GoogleTest, Eigen): -O1 (it
 # comes after the build type's flags, so it wins) roughly halves its compile time; the library
 # under test keeps the build type's optimisation.
@@ -45,7 +23,8 @@ endif()
 # Every test file parses GoogleTest and Eigen: parsed once into a precompiled header instead.
 target_precompile_headers(vkslam_tests PRIVATE <gtest/gtest.h> <gmock/gmock.h> <Eigen/Core>
                           <Eigen/Geometry> <string> <vector>)
-target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers nlohmann_json::nlohmann_json
+target_include_directories(vkslam_tests PRIVATE ${VKSLAM_INCLUDE_ROOT}/tests ${VKSLAM_INCLUDE_ROOT}/shaders)
+target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers glm::glm nlohmann_json::nlohmann_json
                       GTest::gmock GTest::gtest_main)
 # Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA
 # overrides the path at run time).

@@ -12,18 +12,9 @@ if(NOT nlohmann_json_FOUND)
                       "(Debian: apt install nlohmann-json3-dev)")
 endif()
 
-add_executable(vkslam_cli
-  vkslam_main.cpp
-  cmd_devices.cpp
-  cmd_normals.cpp
-  cmd_planes.cpp
-  cmd_eval.cpp
-  cmd_odometry.cpp
-  cmd_register.cpp
-  json_file.cpp
-  label_overlay.cpp
-  trajectory_plot.cpp
-)
+# Every .cpp under cli/.
+file(GLOB_RECURSE cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(vkslam_cli ${cli_sources})
 set_target_properties(vkslam_cli PROPERTIES OUTPUT_NAME vkslam)
 target_compile_features(vkslam_cli PRIVATE cxx_std_17)
 target_link_libraries(vkslam_cli PRIVATE vkslam::vkslam CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -13,13 +13,14 @@ if ! command -v "$cxx" >/dev/null; then
   exit 1
 fi
 # (Code generation, not only -fsyntax-only: target attributes are checked there.)
-export CHECK_ARM_FLAGS="-std=c++17 -fopenmp -O0 -c -o /dev/null -I$build/include \
+export CHECK_ARM_FLAGS="-std=c++17 -fopenmp -O0 -c -o /dev/null -I$build/include/engine -I$build/include/shaders -I$build/include/kernels \
+  -I$build/include/host \
   -idirafter /usr/include/eigen3 -idirafter /usr/include"
 status=0
-ls engine/*.cpp kernels/*.cpp host/*.cpp |
+find engine kernels host -name '*.cpp' |
   xargs -P "$(nproc)" -n 1 sh -c "$cxx \$CHECK_ARM_FLAGS \"\$0\"" || status=$?
 if [ "$status" -ne 0 ]; then
   echo "check_arm: some sources do not compile for aarch64 (above)" >&2
   exit 1
 fi
-echo "check_arm: $(ls engine/*.cpp kernels/*.cpp host/*.cpp | wc -l) sources compile for aarch64"
+echo "check_arm: $(find engine kernels host -name '*.cpp' | wc -l) sources compile for aarch64"

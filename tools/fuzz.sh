@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzzes the point-cloud readers (host/point_cloud_io.h) with libFuzzer + ASan + UBSan.
+# Fuzzes the point-cloud readers (host/io/point_cloud_io.h) with libFuzzer + ASan + UBSan.
 #   tools/fuzz.sh [seconds per target, default 10]
 # Builds tests/fuzz in build/fuzz with clang (installing clang-14 and libclang-rt-14-dev when
 # clang++ or its fuzzer runtime is missing), runs fuzz_ply, fuzz_pcd, fuzz_kitti and fuzz_xyz in

@@ -1,5 +1,5 @@
-// Per-correspondence math of ICP (kernels/icp_terms.h), shared by icp_reduce.comp and the CPU
-// twin (kernels/icp_terms_cpu.cpp). Residual rows and sums are those of the dense alignment
+// Per-correspondence math of ICP (kernels/icp/icp_terms.h), shared by icp_reduce.comp and the CPU
+// twin (kernels/icp/icp_terms_cpu.cpp). Residual rows and sums are those of the dense alignment
 // (rgbd.glsl: ResidualRow, NormalSums, left perturbation delta = (v, w)).
 #ifndef VKSLAM_ICP_GLSL
 #define VKSLAM_ICP_GLSL

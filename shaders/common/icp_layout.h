@@ -1,4 +1,4 @@
-// Push-constant layout of icp_reduce.comp (kernels/icp_terms.h), shared by GLSL and C++
+// Push-constant layout of icp_reduce.comp (kernels/icp/icp_terms.h), shared by GLSL and C++
 // (std430: vec4 / ivec4 members only, each at a 16-byte offset).
 #ifndef VKSLAM_ICP_LAYOUT_H
 #define VKSLAM_ICP_LAYOUT_H

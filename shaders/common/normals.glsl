@@ -1,4 +1,4 @@
-// Per-pixel normal estimation math (kernels/normals.h), shared by the shaders and the CPU twin.
+// Per-pixel normal estimation math (kernels/image/normals.h), shared by the shaders and the CPU twin.
 // Inputs are sanitized depths (0 = unusable); outputs follow the NormalMap convention. Written
 // without branches on data so the CPU loop vectorizes and GPU lanes never diverge, and without
 // swizzles (glm has none).

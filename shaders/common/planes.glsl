@@ -1,5 +1,5 @@
-// Per-pixel math of plane extraction (kernels/planes.h), shared by the planes_*.comp shaders and
-// the CPU twin (kernels/planes_cpu.cpp). No buffer access here: the callers loop over modes,
+// Per-pixel math of plane extraction (kernels/image/planes.h), shared by the planes_*.comp shaders and
+// the CPU twin (kernels/image/planes_cpu.cpp). No buffer access here: the callers loop over modes,
 // peaks and neighbours and pass one candidate at a time.
 #ifndef VKSLAM_PLANES_GLSL
 #define VKSLAM_PLANES_GLSL
@@ -38,7 +38,7 @@ int OffsetBin(float d, float lowest_m, float bin_m, int bins) {
 uint DepthCentimetres(float z) { return uint(clamp(z * 100.0f + 0.5f, 0.0f, 6553.0f)); }
 
 // Distance tolerance at depth z for a structured-light sensor: k sigma(z) with
-// sigma(z) = a + b (z - c)^2 (kernels/planes.h, DepthTolerance), never below min_m.
+// sigma(z) = a + b (z - c)^2 (kernels/image/planes.h, DepthTolerance), never below min_m.
 float DepthToleranceM(float z, vec4 model, float min_m) {
   float dz = z - model.z;
   return max(model.w * (model.x + model.y * dz * dz), min_m);

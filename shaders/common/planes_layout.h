@@ -3,7 +3,7 @@
 #ifndef VKSLAM_PLANES_LAYOUT_H
 #define VKSLAM_PLANES_LAYOUT_H
 
-// The equal-area grid on the unit sphere (kernels/planes.h, SphereGrid) and the image size.
+// The equal-area grid on the unit sphere (kernels/image/planes.h, SphereGrid) and the image size.
 struct SphereGridPush {
   ivec4 size_grid;  // image width, height, grid rows, grid columns
 };

@@ -1,7 +1,7 @@
 // Push-constant layouts of the k-NN normal / GICP covariance shader (point_normals.comp) and the
 // point sampling shaders (sampling_*.comp), shared by GLSL and C++ (std430: vec4 / ivec4
 // members only, each at a 16-byte offset; the C++ static_asserts live in
-// kernels/point_kernels_backends.h).
+// kernels/points/point_kernels_backends.h).
 #ifndef VKSLAM_POINT_KERNELS_LAYOUT_H
 #define VKSLAM_POINT_KERNELS_LAYOUT_H
 

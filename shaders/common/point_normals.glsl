@@ -1,5 +1,5 @@
-// Per-point k-NN normal and GICP covariance math (kernels/point_normals.h), shared by
-// point_normals.comp and kernels/point_normals_cpu.cpp. The caller loops over a point's
+// Per-point k-NN normal and GICP covariance math (kernels/points/point_normals.h), shared by
+// point_normals.comp and kernels/points/point_normals_cpu.cpp. The caller loops over a point's
 // neighbour list twice: AddToMean for every entry, then AddToScatter with the finished mean, so
 // the covariance is the centred second moment (two passes: no E[d d^T] - mean mean^T
 // cancellation), and every difference is taken from the point itself, which keeps float

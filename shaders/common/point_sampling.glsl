@@ -1,5 +1,5 @@
-// Per-point point-sampling math (kernels/point_sampling.h), shared by the sampling_*.comp
-// shaders and kernels/point_sampling_cpu.cpp: a stateless integer hash (so both backends pick
+// Per-point point-sampling math (kernels/points/point_sampling.h), shared by the sampling_*.comp
+// shaders and kernels/points/point_sampling_cpu.cpp: a stateless integer hash (so both backends pick
 // the same random points), the cube-map cell of a normal (exact on every device: comparisons of
 // single float products, no division), and the LOAM smoothness formula.
 #ifndef VKSLAM_POINT_SAMPLING_GLSL

@@ -1,5 +1,5 @@
-// Per-pixel math of RGB-D frames and dense alignment (kernels/rgbd_frame.h,
-// kernels/rgbd_alignment.h), shared by the rgbd_* shaders and the CPU twins. No buffer access
+// Per-pixel math of RGB-D frames and dense alignment (kernels/rgbd/rgbd_frame.h,
+// kernels/rgbd/rgbd_alignment.h), shared by the rgbd_* shaders and the CPU twins. No buffer access
 // here: callers fetch neighbours and pass values.
 #ifndef VKSLAM_RGBD_GLSL
 #define VKSLAM_RGBD_GLSL
@@ -61,7 +61,7 @@ float Bilinear(float v00, float v10, float v01, float v11, vec2 t) {
 }
 
 // One residual and its Jacobian row with respect to delta = (v, w), the left perturbation of
-// T_current_reference (kernels/normal_equations.h): j_translation = dr/dv, j_rotation = dr/dw.
+// T_current_reference (kernels/core/normal_equations.h): j_translation = dr/dv, j_rotation = dr/dw.
 // flag: 0 = no residual (not a candidate), 1 = candidate rejected, 2 = residual.
 struct ResidualRow {
   vec4 translation_r;  // (dr/dv, r)
@@ -107,7 +107,7 @@ ResidualRow PointToPlaneRow(vec3 q, vec3 s, vec3 n) {
 
 // Weight of residual r under scale sigma2 (sigma^2): the IRLS weight rho'(r/sigma) / (r/sigma)
 // divided by sigma^2, so terms in different units add in units of their own noise
-// (kernels/rgbd_alignment.h). loss 0: L2; 1: Huber with threshold k sigmas; 2: Student-t with
+// (kernels/rgbd/rgbd_alignment.h). loss 0: L2; 1: Huber with threshold k sigmas; 2: Student-t with
 // nu degrees of freedom, w = (nu + 1) / (nu sigma^2 + r^2) (Kerl et al. 2013, eq. 14).
 float RobustWeight(float r, float sigma2, ReducePush p) {
   int loss = int(p.weighting.x);
@@ -141,7 +141,7 @@ float StudentTScaleTerm(float r, float sigma2, float nu) {
   return r2 * (nu + 1.0f) * sigma2 / (nu * sigma2 + r2);
 }
 
-// The packed normal equations of kernels/normal_equations.h: the 21 upper-triangular entries of
+// The packed normal equations of kernels/core/normal_equations.h: the 21 upper-triangular entries of
 // H row by row, the 6 of g, the cost, the residual count and the candidate count, as 8 vec4.
 struct NormalSums {
   vec4 s0;  // H00 H01 H02 H03

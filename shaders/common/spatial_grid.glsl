@@ -1,4 +1,4 @@
-// Cell, hash and comparison math of the spatial hash grid (kernels/spatial_grid.h), shared by
+// Cell, hash and comparison math of the spatial hash grid (kernels/search/spatial_grid.h), shared by
 // the grid / search / voxel shaders and their CPU twins, so both backends put every point in the
 // same cell and order candidates the same way. No swizzles (glm has none).
 #ifndef VKSLAM_SPATIAL_GRID_GLSL

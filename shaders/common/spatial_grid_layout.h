@@ -1,6 +1,6 @@
 // Push-constant layouts of the spatial hash grid shaders (grid_*.comp, scan_*.comp,
 // voxel_*.comp, correspondence_*.comp), shared by GLSL and C++ (std430: vec4 / ivec4 members
-// only, each at a 16-byte offset; static_asserts in kernels/spatial_grid_backends.h).
+// only, each at a 16-byte offset; static_asserts in kernels/search/spatial_grid_backends.h).
 #ifndef VKSLAM_SPATIAL_GRID_LAYOUT_H
 #define VKSLAM_SPATIAL_GRID_LAYOUT_H
 

@@ -1,4 +1,4 @@
-# libFuzzer targets for the point-cloud readers (host/point_cloud_io.h): a standalone project
+# libFuzzer targets for the point-cloud readers (host/io/point_cloud_io.h): a standalone project
 # that compiles only the readers and what they need, with clang and
 # -fsanitize=fuzzer,address,undefined. Built and run by tools/fuzz.sh:
 #   CC=clang CXX=clang++ cmake -S tests/fuzz -B build/fuzz && cmake --build build/fuzz
@@ -29,8 +29,8 @@ file(CREATE_LINK ${VKSLAM_SOURCE_DIR} ${CMAKE_BINARY_DIR}/include/vkslam SYMBOLI
 
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 add_library(vkslam_point_cloud_io STATIC
-  ${VKSLAM_SOURCE_DIR}/host/point_cloud_io.cpp
-  ${VKSLAM_SOURCE_DIR}/kernels/point_cloud.cpp
+  ${VKSLAM_SOURCE_DIR}/host/io/point_cloud_io.cpp
+  ${VKSLAM_SOURCE_DIR}/kernels/core/point_cloud.cpp
   ${VKSLAM_SOURCE_DIR}/engine/error.cpp)
 target_include_directories(vkslam_point_cloud_io PUBLIC ${CMAKE_BINARY_DIR}/include)
 target_link_libraries(vkslam_point_cloud_io PUBLIC Eigen3::Eigen)

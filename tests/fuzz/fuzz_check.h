@@ -6,7 +6,7 @@
 
 #include <cstddef>
 
-#include "vkslam/kernels/point_cloud.h"
+#include "vkslam/kernels/core/point_cloud.h"
 
 namespace vkslam::fuzz {
 

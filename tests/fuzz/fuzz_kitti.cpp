@@ -6,7 +6,7 @@
 
 #include "fuzz_check.h"
 #include "vkslam/engine/error.h"
-#include "vkslam/host/point_cloud_io.h"
+#include "vkslam/host/io/point_cloud_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {

@@ -10,7 +10,7 @@
 
 #include "fuzz_check.h"
 #include "vkslam/engine/error.h"
-#include "vkslam/host/point_cloud_io.h"
+#include "vkslam/host/io/point_cloud_io.h"
 
 namespace {
 

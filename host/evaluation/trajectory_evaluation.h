@@ -1,0 +1,73 @@
+// Trajectory accuracy as the TUM RGB-D benchmark defines it (Sturm et al., IROS 2012, section
+// VI; its tools evaluate_ate.py and evaluate_rpe.py): absolute trajectory error (ATE) after a
+// least-squares rigid alignment, and relative pose error (RPE) over a fixed interval.
+//
+// Ground truth is matched to the estimate by nearest timestamp within max_time_difference_s
+// (the tools' default 0.02 s; GroundTruthMatch::kNearest), or, with
+// GroundTruthMatch::kInterpolated, interpolated at each estimate's timestamp (linear
+// translation, slerp rotation, between ground-truth poses at most max_time_difference_s from it).
+// Errors: kInvalidArgument when too few poses can be matched (ATE needs 3, RPE one pair) or an
+// option is out of range; the message says how many matched.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "vkslam/host/io/trajectory.h"
+
+namespace vkslam {
+
+// count, RMSE, mean, median, standard deviation (population), min and max of some errors.
+struct ErrorStatistics {
+  size_t count = 0;
+  double rmse = 0.0, mean = 0.0, median = 0.0, std = 0.0, min = 0.0, max = 0.0;
+};
+ErrorStatistics Summarise(std::vector<double> errors);
+
+enum class GroundTruthMatch { kNearest, kInterpolated };
+
+struct TrajectoryEvaluationOptions {
+  GroundTruthMatch match = GroundTruthMatch::kNearest;
+  double max_time_difference_s = 0.02;  // > 0
+};
+
+struct AbsoluteTrajectoryError {
+  ErrorStatistics translation_m;  // |T_gt_est p_est - p_gt| over matched poses
+  // The rigid transform (no scale) that maps the estimate's positions onto the ground truth's
+  // in the least-squares sense (Horn 1987; Eigen::umeyama without scaling).
+  Eigen::Isometry3d T_gt_est = Eigen::Isometry3d::Identity();
+  // Per matched pose: the estimate's timestamp, its aligned position, the ground truth's, the
+  // error.
+  struct Pair {
+    double timestamp_s;
+    Eigen::Vector3d aligned, ground_truth;
+    double error_m;
+  };
+  std::vector<Pair> pairs;
+};
+AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Trajectory& estimate,
+                                   const TrajectoryEvaluationOptions& options = {});
+
+enum class DeltaUnit { kSeconds, kFrames };
+
+struct RelativePoseError {
+  // Over each pair of estimate poses (i, j) with j the pose nearest to t_i + delta (or i +
+  // delta frames): E = (T_gt_i^-1 T_gt_j)^-1 (T_est_i^-1 T_est_j) (the paper's eq. 1);
+  // translation |t(E)| in metres and rotation angle(E) in degrees per interval (so m/s and
+  // deg/s with delta 1 s). As the TUM tool, a pair whose j is the estimate's last pose is left
+  // out.
+  ErrorStatistics translation_m;
+  ErrorStatistics rotation_deg;
+  struct Pair {
+    double timestamp_s;  // t_i
+    double interval_s;   // t_j - t_i
+    double translation_m, rotation_deg;
+  };
+  std::vector<Pair> pairs;
+};
+RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& estimate,
+                             double delta = 1.0, DeltaUnit unit = DeltaUnit::kSeconds,
+                             const TrajectoryEvaluationOptions& options = {});
+
+}  // namespace vkslam

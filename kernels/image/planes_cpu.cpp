@@ -1,0 +1,682 @@
+// CPU twin of the plane-extraction shaders (planes_*.comp): the per-pixel functions of
+// shaders/common/planes.glsl, looped over rows with OpenMP. Histograms are summed from
+// per-thread copies in thread order, so counts are exact and repeatable.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "vkslam/kernels/core/cpu_clones_internal.h"
+#include "vkslam/kernels/image/planes_backends.h"
+
+namespace vkslam {
+namespace shader {
+namespace {  // each twin gets its own copy, as each shader does
+#include "vkslam/shaders/common/planes.glsl"
+}  // namespace
+}  // namespace shader
+namespace {
+
+using shader::vec3;
+using shader::vec4;
+
+inline vec3 Xyz(const Eigen::Vector4f& v) { return vec3(v.x(), v.y(), v.z()); }
+inline vec3 Xyz(const vec4& v) { return vec3(v.x, v.y, v.z); }
+
+// Grow-only per-thread scratch: after the first frame a call allocates (and page-faults)
+// nothing of image size. Contents are undefined; callers fill what they use.
+template <typename T, int kSlot>
+std::vector<T>& Scratch(size_t n) {
+  thread_local std::vector<T> v;
+  if (v.size() < n) v.resize(n);
+  return v;
+}
+
+template <typename T>
+void Reshape(Image<T>* image, int w, int h, T fill) {
+  image->width = w;
+  image->height = h;
+  image->data.assign(size_t(w) * size_t(h), fill);
+}
+
+// The candidate-choice rule of the reassignment shaders: the best score wins, equal scores go
+// to the lower label, so the order candidates come in does not matter.
+inline void KeepBest(float score, int label, float* best, int* best_label) {
+  if (score > *best || (score == *best && score >= 0.0f && label < *best_label)) {
+    *best = score;
+    *best_label = label;
+  }
+}
+
+// Sums per-thread histograms (each `size` counts, thread-major) into out.
+void SumHistograms(const std::vector<uint32_t>& per_thread, size_t size, int threads,
+                   std::vector<uint32_t>* out) {
+  out->assign(size, 0u);
+  for (int t = 0; t < threads; ++t) {
+    const uint32_t* h = per_thread.data() + size_t(t) * size;
+    for (size_t i = 0; i < size; ++i) (*out)[i] += h[i];
+  }
+}
+
+}  // namespace
+
+namespace {
+
+// atan2(y, x) to within 3e-6 rad: atan on [0, 1] as an odd polynomial of degree 11 (least-
+// squares fit, largest error 1.8e-6 evaluated in float), extended by the octant and quadrant
+// symmetries, with the sign of y as atan2 gives it.
+inline float ApproximateAtan2(float y, float x) {
+  const float ax = std::abs(x), ay = std::abs(y);
+  const bool steep = ay > ax;
+  const float q = steep ? ax / ay : ay / ax;
+  const float q2 = q * q;
+  float r = q * (0.999979834f +
+                 q2 * (-0.33265547f +
+                       q2 * (0.19367023f +
+                             q2 * (-0.116650888f + q2 * (0.0528232288f + q2 * -0.0117703946f)))));
+  r = steep ? 1.57079633f - r : r;
+  r = x < 0.0f ? 3.14159265f - r : r;
+  return std::copysign(r, y);
+}
+
+// shader::SphereBin of the normals of pixels first .. first + n - 1 (n <= kSphereBlock), or -1
+// where this cannot tell it without the exact atan. The column is SphereBin's monotone map of
+// the azimuth, so it is known when the azimuth +- kSlack (far above the approximation's and
+// libm's errors) falls in one column: all but ~0.1 % of normals. Vectorises (the exact atan2
+// call does not).
+constexpr int kSphereBlock = 64;
+// (VKSLAM_CPU_CLONES: compiled for the machine's vector width, the per-pixel functions
+// flattened into the loop, kernels/core/cpu_clones_internal.h.)
+VKSLAM_CPU_CLONES void SphereBinsWhereClear(const NormalMap& normals, int64_t first, int n,
+                                            int rows, int cols, int* bins) {
+  constexpr float kSlack = 2e-5f;
+  const float per_radian = 0.15915494f * float(cols);  // as SphereBin
+  auto column = [&](float azimuth) {
+    const float x = (azimuth + 3.14159265f) * per_radian;
+    // Clamped before the conversion (also a NaN, from a normal along the pole): the same
+    // column as SphereBin's clamp after it.
+    return std::min(int(x >= 0.0f ? std::min(x, float(cols)) : 0.0f), cols - 1);
+  };
+  for (int j = 0; j < n; ++j) {
+    const vec3 normal = Xyz(normals.normals[size_t(first + j)]);
+    const float t = dot(normal, shader::SpherePole());
+    const float a = dot(normal, shader::SphereAxisA()), b = dot(normal, shader::SphereAxisB());
+    const int row = std::clamp(int((t + 1.0f) * 0.5f * float(rows)), 0, rows - 1);
+    const float azimuth = ApproximateAtan2(b, a);
+    const int lo = column(azimuth - kSlack), hi = column(azimuth + kSlack);
+    const bool clear = lo == hi && std::abs(a) + std::abs(b) >= 1e-3f;
+    bins[j] = clear ? row * cols + lo : -1;
+  }
+}
+
+}  // namespace
+
+void VoteNormalSphereCpu(const NormalMap& normals, const shader::SphereGridPush& p, int threads,
+                         std::vector<uint32_t>* counts) {
+  const int rows = p.size_grid.z, cols = p.size_grid.w;
+  const size_t bins = size_t(rows) * size_t(cols);
+  const int64_t n = int64_t(normals.valid.size());
+  std::vector<uint32_t> per_thread(bins * size_t(threads), 0u);
+#pragma omp parallel num_threads(threads)
+  {
+    uint32_t* h = per_thread.data() + size_t(omp_get_thread_num()) * bins;
+    int block_bins[kSphereBlock];
+    const int64_t blocks = (n + kSphereBlock - 1) / kSphereBlock;
+#pragma omp for schedule(static)
+    for (int64_t b = 0; b < blocks; ++b) {
+      const int64_t first = b * kSphereBlock;
+      const int count = int(std::min<int64_t>(kSphereBlock, n - first));
+      SphereBinsWhereClear(normals, first, count, rows, cols, block_bins);
+      for (int j = 0; j < count; ++j) {
+        const size_t i = size_t(first + j);
+        if (!normals.valid[i]) continue;
+        ++h[block_bins[j] >= 0 ? block_bins[j] : shader::SphereBin(Xyz(normals.normals[i]), rows, cols)];
+      }
+    }
+  }
+  SumHistograms(per_thread, bins, threads, counts);
+}
+
+namespace {
+
+// The best mode (0-based, -1 for none) of pixels first .. first + n - 1 (n <= kModeBlock), with
+// the pixels in the inner loop so that it vectorizes (modes are few, pixels many): the same
+// ModeScore and tie rule (the first best mode) as the shader's loop over modes.
+constexpr int kModeBlock = 64;
+VKSLAM_CPU_CLONES void BestModes(const NormalMap& normals, int64_t first, int n,
+                                 const std::vector<vec4>& modes, int num_modes, float cos_max,
+                                 int* best_k) {
+  float nx[kModeBlock], ny[kModeBlock], nz[kModeBlock], best[kModeBlock];
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Vector4f& normal = normals.normals[size_t(first + j)];
+    nx[j] = normal.x(), ny[j] = normal.y(), nz[j] = normal.z();
+    best[j] = -1.0f;
+    best_k[j] = -1;
+  }
+  for (int k = 0; k < num_modes; ++k) {
+    const vec3 mode = Xyz(modes[size_t(k)]);
+    for (int j = 0; j < n; ++j) {
+      const float s = shader::ModeScore(vec3(nx[j], ny[j], nz[j]), mode, cos_max);
+      const bool better = s > best[j];
+      best[j] = better ? s : best[j];
+      best_k[j] = better ? k : best_k[j];
+    }
+  }
+}
+
+}  // namespace
+
+void AssignNormalModesCpu(const NormalMap& normals, const std::vector<vec4>& modes,
+                          const shader::ClusterPush& p, int threads, ModeAssignment* out) {
+  const int num_modes = p.size_modes.z, bins = p.size_modes.w;
+  const float cos_max = p.cluster_range.x, bin_m = p.cluster_range.y, lowest = p.cluster_range.z;
+  const size_t hist = size_t(num_modes) * size_t(bins);
+  const int64_t n = int64_t(normals.valid.size());
+  Reshape<uint8_t>(&out->mode, normals.width, normals.height, 0);
+  std::vector<uint32_t>& per_thread = Scratch<uint32_t, 0>(hist * size_t(threads));
+  std::vector<uint32_t>& per_thread_cm = Scratch<uint32_t, 1>(hist * size_t(threads));
+  std::fill_n(per_thread.begin(), hist * size_t(threads), 0u);
+  std::fill_n(per_thread_cm.begin(), hist * size_t(threads), 0u);
+#pragma omp parallel num_threads(threads)
+  {
+    uint32_t* h = per_thread.data() + size_t(omp_get_thread_num()) * hist;
+    uint32_t* h_cm = per_thread_cm.data() + size_t(omp_get_thread_num()) * hist;
+    int block_best[kModeBlock];
+    const int64_t blocks = (n + kModeBlock - 1) / kModeBlock;
+#pragma omp for schedule(static)
+    for (int64_t b = 0; b < blocks; ++b) {
+      const int64_t first = b * kModeBlock;
+      const int count = int(std::min<int64_t>(kModeBlock, n - first));
+      BestModes(normals, first, count, modes, num_modes, cos_max, block_best);
+      for (int j = 0; j < count; ++j) {
+        const int64_t i = first + j;
+        const int best_k = block_best[j];
+        if (!normals.valid[size_t(i)] || best_k < 0) continue;
+        out->mode.data[i] = uint8_t(best_k + 1);
+        const vec3 point = Xyz(normals.points[i]);
+        const float d = shader::PlaneOffset(Xyz(modes[best_k]), point);
+        const size_t bin = size_t(best_k) * size_t(bins) + size_t(shader::OffsetBin(d, lowest, bin_m, bins));
+        ++h[bin];
+        h_cm[bin] += shader::DepthCentimetres(point.z);
+      }
+    }
+  }
+  SumHistograms(per_thread, hist, threads, &out->offset_counts);
+  SumHistograms(per_thread_cm, hist, threads, &out->offset_depth_cm);
+}
+
+void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode,
+                            const std::vector<vec4>& modes, const std::vector<vec4>& peaks,
+                            const shader::OffsetClassPush& p, int threads,
+                            Image<uint16_t>* classes) {
+  const int num_peaks = p.size_peaks.z;
+  const vec4 model = p.tolerance;
+  const float min_m = p.tolerance_min.x;
+  const int64_t n = int64_t(normals.valid.size());
+  *classes = Image<uint16_t>(normals.width, normals.height, 0);
+  // peaks: (mode, offset, 0, 0). The shader scans the whole list and skips other modes' peaks;
+  // here each mode's peak indices are listed once, in the same order, so the winner is the same.
+  std::vector<std::vector<int>> mode_peaks(modes.size() + 1);
+  for (int j = 0; j < num_peaks; ++j) {
+    const int m = int(peaks[size_t(j)].x);
+    if (m >= 1 && m <= int(modes.size())) mode_peaks[size_t(m)].push_back(j);
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int64_t i = 0; i < n; ++i) {
+    const int m = mode.data[i];
+    if (m == 0) continue;
+    const vec3 point = Xyz(normals.points[i]);
+    const float d = shader::PlaneOffset(Xyz(modes[m - 1]), point);
+    const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+    float best = -1.0f;
+    int best_j = -1;
+    for (const int j : mode_peaks[size_t(m)]) {
+      const float s = shader::DistanceScore(d - peaks[j].y, tolerance);
+      if (s > best) best = s, best_j = j;
+    }
+    if (best_j >= 0) classes->data[i] = uint16_t(best_j + 1);
+  }
+}
+
+namespace {
+
+// Any number of labels: the window's distinct labels kept as it slides along a row.
+void ReassignSliding(const NormalMap& normals, const Image<uint16_t>& labels,
+                     const std::vector<vec4>& planes, const shader::ReassignPush& p, int threads,
+                     Image<uint16_t>* out) {
+  const int w = p.size_planes.x, h = p.size_planes.y, radius = p.size_planes.w;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y;
+  *out = Image<uint16_t>(w, h, 0);
+  const size_t labels_n = planes.size() + 1;
+#pragma omp parallel num_threads(threads)
+  {
+    // The distinct labels of the (clipped) window as it slides along a row: how often each
+    // label occurs in it, and the list of those that do (in no particular order: the winner
+    // is the best score, then the lowest label, whatever order candidates are scored in, and
+    // the shader scores every window pixel). A column enters and one leaves per pixel.
+    std::vector<int> occurs(labels_n, 0), position(labels_n, 0);
+    std::vector<uint16_t> present;
+    present.reserve(labels_n);
+    auto column = [&](int x, int y0, int y1, int delta) {
+      for (int y = y0; y <= y1; ++y) {
+        const uint16_t label = labels.data[size_t(y) * size_t(w) + size_t(x)];
+        if (label == 0) continue;
+        int& n = occurs[label];
+        if (delta > 0 && n++ == 0) {
+          position[label] = int(present.size());
+          present.push_back(label);
+        } else if (delta < 0 && --n == 0) {
+          const uint16_t last = present.back();
+          present[size_t(position[label])] = last;
+          position[last] = position[label];
+          present.pop_back();
+        }
+      }
+    };
+#pragma omp for schedule(static)
+    for (int v = 0; v < h; ++v) {
+      const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+      for (int x = 0; x <= std::min(w - 1, radius); ++x) column(x, y0, y1, +1);
+      for (int u = 0; u < w; ++u) {
+        if (u > 0) {
+          if (u - radius - 1 >= 0) column(u - radius - 1, y0, y1, -1);
+          if (u + radius < w) column(u + radius, y0, y1, +1);
+        }
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (normals.points[i].w() == 0.f || present.empty()) continue;
+        const vec3 point = Xyz(normals.points[i]);
+        const vec3 normal = Xyz(normals.normals[i]);
+        const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        if (present.size() == 1) {
+          // One candidate (interior pixels, and pixels beside unlabelled ones): acceptance
+          // alone decides, as the full loop would.
+          const uint16_t only = present[0];
+          const bool ok = shader::PlaneAccepts(normal, has_normal, point, planes[only - 1u],
+                                               tolerance, cos_max);
+          out->data[i] = ok ? only : uint16_t(0);
+          continue;
+        }
+        float best = -1.0f;
+        int best_label = 0;
+        for (const uint16_t label : present) {
+          const float s = shader::PlaneScore(normal, has_normal, point, planes[label - 1u],
+                                             tolerance, cos_max);
+          KeepBest(s, label, &best, &best_label);
+        }
+        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+      }
+      for (int x = std::max(0, w - radius - 1); x < w; ++x) column(x, y0, y1, -1);
+    }
+  }
+}
+
+// Up to 64 kWords - 1 labels: the window's labels as a bit set, the OR of its columns' sets,
+// each the OR of its rows' bits (no branches for the common windows of one label).
+template <int kWords>
+void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
+                     const std::vector<vec4>& planes, const shader::ReassignPush& p, int threads,
+                     Image<uint16_t>* out) {
+  using Set = std::array<uint64_t, kWords>;
+  const int w = p.size_planes.x, h = p.size_planes.y, radius = p.size_planes.w;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y;
+  *out = Image<uint16_t>(w, h, 0);
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<Set> columns(static_cast<size_t>(w));
+#pragma omp for schedule(static)
+    for (int v = 0; v < h; ++v) {
+      const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+      for (int x = 0; x < w; ++x) {
+        Set set{};
+        for (int y = y0; y <= y1; ++y) {
+          const uint16_t label = labels.data[size_t(y) * size_t(w) + size_t(x)];
+          const uint64_t bit = uint64_t(1) << (label & 63);
+          for (int k = 0; k < kWords; ++k) set[size_t(k)] |= (label >> 6) == k ? bit : 0u;
+        }
+        set[0] &= ~uint64_t(1);  // label 0 is no plane
+        columns[size_t(x)] = set;
+      }
+      for (int u = 0; u < w; ++u) {
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (normals.points[i].w() == 0.f) continue;
+        Set set{};
+        for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
+          for (int k = 0; k < kWords; ++k) set[size_t(k)] |= columns[size_t(x)][size_t(k)];
+        }
+        // How many labels: none, one (a single non-zero word with a single bit) or more.
+        int words = 0, members = 0;
+        for (int k = 0; k < kWords; ++k) {
+          const uint64_t bits = set[size_t(k)];
+          words += bits != 0;
+          members += bits == 0 ? 0 : (bits & (bits - 1)) == 0 ? 1 : 2;
+        }
+        if (words == 0) continue;
+        if (words > 1) members = 2;
+        const vec3 point = Xyz(normals.points[i]);
+        const vec3 normal = Xyz(normals.normals[i]);
+        const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        float best = -1.0f;
+        int best_label = 0;
+        for (int k = 0; k < kWords; ++k) {
+          for (uint64_t bits = set[size_t(k)]; bits != 0; bits &= bits - 1) {
+            const int label = 64 * k + __builtin_ctzll(bits);
+            if (members == 1) {
+              // One candidate (interior pixels, and pixels beside unlabelled ones):
+              // acceptance alone decides, as the full loop would.
+              const bool ok = shader::PlaneAccepts(normal, has_normal, point,
+                                                   planes[size_t(label) - 1u], tolerance, cos_max);
+              best_label = ok ? label : 0;
+              best = ok ? 0.0f : -1.0f;
+              continue;
+            }
+            const float s = shader::PlaneScore(normal, has_normal, point,
+                                               planes[size_t(label) - 1u], tolerance, cos_max);
+            KeepBest(s, label, &best, &best_label);
+          }
+        }
+        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels,
+                         const std::vector<vec4>& planes, const shader::ReassignPush& p,
+                         int threads, Image<uint16_t>* out) {
+  // Candidates are scored best first, then lowest label, so the order they are found in (bit
+  // order here, arrival order in the sliding window) does not change the winner.
+  const size_t labels_n = planes.size() + 1;
+  if (labels_n <= 64) return ReassignBitSets<1>(normals, labels, planes, p, threads, out);
+  if (labels_n <= 128) return ReassignBitSets<2>(normals, labels, planes, p, threads, out);
+  if (labels_n <= 256) return ReassignBitSets<4>(normals, labels, planes, p, threads, out);
+  ReassignSliding(normals, labels, planes, p, threads, out);
+}
+
+// Stage 7 for rows v_begin .. v_end - 1 (see RefinePlaneLabelsCpu): compiled for several
+// instruction sets like the normal bands (FMA and wider vectors for the distance tests and
+// the moments), picked at load time.
+struct RefineRows {
+  const NormalMap& full;
+  const NormalMap& coarse;
+  const std::vector<vec4>& planes;
+  const shader::RefinePush& p;
+  const std::vector<uint16_t>& candidates;
+  const std::vector<uint8_t>& candidate_count;
+  const std::vector<uint8_t>& facing_all;
+  const std::vector<uint8_t>& distance_only;
+  size_t stride;
+  Image<uint16_t>* out;
+};
+
+// Where stage 7 reads a row's full-resolution pixels: a NormalMap's row, or a row the normals
+// twin hands over (NormalRowView) with the same values.
+struct MapRowSource {
+  const NormalMap& map;
+  size_t base;  // index of the row's first pixel
+  bool HasPoint(int u) const { return map.points[base + size_t(u)].w() != 0.f; }
+  vec3 Point(int u) const { return Xyz(map.points[base + size_t(u)]); }
+  Eigen::Vector4f Point4(int u) const { return map.points[base + size_t(u)]; }
+  vec3 Normal(int u) const { return Xyz(map.normals[base + size_t(u)]); }
+  float Valid(int u) const { return map.valid[base + size_t(u)] ? 1.0f : 0.0f; }
+};
+struct ViewRowSource {
+  const NormalRowView& row;
+  bool HasPoint(int u) const { return row.z[u] > 0.0f; }  // as the map's w (StorePointRow)
+  vec3 Point(int u) const { return vec3(row.x[u], row.y[u], row.z[u]); }
+  Eigen::Vector4f Point4(int u) const { return Eigen::Vector4f(row.x[u], row.y[u], row.z[u], 1.f); }
+  vec3 Normal(int u) const { return vec3(row.nx[u], row.ny[u], row.nz[u]); }
+  // As the map's valid flag: a valid normal is a unit vector, an invalid one exactly zero.
+  float Valid(int u) const {
+    return (row.nx[u] != 0.0f || row.ny[u] != 0.0f || row.nz[u] != 0.0f) ? 1.0f : 0.0f;
+  }
+};
+
+template <typename Source>
+inline void RefineRow(const RefineRows& job, int v, const Source& full,
+                      std::vector<SegmentMoments>* mine) {
+  const NormalMap& coarse = job.coarse;
+  const std::vector<vec4>& planes = job.planes;
+  const shader::RefinePush& p = job.p;
+  const std::vector<uint16_t>& candidates = job.candidates;
+  const std::vector<uint8_t>& candidate_count = job.candidate_count;
+  const std::vector<uint8_t>& facing_all = job.facing_all;
+  const std::vector<uint8_t>& distance_only = job.distance_only;
+  const size_t stride = job.stride;
+  Image<uint16_t>* out = job.out;
+  const int w = p.size.x, cw = p.size.z, ch = p.size.w;
+  const int level = p.shape.x;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
+  const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
+  {
+    const int cv = std::min(v >> level, ch - 1);
+    // The moments of the pixels labelled, in raster order (as AccumulateSegmentMoments).
+    std::optional<RowMoments> sums;
+    if (mine != nullptr) sums.emplace(mine, v);
+    auto label_pixel = [&](int u, size_t i, uint16_t label) {
+      out->data[i] = label;
+      if (label != 0 && sums) sums->Add(u, label, full.Point4(u));
+    };
+    for (int cu = 0; cu < cw; ++cu) {
+      size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      const int count = candidate_count[c];
+      // The last cell also takes the columns past cw << level (a rounded-down coarse width).
+      const int u_begin = cu << level;
+      int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      if (count == 0) {  // every pixel of the row is written: *out is not cleared first
+        std::fill(out->data.begin() + std::ptrdiff_t(size_t(v) * size_t(w) + size_t(u_begin)),
+                  out->data.begin() + std::ptrdiff_t(size_t(v) * size_t(w) + size_t(u_end)),
+                  uint16_t(0));
+        continue;
+      }
+      const uint16_t* list = candidates.data() + c * stride;
+      if (count == 1 && distance_only[c]) {
+        // Most pixels: one plane and distance alone, over the run of cells that share both.
+        const uint16_t label = list[0];
+        while (cu + 1 < cw && candidate_count[c + 1] == 1 && distance_only[c + 1] &&
+               candidates[(c + 1) * stride] == label) {
+          ++cu, ++c;
+          u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+        }
+        const vec4 plane = planes[size_t(label) - 1];
+        // The labels first, in a loop that vectorizes; then the span's moments, pixel by pixel
+        // in the same order as label_pixel would add them.
+        uint16_t* span = out->data.data() + size_t(v) * size_t(w);
+        for (int u = u_begin; u < u_end; ++u) {
+          const vec3 point = full.Point(u);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          const bool ok = full.HasPoint(u) && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
+          span[u] = ok ? label : uint16_t(0);
+        }
+        if (sums) sums->AddSpan(u_begin, u_end, label, span, [&](int u) { return full.Point4(u); });
+        continue;
+      }
+      const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
+                         coarse.normals[c].w());
+      const vec3 coarse_normal = Xyz(coarse4);
+      const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
+      const bool all_facing = facing_all[c];
+      if (count == 1) {
+        // One candidate, and acceptance decides (the shader's loop gives the same). Where the
+        // pixel's normal agrees with its cell's, the normal test is the cell's.
+        const int label = list[0];
+        const vec4 plane = planes[size_t(label) - 1];
+        const bool cell_facing = all_facing;
+        for (int u = u_begin; u < u_end; ++u) {
+          const size_t i = size_t(v) * size_t(w) + size_t(u);
+          const vec3 point = full.Point(u);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          if (!full.HasPoint(u) || !(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) {
+            label_pixel(u, i, 0);
+            continue;
+          }
+          const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
+                                                       coarse_valid, cos_agree, cos_max, cos_edge,
+                                                       edge_min_curvature);
+          const bool cell_check = check.w == cos_max && check.x == coarse_normal.x &&
+                                  check.y == coarse_normal.y && check.z == coarse_normal.z;
+          const bool ok = cell_check ? cell_facing
+                                     : shader::PlaneFacing(Xyz(check), 1.0f, plane, check.w);
+          label_pixel(u, i, ok ? uint16_t(label) : uint16_t(0));
+        }
+        continue;
+      }
+      for (int u = u_begin; u < u_end; ++u) {
+        const size_t i = size_t(v) * size_t(w) + size_t(u);
+        if (!full.HasPoint(u)) {
+          label_pixel(u, i, 0);
+          continue;
+        }
+        const vec3 point = full.Point(u);
+        const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
+                                                     coarse_valid, cos_agree, cos_max, cos_edge,
+                                                     edge_min_curvature);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        float best = -1.0f;
+        int best_label = 0;
+        for (int k = 0; k < count; ++k) {
+          const int label = list[k];
+          const float s = shader::PlaneScore(Xyz(check), 1.0f, point, planes[label - 1],
+                                             tolerance, check.w);
+          KeepBest(s, label, &best, &best_label);
+        }
+        label_pixel(u, i, uint16_t(best >= 0.0f ? best_label : 0));
+      }
+    }
+  }
+}
+
+VKSLAM_CPU_CLONES void RefineRowRange(const RefineRows& job, int v_begin, int v_end,
+                                      std::vector<SegmentMoments>* mine) {
+  const size_t w = size_t(job.p.size.x);
+  for (int v = v_begin; v < v_end; ++v) RefineRow(job, v, MapRowSource{job.full, size_t(v) * w}, mine);
+}
+
+// Stage 7 on the rows the normals twin computes, one at a time.
+class RefineRowSink : public NormalRowSink {
+ public:
+  RefineRowSink(const RefineRows& job, std::vector<SegmentMoments>* mine) : job_(job), mine_(mine) {}
+  void Row(int v, const NormalRowView& row) override { RefineViewRow(job_, v, row, mine_); }
+
+ private:
+  VKSLAM_CPU_CLONES static void RefineViewRow(const RefineRows& job, int v,
+                                              const NormalRowView& row,
+                                              std::vector<SegmentMoments>* mine) {
+    RefineRow(job, v, ViewRowSource{row}, mine);
+  }
+  const RefineRows& job_;
+  std::vector<SegmentMoments>* mine_;
+};
+
+namespace {
+
+// Stage 7's per-cell plan (candidates, facing, distance-only) for the rows to use, and *out
+// and *moments sized; then `rows(job, t, n)` on each of the `threads` threads.
+template <typename Rows>
+void RunRefine(const NormalMap& full, const NormalMap& coarse,
+               const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+               const shader::RefinePush& p, int threads, Image<uint16_t>* out,
+               std::vector<std::vector<SegmentMoments>>* moments, const Rows& rows) {
+  const int w = p.size.x, h = p.size.y, cw = p.size.z, ch = p.size.w;
+  const int radius = p.shape.y;
+  const float cos_max = p.limits.y, edge_min_curvature = p.edge.x;
+  // The distinct labels around each coarse cell, once per cell instead of once per pixel (the
+  // winner does not depend on the order candidates are scored in: best score, then lowest
+  // label, as the shader's loop).
+  const int span = 2 * radius + 1;
+  const size_t stride = size_t(span) * size_t(span);
+  std::vector<uint16_t>& candidates = Scratch<uint16_t, 2>(size_t(cw) * size_t(ch) * stride);
+  std::vector<uint8_t>& candidate_count = Scratch<uint8_t, 3>(size_t(cw) * size_t(ch));
+  // Per cell: whether the cell's normal faces every candidate, and whether distance alone
+  // decides there: the cell's normal is invalid, or the cell is flat and faces every candidate,
+  // so no pixel's own normal can change the outcome (RefineNormalCheck gives either no check or
+  // the cell's normal, which passes) and it is not read (RefineNormalCells names the others).
+  std::vector<uint8_t>& facing_all = Scratch<uint8_t, 8>(size_t(cw) * size_t(ch));
+  std::vector<uint8_t>& distance_only = Scratch<uint8_t, 9>(size_t(cw) * size_t(ch));
+  const bool few_labels = planes.size() + 1 <= 64;
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int cv = 0; cv < ch; ++cv) {
+    for (int cu = 0; cu < cw; ++cu) {
+      const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+      uint16_t* list = candidates.data() + c * stride;
+      int count = 0;
+      if (few_labels) {  // as a bit set, listed in increasing label order
+        uint64_t set = 0;
+        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+            set |= uint64_t(1) << coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+          }
+        }
+        for (set &= ~uint64_t(1); set != 0; set &= set - 1) list[count++] = uint16_t(__builtin_ctzll(set));
+      } else {
+        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+            const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+            if (label != 0 && std::find(list, list + count, label) == list + count) list[count++] = label;
+          }
+        }
+      }
+      candidate_count[c] = uint8_t(count);
+      const Eigen::Vector4f& n = coarse.normals[c];
+      bool all = true;
+      for (int k = 0; k < count; ++k) {
+        all &= shader::PlaneFacing(vec3(n.x(), n.y(), n.z()), 1.0f, planes[size_t(list[k]) - 1], cos_max);
+      }
+      facing_all[c] = all;
+      distance_only[c] = !coarse.valid[c] || (all && n.w() < edge_min_curvature);
+    }
+  }
+  out->width = w, out->height = h;
+  out->data.resize(size_t(w) * size_t(h));  // RefineRow writes every pixel
+  if (moments != nullptr) {
+    moments->assign(size_t(threads), std::vector<SegmentMoments>(planes.size() + 1));
+  }
+  const RefineRows job{full, coarse, planes, p, candidates, candidate_count, facing_all,
+                       distance_only, stride, out};
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    rows(job, StaticRows(h, t, omp_get_num_threads()),
+         moments != nullptr ? &(*moments)[size_t(t)] : nullptr);
+  }
+}
+
+}  // namespace
+
+void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
+                          const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+                          const shader::RefinePush& p, int threads, Image<uint16_t>* out,
+                          std::vector<std::vector<SegmentMoments>>* moments) {
+  RunRefine(full, coarse, coarse_labels, planes, p, threads, out, moments,
+            [](const RefineRows& job, RowRange rows, std::vector<SegmentMoments>* mine) {
+              RefineRowRange(job, rows.begin, rows.end, mine);
+            });
+}
+
+void RefineFromDepthCpu(const RawDepth& depth, const shader::NormalsPush& normals_push,
+                        const shader::NormalsCellPush& mask, const uint8_t* cells,
+                        NormalMethod method, const NormalMap& coarse,
+                        const Image<uint16_t>& coarse_labels, const std::vector<vec4>& planes,
+                        const shader::RefinePush& p, int threads, Image<uint16_t>* out,
+                        std::vector<std::vector<SegmentMoments>>* moments) {
+  // Each thread's rows go through the normals twin and straight into stage 7: no map of 10 MB
+  // is written and read back. (`coarse` stands in for the full map the rows replace.)
+  RunRefine(coarse, coarse, coarse_labels, planes, p, threads, out, moments,
+            [&](const RefineRows& job, RowRange rows, std::vector<SegmentMoments>* mine) {
+              RefineRowSink sink(job, mine);
+              ComputeNormalRowsCpu(depth, normals_push, mask, cells, method, rows.begin,
+                                   rows.end, &sink);
+            });
+}
+
+}  // namespace vkslam

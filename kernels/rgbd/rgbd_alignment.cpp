@@ -1,0 +1,205 @@
+// Validates DenseRgbdAlignment's inputs once, prepares the push constants, dispatches to the
+// chosen backend and combines the terms.
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+#include "vkslam/engine/error.h"
+#include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
+
+namespace vkslam {
+namespace {
+
+[[noreturn]] void Invalid(const std::string& message) {
+  throw Error(Error::Category::kInvalidArgument, message);
+}
+
+std::string Lower(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  return text;
+}
+
+void CheckWeighting(const RobustWeighting& w, const char* term) {
+  const std::string name = std::string("RgbdAlignmentOptions::") + term;
+  auto positive = [&](float value, const char* field) {
+    if (!(value > 0.0f) || !std::isfinite(value)) {
+      Invalid(name + "." + field + " = " + std::to_string(value) + " must be finite and > 0");
+    }
+  };
+  positive(w.sigma, "sigma");
+  positive(w.huber_k, "huber_k");
+  positive(w.student_t_dof, "student_t_dof");
+  positive(w.min_sigma, "min_sigma");
+  if (w.scale_iterations < 1 || w.scale_iterations > 50) {
+    Invalid(name + ".scale_iterations = " + std::to_string(w.scale_iterations) +
+            " must be in [1, 50]");
+  }
+}
+
+void CheckPose(const Eigen::Isometry3d& T) {
+  const Eigen::Matrix4d m = T.matrix();
+  if (!m.allFinite()) Invalid("DenseRgbdAlignment: T_current_reference is not finite");
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  const double error = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
+  if (error > 1e-4 || R.determinant() < 0.0) {
+    Invalid("DenseRgbdAlignment: T_current_reference's rotation is not a rotation (|R^T R - I| = " +
+            std::to_string(error) + ", det = " + std::to_string(R.determinant()) + ")");
+  }
+}
+
+shader::ReducePush ReduceFor(const RobustWeighting& w) {
+  shader::ReducePush p{};
+  const float loss = w.loss == RobustLoss::kL2 ? 0.0f : (w.loss == RobustLoss::kHuber ? 1.0f : 2.0f);
+  p.weighting = shader::vec4(loss, w.student_t_dof, w.huber_k, w.sigma * w.sigma);
+  p.scale = shader::vec4(w.min_sigma * w.min_sigma, 0.0f, 0.0f, 0.0f);
+  return p;
+}
+
+}  // namespace
+
+const char* RobustLossName(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kL2: return "l2";
+    case RobustLoss::kHuber: return "huber";
+    case RobustLoss::kStudentT: return "student-t";
+  }
+  return "?";
+}
+
+RobustLoss ParseRobustLoss(const std::string& text) {
+  const std::string t = Lower(text);
+  if (t == "l2") return RobustLoss::kL2;
+  if (t == "huber") return RobustLoss::kHuber;
+  if (t == "student-t" || t == "student_t" || t == "t") return RobustLoss::kStudentT;
+  Invalid("unknown robust loss '" + text + "' (expected l2, huber or student-t)");
+}
+
+const char* AlignmentTermsName(AlignmentTerms terms) {
+  switch (terms) {
+    case AlignmentTerms::kPhotometric: return "photometric";
+    case AlignmentTerms::kGeometric: return "geometric";
+    case AlignmentTerms::kHybrid: return "hybrid";
+  }
+  return "?";
+}
+
+AlignmentTerms ParseAlignmentTerms(const std::string& text) {
+  const std::string t = Lower(text);
+  if (t == "photometric") return AlignmentTerms::kPhotometric;
+  if (t == "geometric") return AlignmentTerms::kGeometric;
+  if (t == "hybrid") return AlignmentTerms::kHybrid;
+  Invalid("unknown alignment mode '" + text + "' (expected photometric, geometric or hybrid)");
+}
+
+void CheckAlignmentOptions(const RgbdAlignmentOptions& o) {
+  CheckWeighting(o.photometric, "photometric");
+  CheckWeighting(o.geometric, "geometric");
+  if (!(o.max_distance_m > 0.0f) || !std::isfinite(o.max_distance_m)) {
+    Invalid("RgbdAlignmentOptions::max_distance_m = " + std::to_string(o.max_distance_m) +
+            " must be finite and > 0");
+  }
+  if (!(o.max_normal_angle_deg > 0.0f && o.max_normal_angle_deg <= 180.0f)) {
+    Invalid("RgbdAlignmentOptions::max_normal_angle_deg = " +
+            std::to_string(o.max_normal_angle_deg) + " must be in (0, 180]");
+  }
+  if (!(o.geometric_weight >= 0.0) || !std::isfinite(o.geometric_weight)) {
+    Invalid("RgbdAlignmentOptions::geometric_weight = " + std::to_string(o.geometric_weight) +
+            " must be finite and >= 0");
+  }
+}
+
+namespace internal {
+
+NormalEquations UnpackNormalSums(const double* s) {
+  NormalEquations e;
+  int k = 0;
+  for (int r = 0; r < 6; ++r) {
+    for (int c = r; c < 6; ++c) {
+      e.H(r, c) = e.H(c, r) = s[k++];
+    }
+  }
+  for (int r = 0; r < 6; ++r) e.g(r) = s[k++];
+  e.cost = s[k++];
+  e.count = int64_t(s[k++]);
+  e.candidates = int64_t(s[k++]);
+  return e;
+}
+
+}  // namespace internal
+
+DenseRgbdAlignment::DenseRgbdAlignment(Context& context)
+    : context_(&context), workspace_(std::make_unique<internal::AlignmentWorkspace>()) {}
+DenseRgbdAlignment::~DenseRgbdAlignment() = default;
+DenseRgbdAlignment::DenseRgbdAlignment(DenseRgbdAlignment&&) noexcept = default;
+DenseRgbdAlignment& DenseRgbdAlignment::operator=(DenseRgbdAlignment&&) noexcept = default;
+
+RgbdTermEquations DenseRgbdAlignment::Evaluate(const RgbdFrame& reference,
+                                               const RgbdFrame& current, int level,
+                                               const Eigen::Isometry3d& T_current_reference,
+                                               const RgbdAlignmentOptions& options) {
+  CheckAlignmentOptions(options);
+  CheckPose(T_current_reference);
+  const internal::RgbdFrameStorage& ref = reference.storage();
+  const internal::RgbdFrameStorage& cur = current.storage();
+  const Backend backend = context_->backend();
+  if (ref.backend != backend || cur.backend != backend ||
+      (backend == Backend::kVulkan &&
+       (ref.device != context_->vulkan() || cur.device != context_->vulkan()))) {
+    Invalid("DenseRgbdAlignment: the frames were built on another context or backend than the "
+            "alignment's (" + std::string(BackendName(backend)) + ")");
+  }
+  if (level < 0 || level >= reference.levels() || level >= current.levels()) {
+    Invalid("DenseRgbdAlignment: level " + std::to_string(level) + " is not in both frames (" +
+            std::to_string(reference.levels()) + " and " + std::to_string(current.levels()) +
+            " levels)");
+  }
+
+  internal::PreparedAlignment prepared;
+  shader::WarpPush warp{};
+  const Eigen::Matrix4f T = T_current_reference.matrix().cast<float>();
+  warp.rotation_row0 = shader::vec4(T(0, 0), T(0, 1), T(0, 2), T(0, 3));
+  warp.rotation_row1 = shader::vec4(T(1, 0), T(1, 1), T(1, 2), T(1, 3));
+  warp.rotation_row2 = shader::vec4(T(2, 0), T(2, 1), T(2, 2), T(2, 3));
+  const PinholeIntrinsics kr = reference.intrinsics(level), kc = current.intrinsics(level);
+  warp.reference_camera = shader::vec4(kr.fx, kr.fy, kr.cx, kr.cy);
+  warp.reference_inverse = shader::vec4(1.0f / kr.fx, 1.0f / kr.fy, 0.0f, 0.0f);
+  warp.current_camera = shader::vec4(kc.fx, kc.fy, kc.cx, kc.cy);
+  warp.sizes = shader::ivec4(reference.width(level), reference.height(level),
+                             current.width(level), current.height(level));
+  warp.limits = shader::vec4(options.max_distance_m,
+                             float(std::cos(double(options.max_normal_angle_deg) * M_PI / 180.0)),
+                             0.0f, 0.0f);
+  auto prepare = [&](internal::PreparedTerm* term, const RobustWeighting& w, bool enabled) {
+    term->enabled = enabled;
+    term->warp = warp;
+    term->reduce = ReduceFor(w);
+    term->estimate_scale = w.loss == RobustLoss::kStudentT && w.estimate_scale;
+    term->scale_iterations = w.scale_iterations;
+  };
+  prepare(&prepared.photometric, options.photometric,
+          options.terms != AlignmentTerms::kGeometric);
+  prepare(&prepared.geometric, options.geometric, options.terms != AlignmentTerms::kPhotometric);
+
+  internal::TermResult photometric, geometric;
+  if (backend == Backend::kVulkan) {
+    internal::EvaluateAlignmentVulkan(*context_->vulkan(), ref, cur, level, prepared, &photometric,
+                                      &geometric);
+  } else {
+    internal::EvaluateAlignmentCpu(ref, cur, level, prepared, context_->cpu_threads(),
+                                   workspace_.get(), &photometric, &geometric);
+  }
+  RgbdTermEquations out;
+  out.photometric = photometric.equations;
+  out.geometric = geometric.equations;
+  out.photometric_sigma = std::sqrt(photometric.sigma2);
+  out.geometric_sigma = std::sqrt(geometric.sigma2);
+  out.combined = out.photometric;
+  if (prepared.geometric.enabled) {
+    const double weight = options.terms == AlignmentTerms::kHybrid ? options.geometric_weight : 1.0;
+    out.combined += out.geometric.Scaled(weight);
+  }
+  return out;
+}
+
+}  // namespace vkslam

@@ -1,0 +1,23 @@
+#version 450
+// Random point sampling (kernels/points/point_sampling.h, SampleRandom): point i is kept when
+// PointHash(seed, i) <= limit. Binding 0: keep mask (bit b of word w = point 32 w + b).
+// Push: SamplingPush (size.x = N, size.y = seed bits, params.x = limit bits).
+// Dispatch: one invocation per mask word, 1-D, folded into rows of gl_NumWorkGroups.x groups.
+#extension GL_GOOGLE_include_directive : require
+layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "common/point_sampling.glsl"
+layout(std430, binding = 0) writeonly buffer Keep { uint keep_words[]; };
+layout(push_constant) uniform Push { SamplingPush p; };
+
+void main() {
+  int word = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
+                 gl_GlobalInvocationID.x);
+  int n = p.size.x;
+  if (word * 32 >= n) return;
+  uint bits = 0u;
+  for (int b = 0; b < 32; ++b) {
+    int i = word * 32 + b;
+    if (i < n && PointHash(uint(p.size.y), uint(i)) <= uint(p.params.x)) bits |= 1u << uint(b);
+  }
+  keep_words[word] = bits;
+}
