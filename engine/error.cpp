@@ -16,4 +16,8 @@ Error::Error(Category category, const std::string& message)
     : std::runtime_error(std::string("vkslam (") + CategoryName(category) + "): " + message),
       category_(category) {}
 
+void ThrowInvalidArgument(const std::string& message) {
+  throw Error(Error::Category::kInvalidArgument, message);
+}
+
 }  // namespace vkslam

@@ -28,4 +28,8 @@ class Error : public std::runtime_error {
 
 const char* CategoryName(Error::Category category);
 
+// Throws Error (kInvalidArgument) with `message`: the one spelling of "the caller broke a
+// documented rule" across the library.
+[[noreturn]] void ThrowInvalidArgument(const std::string& message);
+
 }  // namespace vkslam

@@ -12,13 +12,9 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 void CheckOptions(const TrajectoryEvaluationOptions& o, const char* what) {
   if (!(o.max_time_difference_s > 0.0) || !std::isfinite(o.max_time_difference_s)) {
-    Invalid(std::string(what) + ": max_time_difference_s = " +
+    ThrowInvalidArgument(std::string(what) + ": max_time_difference_s = " +
             std::to_string(o.max_time_difference_s) + " must be finite and > 0");
   }
 }
@@ -102,7 +98,7 @@ AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Traject
     }
   }
   if (est.size() < 3) {
-    Invalid("ComputeAte: " + std::to_string(est.size()) + " of " + std::to_string(estimate.size()) +
+    ThrowInvalidArgument("ComputeAte: " + std::to_string(est.size()) + " of " + std::to_string(estimate.size()) +
             " estimated poses have a ground-truth pose within " +
             std::to_string(options.max_time_difference_s) + " s; at least 3 are needed");
   }
@@ -125,7 +121,7 @@ RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& e
                              const TrajectoryEvaluationOptions& options) {
   CheckOptions(options, "ComputeRpe");
   if (!(delta > 0.0) || !std::isfinite(delta)) {
-    Invalid("ComputeRpe: delta = " + std::to_string(delta) + " must be finite and > 0");
+    ThrowInvalidArgument("ComputeRpe: delta = " + std::to_string(delta) + " must be finite and > 0");
   }
   const std::vector<double> est_stamps = Stamps(estimate), gt_stamps = Stamps(ground_truth);
   std::vector<double> index(estimate.size());
@@ -150,7 +146,7 @@ RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& e
                          rotations.back()});
   }
   if (out.pairs.empty()) {
-    Invalid("ComputeRpe: no pair of estimated poses " + std::to_string(delta) +
+    ThrowInvalidArgument("ComputeRpe: no pair of estimated poses " + std::to_string(delta) +
             (unit == DeltaUnit::kSeconds ? " s" : " frames") + " apart (of " +
             std::to_string(estimate.size()) + " poses) has ground truth within " +
             std::to_string(options.max_time_difference_s) + " s of both ends");

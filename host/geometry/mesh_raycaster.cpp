@@ -12,10 +12,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 // Embree vertices: the used ones as given, unused (possibly NaN) ones at the origin.
 std::vector<std::array<float, 3>> EmbreeVertices(const TriangleMesh& mesh) {
   std::vector<std::array<float, 3>> out(mesh.vertices.size(), {0.f, 0.f, 0.f});
@@ -37,7 +33,7 @@ size_t MeshCorrespondences::found() const {
 
 MeshRaycaster::MeshRaycaster(const TriangleMesh& mesh) {
   CheckTriangleMesh(mesh, "target mesh");
-  if (mesh.triangles.size() > size_t(INT32_MAX)) Invalid("target mesh: more than 2^31 - 1 triangles");
+  if (mesh.triangles.size() > size_t(INT32_MAX)) ThrowInvalidArgument("target mesh: more than 2^31 - 1 triangles");
   vertices_ = mesh.vertices.points;
   triangles_ = mesh.triangles;
   embree_ = std::make_unique<internal::EmbreeTriangles>(EmbreeVertices(mesh), triangles_);
@@ -66,13 +62,13 @@ MeshCorrespondences MeshRaycaster::ShootNormals(const PointCloud& source,
   req.normals = true;
   req.max_abs_coordinate = INFINITY;
   CheckPointCloud(source, "source cloud", req);
-  if (!T.matrix().allFinite()) Invalid("ShootNormals: T_target_source is not finite");
+  if (!T.matrix().allFinite()) ThrowInvalidArgument("ShootNormals: T_target_source is not finite");
   if (!(options.max_distance_m > 0.f) || !std::isfinite(options.max_distance_m)) {
-    Invalid("MeshShootingOptions::max_distance_m = " + std::to_string(options.max_distance_m) +
+    ThrowInvalidArgument("MeshShootingOptions::max_distance_m = " + std::to_string(options.max_distance_m) +
             " must be finite and > 0");
   }
   if (!(options.max_normal_angle_deg >= 0.f && options.max_normal_angle_deg <= 180.f)) {
-    Invalid("MeshShootingOptions::max_normal_angle_deg = " +
+    ThrowInvalidArgument("MeshShootingOptions::max_normal_angle_deg = " +
             std::to_string(options.max_normal_angle_deg) + " must be in [0, 180]");
   }
   const size_t n = source.size();

@@ -8,10 +8,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 constexpr float kMaxAbsCoordinate = 1.0e6f;
 
 bool Usable(const Eigen::Vector3f& p) {
@@ -26,17 +22,17 @@ void CheckTriangleMesh(const TriangleMesh& mesh, const std::string& what) {
   layout.finite_points = false;
   layout.max_abs_coordinate = INFINITY;
   CheckPointCloud(mesh.vertices, what + " vertices", layout);
-  if (mesh.triangles.empty()) Invalid(what + " has no triangles");
+  if (mesh.triangles.empty()) ThrowInvalidArgument(what + " has no triangles");
   const size_t n = mesh.vertices.size();
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
     for (int c = 0; c < 3; ++c) {
       const uint32_t v = mesh.triangles[t][size_t(c)];
       if (v >= n) {
-        Invalid(what + ": triangle " + std::to_string(t) + " uses vertex " + std::to_string(v) +
+        ThrowInvalidArgument(what + ": triangle " + std::to_string(t) + " uses vertex " + std::to_string(v) +
                 ", but the mesh has " + std::to_string(n) + " vertices");
       }
       if (!Usable(mesh.vertices.points[v])) {
-        Invalid(what + ": triangle " + std::to_string(t) + " uses vertex " + std::to_string(v) +
+        ThrowInvalidArgument(what + ": triangle " + std::to_string(t) + " uses vertex " + std::to_string(v) +
                 ", which is not finite or beyond 1e6 in a coordinate");
       }
     }
@@ -50,11 +46,11 @@ TriangleMesh TriangulateOrganizedCloud(const PointCloud& organized, float max_ed
   layout.max_abs_coordinate = INFINITY;
   CheckPointCloud(organized, "organized cloud", layout);
   if (!organized.organized()) {
-    Invalid("TriangulateOrganizedCloud: the cloud is not organized (height " +
+    ThrowInvalidArgument("TriangulateOrganizedCloud: the cloud is not organized (height " +
             std::to_string(organized.height) + "; needs a width x height grid, height >= 2)");
   }
   if (!(max_edge_m > 0.f) || !std::isfinite(max_edge_m)) {
-    Invalid("TriangulateOrganizedCloud: max_edge_m = " + std::to_string(max_edge_m) +
+    ThrowInvalidArgument("TriangulateOrganizedCloud: max_edge_m = " + std::to_string(max_edge_m) +
             " must be finite and > 0");
   }
   TriangleMesh mesh;

@@ -9,10 +9,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 double Milliseconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
 }
@@ -118,7 +114,7 @@ RgbdOdometry::RgbdOdometry(Context& context, const PinholeIntrinsics& intrinsics
   CheckAlignmentOptions(options.alignment);
   if (!(options.keyframe_max_translation_m > 0.0) || !(options.keyframe_max_rotation_deg > 0.0) ||
       !(options.keyframe_min_inlier_ratio >= 0.0 && options.keyframe_min_inlier_ratio <= 1.0)) {
-    Invalid("RgbdOdometryOptions: keyframe thresholds must be translation > 0 (" +
+    ThrowInvalidArgument("RgbdOdometryOptions: keyframe thresholds must be translation > 0 (" +
             std::to_string(options.keyframe_max_translation_m) + "), rotation > 0 (" +
             std::to_string(options.keyframe_max_rotation_deg) + ") and inlier ratio in [0, 1] (" +
             std::to_string(options.keyframe_min_inlier_ratio) + ")");
@@ -131,13 +127,13 @@ OdometryFrameResult RgbdOdometry::Track(const RgbImage& rgb, const DepthImageU16
                                         double timestamp_s) {
   if (!std::isfinite(timestamp_s) ||
       (!trajectory_.empty() && !(timestamp_s > trajectory_.back().timestamp_s))) {
-    Invalid("RgbdOdometry::Track: timestamp " + std::to_string(timestamp_s) +
+    ThrowInvalidArgument("RgbdOdometry::Track: timestamp " + std::to_string(timestamp_s) +
             " does not follow the previous frame's " +
             (trajectory_.empty() ? std::string("(none)")
                                  : std::to_string(trajectory_.back().timestamp_s)));
   }
   if (keyframe_ && (rgb.width != width_ || rgb.height != height_)) {
-    Invalid("RgbdOdometry::Track: frame of " + std::to_string(rgb.width) + "x" +
+    ThrowInvalidArgument("RgbdOdometry::Track: frame of " + std::to_string(rgb.width) + "x" +
             std::to_string(rgb.height) + " after frames of " + std::to_string(width_) + "x" +
             std::to_string(height_));
   }

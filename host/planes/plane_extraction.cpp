@@ -22,10 +22,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 constexpr double kDegToRad = M_PI / 180.0;
 // Step 7 picks each full-resolution pixel's plane among those of the 3x3 coarse cells around it.
 constexpr int kRefineRadius = 1;
@@ -86,7 +82,7 @@ void CheckOptions(const PlaneExtractionOptions& o) {
     s << "PlaneExtractionOptions::min_plane_area_m2 = " << o.min_plane_area_m2
       << " must be finite and >= 0; ";
   }
-  if (!s.str().empty()) Invalid(s.str());
+  if (!s.str().empty()) ThrowInvalidArgument(s.str());
 }
 
 // A plane fitted to a segment's moments; count == 0 means "no plane".
@@ -425,7 +421,7 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
                                              float merge_angle_rad, int64_t min_support,
                                              float support_angle_rad, int threads) {
   if (counts.size() != size_t(grid.bins())) {
-    Invalid("FindSphereModes: " + std::to_string(counts.size()) + " counts for a grid of " +
+    ThrowInvalidArgument("FindSphereModes: " + std::to_string(counts.size()) + " counts for a grid of " +
             std::to_string(grid.bins()) + " bins");
   }
   using Bin = SphereBinVotes;
@@ -826,7 +822,7 @@ PlaneExtractor::PlaneExtractor(Context& context, const PinholeIntrinsics& intrin
   CheckOptions(options_);
   intrinsics_.Validate();
   if (!(options_.normals.depth_scale > 0.f) || !std::isfinite(options_.normals.depth_scale)) {
-    Invalid("PlaneExtractionOptions::normals.depth_scale = " +
+    ThrowInvalidArgument("PlaneExtractionOptions::normals.depth_scale = " +
             std::to_string(options_.normals.depth_scale) + " must be finite and > 0");
   }
 }
@@ -883,7 +879,7 @@ void PlaneExtractor::ExtractChecked(const DepthImageF32& depth_m, PlaneSegmentat
 
 void PlaneExtractor::Extract(const DepthImageU16& depth, PlaneSegmentation* out) {
   if (depth.width <= 0 || depth.height <= 0 || depth.data.size() != size_t(depth.width) * size_t(depth.height)) {
-    Invalid("ExtractPlanes: depth image " + std::to_string(depth.width) + "x" +
+    ThrowInvalidArgument("ExtractPlanes: depth image " + std::to_string(depth.width) + "x" +
             std::to_string(depth.height) + " with " + std::to_string(depth.data.size()) + " pixels");
   }
   depth_m_.width = depth.width;

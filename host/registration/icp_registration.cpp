@@ -20,42 +20,38 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 }  // namespace
 
 namespace internal {
 
 void CheckRegistrationOptions(const RegistrationOptions& o) {
-  if (o.scales.empty()) Invalid("RegistrationOptions::scales is empty");
+  if (o.scales.empty()) ThrowInvalidArgument("RegistrationOptions::scales is empty");
   for (size_t i = 0; i < o.scales.size(); ++i) {
     const RegistrationScale& s = o.scales[i];
     const std::string name = "RegistrationOptions::scales[" + std::to_string(i) + "].";
     if (!(s.voxel_size_m >= 0.f) || !std::isfinite(s.voxel_size_m)) {
-      Invalid(name + "voxel_size_m = " + std::to_string(s.voxel_size_m) + " must be >= 0");
+      ThrowInvalidArgument(name + "voxel_size_m = " + std::to_string(s.voxel_size_m) + " must be >= 0");
     }
     if (!(s.max_distance_m > 0.f) || !std::isfinite(s.max_distance_m)) {
-      Invalid(name + "max_distance_m = " + std::to_string(s.max_distance_m) + " must be > 0");
+      ThrowInvalidArgument(name + "max_distance_m = " + std::to_string(s.max_distance_m) + " must be > 0");
     }
     if (s.max_iterations < 1) {
-      Invalid(name + "max_iterations = " + std::to_string(s.max_iterations) + " must be >= 1");
+      ThrowInvalidArgument(name + "max_iterations = " + std::to_string(s.max_iterations) + " must be >= 1");
     }
   }
   if (o.normal_neighbours < 3 || o.normal_neighbours > 64) {
-    Invalid("RegistrationOptions::normal_neighbours = " + std::to_string(o.normal_neighbours) +
+    ThrowInvalidArgument("RegistrationOptions::normal_neighbours = " + std::to_string(o.normal_neighbours) +
             " must be in [3, 64]");
   }
-  if (!std::isfinite(o.normal_radius_m)) Invalid("RegistrationOptions::normal_radius_m is not finite");
+  if (!std::isfinite(o.normal_radius_m)) ThrowInvalidArgument("RegistrationOptions::normal_radius_m is not finite");
   if (!(o.gicp_epsilon > 0.f && o.gicp_epsilon <= 1.f)) {
-    Invalid("RegistrationOptions::gicp_epsilon = " + std::to_string(o.gicp_epsilon) +
+    ThrowInvalidArgument("RegistrationOptions::gicp_epsilon = " + std::to_string(o.gicp_epsilon) +
             " must be in (0, 1]");
   }
-  if (o.ceres_iterations < 1) Invalid("RegistrationOptions::ceres_iterations must be >= 1");
+  if (o.ceres_iterations < 1) ThrowInvalidArgument("RegistrationOptions::ceres_iterations must be >= 1");
   if (!(o.relative_fitness >= 0) || !(o.relative_rmse >= 0) ||
       !(o.min_update_translation_m >= 0) || !(o.min_update_rotation_deg >= 0)) {
-    Invalid("RegistrationOptions: convergence tolerances must be >= 0");
+    ThrowInvalidArgument("RegistrationOptions: convergence tolerances must be >= 0");
   }
 }
 
@@ -65,7 +61,7 @@ void CheckRigidPose(const Eigen::Isometry3d& T) {
   if (!m.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() >
                             1e-6 ||
       R.determinant() < 0 || m.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) {
-    Invalid("T_initial is not a finite rigid transform (R^T R = I within 1e-6, det R = +1, "
+    ThrowInvalidArgument("T_initial is not a finite rigid transform (R^T R = I within 1e-6, det R = +1, "
             "last row 0 0 0 1)");
   }
 }
@@ -364,7 +360,7 @@ RegistrationMethod ParseRegistrationMethod(const std::string& text) {
                                RegistrationMethod::kGicp, RegistrationMethod::kAffine}) {
     if (text == RegistrationMethodName(m)) return m;
   }
-  Invalid("unknown registration method '" + text + "' (expected p2p, p2l, gicp or affine)");
+  ThrowInvalidArgument("unknown registration method '" + text + "' (expected p2p, p2l, gicp or affine)");
 }
 
 RegistrationResult Register(Context& context, const PointCloud& source, const PointCloud& target,

@@ -18,10 +18,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 // One scale's accepted pairs: source point index, hit point and face normal (target frame).
 struct MeshPairs {
   std::vector<size_t> source_index;
@@ -157,21 +153,21 @@ RegistrationResult RegisterToMesh(Context& context, const PointCloud& source,
   const auto start = std::chrono::steady_clock::now();
   internal::CheckRegistrationOptions(o);
   if (o.method == RegistrationMethod::kGicp) {
-    Invalid("RegisterToMesh: GICP needs target point covariances, which a mesh does not have "
+    ThrowInvalidArgument("RegisterToMesh: GICP needs target point covariances, which a mesh does not have "
             "(use p2l, p2p or affine)");
   }
   if (o.correspondence != CorrespondenceMode::kNormalShooting) {
-    Invalid("RegisterToMesh: options.correspondence must be kNormalShooting (a mesh target's "
+    ThrowInvalidArgument("RegisterToMesh: options.correspondence must be kNormalShooting (a mesh target's "
             "pairs are ray casts along the source normals)");
   }
   if (!(o.trim_fraction >= 0.f && o.trim_fraction < 1.f)) {
-    Invalid("RegistrationOptions::trim_fraction must be in [0, 1)");
+    ThrowInvalidArgument("RegistrationOptions::trim_fraction must be in [0, 1)");
   }
   if (!(o.median_factor >= 0.f) || !std::isfinite(o.median_factor)) {
-    Invalid("RegistrationOptions::median_factor must be 0 (off) or > 0");
+    ThrowInvalidArgument("RegistrationOptions::median_factor must be 0 (off) or > 0");
   }
   if (!(o.max_normal_angle_deg > 0.f && o.max_normal_angle_deg <= 180.f)) {
-    Invalid("RegistrationOptions::max_normal_angle_deg must be in (0, 180]");
+    ThrowInvalidArgument("RegistrationOptions::max_normal_angle_deg must be in (0, 180]");
   }
   PointCloudRequirements req;
   req.min_points = 3;

@@ -18,10 +18,6 @@ namespace {
 constexpr double kRigidRankTolerance = 1e-12;   // sigma_2 vs sigma_a sigma_b
 constexpr double kAffineRankTolerance = 1e-12;  // eigenvalue vs the largest
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 std::string Str(const Eigen::Vector3d& p) {
   return "(" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " + std::to_string(p.z()) +
          ")";
@@ -31,7 +27,7 @@ void CheckPoints(const std::vector<Eigen::Vector3d>& points, const char* functio
                  const char* name) {
   for (size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) {
-      Invalid(std::string(function) + ": " + name + "[" + std::to_string(i) +
+      ThrowInvalidArgument(std::string(function) + ": " + name + "[" + std::to_string(i) +
               "] = " + Str(points[i]) + " is not finite");
     }
   }
@@ -39,7 +35,7 @@ void CheckPoints(const std::vector<Eigen::Vector3d>& points, const char* functio
 
 void CheckSize(size_t size, size_t expected, const char* function, const char* name) {
   if (size != expected) {
-    Invalid(std::string(function) + ": " + name + " has " + std::to_string(size) +
+    ThrowInvalidArgument(std::string(function) + ": " + name + " has " + std::to_string(size) +
             " entries, a has " + std::to_string(expected));
   }
 }
@@ -57,13 +53,13 @@ std::vector<double> CheckedWeights(const std::vector<Eigen::Vector3d>& a,
   size_t nonzero = 0;
   for (size_t i = 0; i < w.size(); ++i) {
     if (!std::isfinite(w[i]) || w[i] < 0.0) {
-      Invalid(std::string(function) + ": weights[" + std::to_string(i) +
+      ThrowInvalidArgument(std::string(function) + ": weights[" + std::to_string(i) +
               "] = " + std::to_string(w[i]) + " must be finite and >= 0");
     }
     if (w[i] > 0.0) ++nonzero;
   }
   if (nonzero < 3) {
-    Invalid(std::string(function) + ": " + std::to_string(nonzero) + " of " +
+    ThrowInvalidArgument(std::string(function) + ": " + std::to_string(nonzero) + " of " +
             std::to_string(a.size()) + " pairs have a non-zero weight, needs at least 3");
   }
   return w;

@@ -38,10 +38,6 @@ namespace {
 constexpr double kRigidTolerance = 1e-6;
 constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 template <typename T>
 std::string Str(const T& value) {
   std::ostringstream s;
@@ -50,10 +46,10 @@ std::string Str(const T& value) {
 }
 
 void CheckOptions(const DenseSolverOptions& o) {
-  if (o.max_iterations.empty()) Invalid("DenseSolverOptions::max_iterations is empty");
+  if (o.max_iterations.empty()) ThrowInvalidArgument("DenseSolverOptions::max_iterations is empty");
   for (size_t i = 0; i < o.max_iterations.size(); ++i) {
     if (o.max_iterations[i] < 0) {
-      Invalid("DenseSolverOptions::max_iterations[" + Str(i) + "] = " +
+      ThrowInvalidArgument("DenseSolverOptions::max_iterations[" + Str(i) + "] = " +
               Str(o.max_iterations[i]) + " must be >= 0");
     }
   }
@@ -63,42 +59,42 @@ void CheckOptions(const DenseSolverOptions& o) {
       {"parameter_tolerance", o.parameter_tolerance}};
   for (const auto& [name, value] : tolerances) {
     if (!(std::isfinite(value) && value >= 0.0)) {
-      Invalid(std::string("DenseSolverOptions::") + name + " = " + Str(value) +
+      ThrowInvalidArgument(std::string("DenseSolverOptions::") + name + " = " + Str(value) +
               " must be finite and >= 0");
     }
   }
   if (o.min_inliers < 0) {
-    Invalid("DenseSolverOptions::min_inliers = " + Str(o.min_inliers) + " must be >= 0");
+    ThrowInvalidArgument("DenseSolverOptions::min_inliers = " + Str(o.min_inliers) + " must be >= 0");
   }
   if (!(o.min_inlier_ratio >= 0.0 && o.min_inlier_ratio <= 1.0)) {
-    Invalid("DenseSolverOptions::min_inlier_ratio = " + Str(o.min_inlier_ratio) +
+    ThrowInvalidArgument("DenseSolverOptions::min_inlier_ratio = " + Str(o.min_inlier_ratio) +
             " must be in [0, 1]");
   }
   if (!(o.max_translation_m > 0.0)) {
-    Invalid("DenseSolverOptions::max_translation_m = " + Str(o.max_translation_m) +
+    ThrowInvalidArgument("DenseSolverOptions::max_translation_m = " + Str(o.max_translation_m) +
             " must be > 0");
   }
   if (!(o.max_rotation_deg > 0.0)) {
-    Invalid("DenseSolverOptions::max_rotation_deg = " + Str(o.max_rotation_deg) +
+    ThrowInvalidArgument("DenseSolverOptions::max_rotation_deg = " + Str(o.max_rotation_deg) +
             " must be > 0");
   }
   if (!(o.min_eigenvalue_ratio >= 0.0 && o.min_eigenvalue_ratio < 1.0)) {
-    Invalid("DenseSolverOptions::min_eigenvalue_ratio = " + Str(o.min_eigenvalue_ratio) +
+    ThrowInvalidArgument("DenseSolverOptions::min_eigenvalue_ratio = " + Str(o.min_eigenvalue_ratio) +
             " must be in [0, 1)");
   }
 }
 
 void CheckInitialPose(const Eigen::Isometry3d& T) {
   const Eigen::Matrix4d& m = T.matrix();
-  if (!m.allFinite()) Invalid("T_initial is not finite:\n" + Str(m));
+  if (!m.allFinite()) ThrowInvalidArgument("T_initial is not finite:\n" + Str(m));
   if (m.row(3) != Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)) {
-    Invalid("T_initial's last row is " + Str(m.row(3)) + ", not 0 0 0 1");
+    ThrowInvalidArgument("T_initial's last row is " + Str(m.row(3)) + ", not 0 0 0 1");
   }
   const Eigen::Matrix3d R = T.linear();
   const double orthonormality_error =
       (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (orthonormality_error > kRigidTolerance || R.determinant() < 0.0) {
-    Invalid("T_initial's rotation is not a rotation (max |R^T R - I| = " +
+    ThrowInvalidArgument("T_initial's rotation is not a rotation (max |R^T R - I| = " +
             Str(orthonormality_error) + ", tolerance " + Str(kRigidTolerance) +
             "; det R = " + Str(R.determinant()) + ")");
   }
@@ -225,7 +221,7 @@ DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
   CheckOptions(options);
   CheckInitialPose(T_initial);
   const int levels = problem.levels();
-  if (levels < 1) Invalid("DenseAlignmentProblem::levels() = " + Str(levels) + " must be >= 1");
+  if (levels < 1) ThrowInvalidArgument("DenseAlignmentProblem::levels() = " + Str(levels) + " must be >= 1");
 
   DenseSolveResult result;
   result.T_current_reference = T_initial;

@@ -13,40 +13,36 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 void CheckOptions(const IcpTermOptions& o, const IcpTerm::Storage& s) {
   if (!(o.loss_scale > 0.f) || !std::isfinite(o.loss_scale)) {
-    Invalid("IcpTermOptions::loss_scale = " + std::to_string(o.loss_scale) + " must be > 0");
+    ThrowInvalidArgument("IcpTermOptions::loss_scale = " + std::to_string(o.loss_scale) + " must be > 0");
   }
   if (!(o.trim_fraction >= 0.f && o.trim_fraction < 1.f)) {
-    Invalid("IcpTermOptions::trim_fraction = " + std::to_string(o.trim_fraction) +
+    ThrowInvalidArgument("IcpTermOptions::trim_fraction = " + std::to_string(o.trim_fraction) +
             " must be in [0, 1)");
   }
   if (!(o.median_factor >= 0.f) || !std::isfinite(o.median_factor)) {
-    Invalid("IcpTermOptions::median_factor = " + std::to_string(o.median_factor) +
+    ThrowInvalidArgument("IcpTermOptions::median_factor = " + std::to_string(o.median_factor) +
             " must be 0 (off) or > 0");
   }
   if (!(o.max_normal_angle_deg > 0.f && o.max_normal_angle_deg <= 180.f)) {
-    Invalid("IcpTermOptions::max_normal_angle_deg = " + std::to_string(o.max_normal_angle_deg) +
+    ThrowInvalidArgument("IcpTermOptions::max_normal_angle_deg = " + std::to_string(o.max_normal_angle_deg) +
             " must be in (0, 180]");
   }
-  if (!std::isfinite(o.unpaired_cost)) Invalid("IcpTermOptions::unpaired_cost is not finite");
+  if (!std::isfinite(o.unpaired_cost)) ThrowInvalidArgument("IcpTermOptions::unpaired_cost is not finite");
   const bool normal_test = o.max_normal_angle_deg < 180.f;
   const bool source_normals = normal_test || o.search.mode != CorrespondenceMode::kNearest;
   if (source_normals && s.source_normals.empty()) {
-    Invalid("source cloud has no normals, which the normal-angle test / normal shooting / "
+    ThrowInvalidArgument("source cloud has no normals, which the normal-angle test / normal shooting / "
             "compatible-point search need");
   }
   if ((normal_test || o.metric == IcpMetric::kPointToPlane) && s.target_normals.empty()) {
-    Invalid(std::string("target cloud has no normals, which ") +
+    ThrowInvalidArgument(std::string("target cloud has no normals, which ") +
             (normal_test ? "the normal-angle test" : "point-to-plane ICP") + " needs");
   }
   if (o.metric == IcpMetric::kGicp &&
       (s.source_covariances.empty() || s.target_covariances.empty())) {
-    Invalid("GICP needs covariances of both clouds (EstimateGicpCovariances)");
+    ThrowInvalidArgument("GICP needs covariances of both clouds (EstimateGicpCovariances)");
   }
 }
 
@@ -145,16 +141,16 @@ IcpTerm::IcpTerm(Context& context, const PointCloud& source,
                  std::vector<PackedCovariance> target_covariances)
     : storage_(std::make_unique<Storage>()) {
   CheckPointCloud(source, "source cloud");
-  if (!target) Invalid("IcpTerm: the target grid is null");
+  if (!target) ThrowInvalidArgument("IcpTerm: the target grid is null");
   if (target->backend() != context.backend()) {
-    Invalid("IcpTerm: the target grid was built on another backend than the context's");
+    ThrowInvalidArgument("IcpTerm: the target grid was built on another backend than the context's");
   }
   if (!source_covariances.empty() && source_covariances.size() != source.size()) {
-    Invalid("source covariances: " + std::to_string(source_covariances.size()) + " for " +
+    ThrowInvalidArgument("source covariances: " + std::to_string(source_covariances.size()) + " for " +
             std::to_string(source.size()) + " points");
   }
   if (!target_covariances.empty() && target_covariances.size() != target->size()) {
-    Invalid("target covariances: " + std::to_string(target_covariances.size()) + " for " +
+    ThrowInvalidArgument("target covariances: " + std::to_string(target_covariances.size()) + " for " +
             std::to_string(target->size()) + " points");
   }
   Storage& s = *storage_;
@@ -223,7 +219,7 @@ const PointGrid& IcpTerm::target() const { return *storage_->target; }
 IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions& options) {
   Storage& s = *storage_;
   CheckOptions(options, s);
-  if (!T.matrix().allFinite()) Invalid("IcpTerm::Evaluate: T_target_source is not finite");
+  if (!T.matrix().allFinite()) ThrowInvalidArgument("IcpTerm::Evaluate: T_target_source is not finite");
   const size_t n = s.source_points.size();
   shader::IcpPush push = MakePush(T, options, n);
   const Eigen::Matrix4f T_previous = s.last_T;
@@ -318,9 +314,9 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
 IcpEvaluation IcpTerm::EvaluateWithLastPairs(const Eigen::Isometry3d& T) {
   Storage& s = *storage_;
   if (s.last_push.counts.x == 0 && !s.source_points.empty()) {
-    Invalid("IcpTerm::EvaluateWithLastPairs called before Evaluate");
+    ThrowInvalidArgument("IcpTerm::EvaluateWithLastPairs called before Evaluate");
   }
-  if (!T.matrix().allFinite()) Invalid("IcpTerm::EvaluateWithLastPairs: T is not finite");
+  if (!T.matrix().allFinite()) ThrowInvalidArgument("IcpTerm::EvaluateWithLastPairs: T is not finite");
   IcpTermOptions dummy;
   shader::IcpPush push = MakePush(T, dummy, s.source_points.size());
   push.mode = s.last_push.mode;

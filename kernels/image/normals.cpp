@@ -10,18 +10,14 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 template <typename T>
 void CheckImage(const Image<T>& depth, const char* what) {
   if (depth.width <= 0 || depth.height <= 0) {
-    Invalid(std::string(what) + " is empty (" + std::to_string(depth.width) + "x" +
+    ThrowInvalidArgument(std::string(what) + " is empty (" + std::to_string(depth.width) + "x" +
             std::to_string(depth.height) + ")");
   }
   if (depth.data.size() != size_t(depth.width) * size_t(depth.height)) {
-    Invalid(std::string(what) + " has " + std::to_string(depth.data.size()) +
+    ThrowInvalidArgument(std::string(what) + " has " + std::to_string(depth.data.size()) +
             " pixels but width x height = " + std::to_string(depth.width) + "x" +
             std::to_string(depth.height));
   }
@@ -50,7 +46,7 @@ void CheckFloatDepth(const DepthImageF32& depth, NonFiniteDepth non_finite, int 
       std::ostringstream s;
       s << "depth at pixel (u=" << i % size_t(depth.width) << ", v=" << i / size_t(depth.width)
         << ") is " << z << (finite ? ": negative depth" : ": not finite (non_finite_depth = kError)");
-      Invalid(s.str());
+      ThrowInvalidArgument(s.str());
     }
   }
 }
@@ -83,12 +79,12 @@ void CheckOptions(const NormalOptions& o) {
     s << "NormalOptions depth range [" << o.min_depth_m << ", " << o.max_depth_m
       << "] must satisfy 0 <= min_depth_m < max_depth_m < inf";
   }
-  if (!s.str().empty()) Invalid(s.str());
+  if (!s.str().empty()) ThrowInvalidArgument(s.str());
 }
 
 void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
          const NormalOptions& o, const NormalCellMask* cell_mask, NormalMap* out) {
-  if (out == nullptr) Invalid("ComputeNormals: output NormalMap pointer is null");
+  if (out == nullptr) ThrowInvalidArgument("ComputeNormals: output NormalMap pointer is null");
   const PreparedNormals prepared = PrepareNormals(raw, k, o, cell_mask);
   const size_t n = size_t(raw.width) * size_t(raw.height);
   out->width = raw.width;
@@ -125,13 +121,13 @@ PreparedNormals PrepareNormals(const RawDepth& raw, const PinholeIntrinsics& k,
     const Image<uint8_t>& c = cell_mask->cells;
     const int level = cell_mask->level;
     if (level < 0 || level > 8) {
-      Invalid("NormalCellMask::level = " + std::to_string(level) + " must be in [0, 8]");
+      ThrowInvalidArgument("NormalCellMask::level = " + std::to_string(level) + " must be in [0, 8]");
     }
     // Every cell must hold a pixel: ((cells - 1) << level) inside the image on both axes.
     if (c.width <= 0 || c.height <= 0 || c.data.size() != size_t(c.width) * size_t(c.height) ||
         (int64_t(c.width - 1) << level) >= raw.width ||
         (int64_t(c.height - 1) << level) >= raw.height) {
-      Invalid("NormalCellMask: " + std::to_string(c.width) + "x" + std::to_string(c.height) +
+      ThrowInvalidArgument("NormalCellMask: " + std::to_string(c.width) + "x" + std::to_string(c.height) +
               " cells (" + std::to_string(c.data.size()) + " values) at level " +
               std::to_string(level) + " do not tile a " + std::to_string(raw.width) + "x" +
               std::to_string(raw.height) + " image");

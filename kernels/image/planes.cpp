@@ -21,19 +21,15 @@ namespace {  // for SphereBin and the grid's axes; the rest of the file is the t
 }  // namespace shader
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 void CheckNormalMap(const NormalMap& m, const char* stage) {
   const size_t n = size_t(std::max(m.width, 0)) * size_t(std::max(m.height, 0));
   if (m.width <= 0 || m.height <= 0) {
-    Invalid(std::string(stage) + ": normal map is empty (" + Size(m.width, m.height) + ")");
+    ThrowInvalidArgument(std::string(stage) + ": normal map is empty (" + Size(m.width, m.height) + ")");
   }
   if (m.points.size() != n || m.normals.size() != n || m.valid.size() != n) {
-    Invalid(std::string(stage) + ": normal map " + Size(m.width, m.height) + " holds " +
+    ThrowInvalidArgument(std::string(stage) + ": normal map " + Size(m.width, m.height) + " holds " +
             std::to_string(m.points.size()) + " points, " + std::to_string(m.normals.size()) +
             " normals, " + std::to_string(m.valid.size()) + " valid flags; each must be " +
             std::to_string(n));
@@ -44,7 +40,7 @@ template <typename T>
 void CheckSameSize(const NormalMap& m, const Image<T>& image, const char* what, const char* stage) {
   if (image.width != m.width || image.height != m.height ||
       image.data.size() != size_t(m.width) * size_t(m.height)) {
-    Invalid(std::string(stage) + ": " + what + " is " + Size(image.width, image.height) + " (" +
+    ThrowInvalidArgument(std::string(stage) + ": " + what + " is " + Size(image.width, image.height) + " (" +
             std::to_string(image.data.size()) + " pixels) but the normal map is " +
             Size(m.width, m.height));
   }
@@ -52,7 +48,7 @@ void CheckSameSize(const NormalMap& m, const Image<T>& image, const char* what, 
 
 void CheckGrid(const SphereGrid& g) {
   if (g.rows < 2 || g.rows > 1024 || g.cols < 2 || g.cols > 2048) {
-    Invalid("SphereGrid " + std::to_string(g.rows) + " rows x " + std::to_string(g.cols) +
+    ThrowInvalidArgument("SphereGrid " + std::to_string(g.rows) + " rows x " + std::to_string(g.cols) +
             " cols: rows must be in [2, 1024] and cols in [2, 2048]");
   }
 }
@@ -60,25 +56,25 @@ void CheckGrid(const SphereGrid& g) {
 void CheckTolerance(const DepthTolerance& t, const char* stage) {
   const float v[] = {t.a, t.b, t.c, t.k_sigma, t.min_m};
   for (float x : v) {
-    if (!std::isfinite(x)) Invalid(std::string(stage) + ": DepthTolerance has a non-finite value");
+    if (!std::isfinite(x)) ThrowInvalidArgument(std::string(stage) + ": DepthTolerance has a non-finite value");
   }
   if (t.a < 0 || t.b < 0 || t.k_sigma < 0 || !(t.min_m > 0)) {
     std::ostringstream s;
     s << stage << ": DepthTolerance a=" << t.a << " b=" << t.b << " k_sigma=" << t.k_sigma
       << " must be >= 0 and min_m=" << t.min_m << " > 0 (a zero tolerance divides by zero)";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
 }
 
 void CheckAngle(float angle_rad, const char* what) {
   if (!(angle_rad >= 0.f && angle_rad <= float(M_PI))) {
-    Invalid(std::string(what) + " = " + std::to_string(angle_rad) + " rad must be in [0, pi]");
+    ThrowInvalidArgument(std::string(what) + " = " + std::to_string(angle_rad) + " rad must be in [0, pi]");
   }
 }
 
 std::vector<shader::vec4> UnitVectors(const std::vector<Eigen::Vector3f>& modes, const char* stage) {
   if (modes.size() > size_t(kMaxPlaneModes)) {
-    Invalid(std::string(stage) + ": " + std::to_string(modes.size()) + " modes, at most " +
+    ThrowInvalidArgument(std::string(stage) + ": " + std::to_string(modes.size()) + " modes, at most " +
             std::to_string(kMaxPlaneModes));
   }
   std::vector<shader::vec4> out;
@@ -87,7 +83,7 @@ std::vector<shader::vec4> UnitVectors(const std::vector<Eigen::Vector3f>& modes,
     if (!m.allFinite() || std::abs(m.norm() - 1.f) > 1e-4f) {
       std::ostringstream s;
       s << stage << ": mode " << k << " (" << m.transpose() << ") is not a finite unit vector";
-      Invalid(s.str());
+      ThrowInvalidArgument(s.str());
     }
     out.emplace_back(m.x(), m.y(), m.z(), 0.f);
   }
@@ -102,18 +98,18 @@ bool OnVulkan(Context& c) { return c.backend() == Backend::kVulkan; }
 // every label of the image names one of them.
 std::vector<shader::vec4> PlaneTable(const std::vector<Eigen::Vector4f>& planes,
                                      const Image<uint16_t>& labels, const char* stage) {
-  if (planes.size() > size_t(kMaxOffsetPeaks)) Invalid(std::string(stage) + ": too many planes");
+  if (planes.size() > size_t(kMaxOffsetPeaks)) ThrowInvalidArgument(std::string(stage) + ": too many planes");
   std::vector<shader::vec4> p;
   for (size_t k = 0; k < planes.size(); ++k) {
     const Eigen::Vector4f& q = planes[k];
     if (!q.allFinite() || std::abs(q.head<3>().norm() - 1.f) > 1e-4f) {
-      Invalid(std::string(stage) + ": plane " + std::to_string(k) + " is not finite with a unit normal");
+      ThrowInvalidArgument(std::string(stage) + ": plane " + std::to_string(k) + " is not finite with a unit normal");
     }
     p.emplace_back(q.x(), q.y(), q.z(), q.w());
   }
   for (uint16_t l : labels.data) {
     if (l > p.size()) {
-      Invalid(std::string(stage) + ": label image holds label " + std::to_string(l) + " but only " +
+      ThrowInvalidArgument(std::string(stage) + ": label image holds label " + std::to_string(l) + " but only " +
               std::to_string(p.size()) + " planes were given");
     }
   }
@@ -124,7 +120,7 @@ std::vector<shader::vec4> PlaneTable(const std::vector<Eigen::Vector4f>& planes,
 
 Eigen::Vector3f SphereBinCentre(const SphereGrid& grid, int bin) {
   CheckGrid(grid);
-  if (bin < 0 || bin >= grid.bins()) Invalid("SphereBinCentre: bin " + std::to_string(bin) + " out of range");
+  if (bin < 0 || bin >= grid.bins()) ThrowInvalidArgument("SphereBinCentre: bin " + std::to_string(bin) + " out of range");
   const int row = bin / grid.cols, col = bin % grid.cols;
   const double t = -1.0 + (row + 0.5) * 2.0 / grid.rows;
   const double azimuth = -M_PI + (col + 0.5) * 2.0 * M_PI / grid.cols;
@@ -180,7 +176,7 @@ void AssignNormalModes(Context& context, const NormalMap& normals,
     s << "AssignNormalModes: OffsetHistogramRange lowest_m=" << range.lowest_m
       << " bin_m=" << range.bin_m << " bins=" << range.bins
       << ": need finite values, bin_m > 0 and bins in [1, 65536]";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
   const std::vector<shader::vec4> m = UnitVectors(modes, "AssignNormalModes");
   shader::ClusterPush push{};
@@ -204,19 +200,19 @@ Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
   CheckTolerance(tolerance, stage);
   const std::vector<shader::vec4> m = UnitVectors(modes, stage);
   if (peaks.size() > size_t(kMaxOffsetPeaks)) {
-    Invalid(std::string(stage) + ": " + std::to_string(peaks.size()) + " peaks, at most " +
+    ThrowInvalidArgument(std::string(stage) + ": " + std::to_string(peaks.size()) + " peaks, at most " +
             std::to_string(kMaxOffsetPeaks));
   }
   for (uint8_t k : mode.data) {
     if (k > m.size()) {
-      Invalid(std::string(stage) + ": mode image holds mode " + std::to_string(k) + " but only " +
+      ThrowInvalidArgument(std::string(stage) + ": mode image holds mode " + std::to_string(k) + " but only " +
               std::to_string(m.size()) + " modes were given");
     }
   }
   std::vector<shader::vec4> p;
   for (size_t j = 0; j < peaks.size(); ++j) {
     if (peaks[j].mode < 1 || peaks[j].mode > int(m.size()) || !std::isfinite(peaks[j].offset_m)) {
-      Invalid(std::string(stage) + ": peak " + std::to_string(j) + " has mode " +
+      ThrowInvalidArgument(std::string(stage) + ": peak " + std::to_string(j) + " has mode " +
               std::to_string(peaks[j].mode) + " (1.." + std::to_string(m.size()) +
               ") or a non-finite offset");
     }
@@ -280,7 +276,7 @@ void ComponentLabelsCpu(const Image<uint16_t>& classes, ComponentLabels* out) {
 ComponentLabels LabelConnectedComponents(Context& context, const Image<uint16_t>& classes) {
   if (classes.width <= 0 || classes.height <= 0 ||
       classes.data.size() != size_t(classes.width) * size_t(classes.height)) {
-    Invalid("LabelConnectedComponents: class image " + Size(classes.width, classes.height) +
+    ThrowInvalidArgument("LabelConnectedComponents: class image " + Size(classes.width, classes.height) +
             " with " + std::to_string(classes.data.size()) + " pixels");
   }
   if (classes.data.size() >= size_t(0xffffffffu)) {
@@ -343,7 +339,7 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
   const char* stage = "AccumulateSegmentMoments";
   CheckNormalMap(normals, stage);
   CheckSameSize(normals, labels, "label image", stage);
-  if (count < 0) Invalid(std::string(stage) + ": negative label count");
+  if (count < 0) ThrowInvalidArgument(std::string(stage) + ": negative label count");
   std::vector<SegmentMoments> out(size_t(count) + 1);
   if (OnVulkan(context)) {
     // The device sums (row, label) slots in float (planes.glsl, MomentSlot*); here each
@@ -351,7 +347,7 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
     std::vector<MomentRowSlot> slots;
     bool bad_label = false;
     AccumulateMomentRowsVulkan(*context.vulkan(), normals, labels, count, &slots, &bad_label);
-    if (bad_label) Invalid(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
+    if (bad_label) ThrowInvalidArgument(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
     for (const MomentRowSlot& r : slots) AddRowSlot(r, &out[size_t(r.label)]);
     return out;
   }
@@ -380,7 +376,7 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
       }
     }
   }
-  if (bad_label) Invalid(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
+  if (bad_label) ThrowInvalidArgument(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
   for (const auto& part : partial) {
     for (size_t k = 0; k < out.size(); ++k) out[k].Add(part[k]);
   }
@@ -402,7 +398,7 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
   CheckSameSize(normals, labels, "label image", stage);
   CheckTolerance(tolerance, stage);
   CheckAngle(max_angle_rad, "ReassignToPlanes: max_angle_rad");
-  if (radius < 0 || radius > 8) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 8]");
+  if (radius < 0 || radius > 8) ThrowInvalidArgument(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 8]");
   const std::vector<shader::vec4> p = PlaneTable(planes, labels, stage);
   shader::ReassignPush push{};
   push.size_planes = shader::ivec4(normals.width, normals.height, int(p.size()), radius);
@@ -428,10 +424,10 @@ void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_la
   CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
   CheckAngle(max_angle_rad, "RefineNormalCells: max_angle_rad");
   if (!(edge_min_curvature >= 0.f) || std::isnan(edge_min_curvature)) {
-    Invalid(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
+    ThrowInvalidArgument(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
             " must be >= 0");
   }
-  if (radius < 0 || radius > 4) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
+  if (radius < 0 || radius > 4) ThrowInvalidArgument(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
   const std::vector<shader::vec4> p = PlaneTable(planes, coarse_labels, stage);
   const float cos_max = std::cos(max_angle_rad);  // as RefinePlaneLabels pushes it
   const int cw = coarse.width, ch = coarse.height;
@@ -500,11 +496,11 @@ shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
   CheckAngle(max_disagreement_rad, "RefinePlaneLabels: max_disagreement_rad");
   CheckAngle(max_edge_angle_rad, "RefinePlaneLabels: max_edge_angle_rad");
   if (!(edge_min_curvature >= 0.f) || std::isnan(edge_min_curvature)) {
-    Invalid(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
+    ThrowInvalidArgument(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
             " must be >= 0");
   }
-  if (level < 0 || level > 4) Invalid(std::string(stage) + ": level " + std::to_string(level) + " not in [0, 4]");
-  if (radius < 0 || radius > 4) Invalid(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
+  if (level < 0 || level > 4) ThrowInvalidArgument(std::string(stage) + ": level " + std::to_string(level) + " not in [0, 4]");
+  if (radius < 0 || radius > 4) ThrowInvalidArgument(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
   // The coarse map must be the pyramid level of the full one: each dimension halved `level`
   // times, rounding up or down (kernels/image/pyramid.h rounds down; odd sizes are accepted).
   auto fits_level = [&](int full_size, int coarse_size) {
@@ -512,7 +508,7 @@ shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
            coarse_size <= std::max(1, (full_size + (1 << level) - 1) >> level);
   };
   if (!fits_level(w, coarse.width) || !fits_level(h, coarse.height)) {
-    Invalid(std::string(stage) + ": coarse map " + Size(coarse.width, coarse.height) +
+    ThrowInvalidArgument(std::string(stage) + ": coarse map " + Size(coarse.width, coarse.height) +
             " is not level " + std::to_string(level) + " of " + Size(w, h));
   }
   *table = PlaneTable(planes, coarse_labels, stage);

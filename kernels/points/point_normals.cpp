@@ -12,17 +12,13 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 void CheckInputs(const char* call, const std::vector<Eigen::Vector3f>& points,
                  const NeighbourLists& lists, int min_neighbours) {
   std::ostringstream s;
   const size_t n = points.size();
   if (lists.k < 1) {
     s << call << ": NeighbourLists::k = " << lists.k << " must be >= 1";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
   // The shader indexes the lists with int32.
   if (n * size_t(lists.k) > size_t(std::numeric_limits<int32_t>::max())) {
@@ -33,17 +29,17 @@ void CheckInputs(const char* call, const std::vector<Eigen::Vector3f>& points,
   if (lists.indices.size() != n * size_t(lists.k)) {
     s << call << ": NeighbourLists holds " << lists.indices.size() << " indices for " << n
       << " points x k = " << lists.k << " (must be N * k = " << n * size_t(lists.k) << ")";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
   if (min_neighbours < 3 || min_neighbours > lists.k) {
     s << call << ": min_neighbours = " << min_neighbours << " must be in [3, k = " << lists.k
       << "]";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
   for (size_t i = 0; i < n; ++i) {
     if (!points[i].allFinite()) {
       s << call << ": point " << i << " is not finite";
-      Invalid(s.str());
+      ThrowInvalidArgument(s.str());
     }
   }
   for (size_t e = 0; e < lists.indices.size(); ++e) {
@@ -51,7 +47,7 @@ void CheckInputs(const char* call, const std::vector<Eigen::Vector3f>& points,
     if (index < -1 || (index >= 0 && size_t(index) >= n)) {
       s << call << ": neighbour " << e % size_t(lists.k) << " of point " << e / size_t(lists.k)
         << " is index " << index << ", outside [-1, " << n << ")";
-      Invalid(s.str());
+      ThrowInvalidArgument(s.str());
     }
   }
 }
@@ -90,7 +86,7 @@ PointNormals EstimatePointNormals(Context& context, const std::vector<Eigen::Vec
                                   const PointNormalOptions& options) {
   CheckInputs("EstimatePointNormals", points, neighbours, options.min_neighbours);
   if (!options.viewpoint.allFinite()) {
-    Invalid("EstimatePointNormals: PointNormalOptions::viewpoint is not finite");
+    ThrowInvalidArgument("EstimatePointNormals: PointNormalOptions::viewpoint is not finite");
   }
   PointNormals out;
   if (points.empty()) return out;
@@ -116,7 +112,7 @@ PointCovariances EstimateGicpCovariances(Context& context,
   if (!(epsilon > 0.0f && epsilon <= 1.0f)) {
     std::ostringstream s;
     s << "EstimateGicpCovariances: epsilon = " << epsilon << " must be in (0, 1]";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
   PointCovariances out;
   if (points.empty()) return out;

@@ -15,10 +15,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 // Indices are int32 and the shaders index points with int.
 void CheckCount(const char* call, size_t n) {
   if (n > size_t(std::numeric_limits<int32_t>::max() - 31)) {
@@ -50,7 +46,7 @@ uint32_t HashLimit(double p) {
 void CheckCurvature(const char* call, const std::vector<float>& curvature) {
   for (size_t i = 0; i < curvature.size(); ++i) {
     if (!std::isfinite(curvature[i])) {
-      Invalid(std::string(call) + ": curvature " + std::to_string(i) + " is not finite");
+      ThrowInvalidArgument(std::string(call) + ": curvature " + std::to_string(i) + " is not finite");
     }
   }
 }
@@ -114,7 +110,7 @@ std::vector<uint32_t> NormalSpaceCellRule(const std::vector<uint32_t>& counts, s
 }
 
 std::vector<int32_t> SampleUniform(size_t point_count, int stride) {
-  if (stride < 1) Invalid("SampleUniform: stride = " + std::to_string(stride) + " must be >= 1");
+  if (stride < 1) ThrowInvalidArgument("SampleUniform: stride = " + std::to_string(stride) + " must be >= 1");
   CheckCount("SampleUniform", point_count);
   std::vector<int32_t> out;
   out.reserve((point_count + size_t(stride) - 1) / size_t(stride));
@@ -127,7 +123,7 @@ std::vector<int32_t> SampleRandom(Context& context, size_t point_count, float fr
   if (!(fraction > 0.0f && fraction <= 1.0f)) {
     std::ostringstream s;
     s << "SampleRandom: fraction = " << fraction << " must be in (0, 1]";
-    Invalid(s.str());
+    ThrowInvalidArgument(s.str());
   }
   CheckCount("SampleRandom", point_count);
   if (point_count == 0) return {};
@@ -145,13 +141,13 @@ std::vector<int32_t> SampleNormalSpace(Context& context,
                                        const std::vector<Eigen::Vector3f>& normals,
                                        const NormalSpaceOptions& options) {
   if (options.cells_per_face_side < 1 || options.cells_per_face_side > 16) {
-    Invalid("SampleNormalSpace: NormalSpaceOptions::cells_per_face_side = " +
+    ThrowInvalidArgument("SampleNormalSpace: NormalSpaceOptions::cells_per_face_side = " +
             std::to_string(options.cells_per_face_side) + " must be in [1, 16]");
   }
   CheckCount("SampleNormalSpace", normals.size());
   for (size_t i = 0; i < normals.size(); ++i) {
     if (!normals[i].allFinite()) {
-      Invalid("SampleNormalSpace: normal " + std::to_string(i) + " is not finite");
+      ThrowInvalidArgument("SampleNormalSpace: normal " + std::to_string(i) + " is not finite");
     }
   }
   if (normals.empty() || options.target_count == 0) return {};
@@ -169,7 +165,7 @@ std::vector<int32_t> SampleNormalSpace(Context& context,
 
 std::vector<int32_t> SampleByCurvature(Context& context, const std::vector<float>& curvature,
                                        float min_curvature) {
-  if (!std::isfinite(min_curvature)) Invalid("SampleByCurvature: min_curvature is not finite");
+  if (!std::isfinite(min_curvature)) ThrowInvalidArgument("SampleByCurvature: min_curvature is not finite");
   CheckCount("SampleByCurvature", curvature.size());
   CheckCurvature("SampleByCurvature", curvature);
   if (curvature.empty()) return {};
@@ -220,7 +216,7 @@ LoamFeatures SelectLoamFeatures(Context& context, const PointCloud& ring_scan,
     s << "LoamOptions thresholds (" << o.edge_threshold << ", " << o.planar_threshold
       << ") must be finite";
   }
-  if (!s.str().empty()) Invalid("SelectLoamFeatures: " + s.str());
+  if (!s.str().empty()) ThrowInvalidArgument("SelectLoamFeatures: " + s.str());
   const size_t n = ring_scan.size();
   CheckCount("SelectLoamFeatures", n);
   LoamFeatures out;

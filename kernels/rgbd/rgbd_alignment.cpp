@@ -10,10 +10,6 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 std::string Lower(std::string text) {
   std::transform(text.begin(), text.end(), text.begin(),
                  [](unsigned char c) { return char(std::tolower(c)); });
@@ -24,7 +20,7 @@ void CheckWeighting(const RobustWeighting& w, const char* term) {
   const std::string name = std::string("RgbdAlignmentOptions::") + term;
   auto positive = [&](float value, const char* field) {
     if (!(value > 0.0f) || !std::isfinite(value)) {
-      Invalid(name + "." + field + " = " + std::to_string(value) + " must be finite and > 0");
+      ThrowInvalidArgument(name + "." + field + " = " + std::to_string(value) + " must be finite and > 0");
     }
   };
   positive(w.sigma, "sigma");
@@ -32,18 +28,18 @@ void CheckWeighting(const RobustWeighting& w, const char* term) {
   positive(w.student_t_dof, "student_t_dof");
   positive(w.min_sigma, "min_sigma");
   if (w.scale_iterations < 1 || w.scale_iterations > 50) {
-    Invalid(name + ".scale_iterations = " + std::to_string(w.scale_iterations) +
+    ThrowInvalidArgument(name + ".scale_iterations = " + std::to_string(w.scale_iterations) +
             " must be in [1, 50]");
   }
 }
 
 void CheckPose(const Eigen::Isometry3d& T) {
   const Eigen::Matrix4d m = T.matrix();
-  if (!m.allFinite()) Invalid("DenseRgbdAlignment: T_current_reference is not finite");
+  if (!m.allFinite()) ThrowInvalidArgument("DenseRgbdAlignment: T_current_reference is not finite");
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
   const double error = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
   if (error > 1e-4 || R.determinant() < 0.0) {
-    Invalid("DenseRgbdAlignment: T_current_reference's rotation is not a rotation (|R^T R - I| = " +
+    ThrowInvalidArgument("DenseRgbdAlignment: T_current_reference's rotation is not a rotation (|R^T R - I| = " +
             std::to_string(error) + ", det = " + std::to_string(R.determinant()) + ")");
   }
 }
@@ -72,7 +68,7 @@ RobustLoss ParseRobustLoss(const std::string& text) {
   if (t == "l2") return RobustLoss::kL2;
   if (t == "huber") return RobustLoss::kHuber;
   if (t == "student-t" || t == "student_t" || t == "t") return RobustLoss::kStudentT;
-  Invalid("unknown robust loss '" + text + "' (expected l2, huber or student-t)");
+  ThrowInvalidArgument("unknown robust loss '" + text + "' (expected l2, huber or student-t)");
 }
 
 const char* AlignmentTermsName(AlignmentTerms terms) {
@@ -89,22 +85,22 @@ AlignmentTerms ParseAlignmentTerms(const std::string& text) {
   if (t == "photometric") return AlignmentTerms::kPhotometric;
   if (t == "geometric") return AlignmentTerms::kGeometric;
   if (t == "hybrid") return AlignmentTerms::kHybrid;
-  Invalid("unknown alignment mode '" + text + "' (expected photometric, geometric or hybrid)");
+  ThrowInvalidArgument("unknown alignment mode '" + text + "' (expected photometric, geometric or hybrid)");
 }
 
 void CheckAlignmentOptions(const RgbdAlignmentOptions& o) {
   CheckWeighting(o.photometric, "photometric");
   CheckWeighting(o.geometric, "geometric");
   if (!(o.max_distance_m > 0.0f) || !std::isfinite(o.max_distance_m)) {
-    Invalid("RgbdAlignmentOptions::max_distance_m = " + std::to_string(o.max_distance_m) +
+    ThrowInvalidArgument("RgbdAlignmentOptions::max_distance_m = " + std::to_string(o.max_distance_m) +
             " must be finite and > 0");
   }
   if (!(o.max_normal_angle_deg > 0.0f && o.max_normal_angle_deg <= 180.0f)) {
-    Invalid("RgbdAlignmentOptions::max_normal_angle_deg = " +
+    ThrowInvalidArgument("RgbdAlignmentOptions::max_normal_angle_deg = " +
             std::to_string(o.max_normal_angle_deg) + " must be in (0, 180]");
   }
   if (!(o.geometric_weight >= 0.0) || !std::isfinite(o.geometric_weight)) {
-    Invalid("RgbdAlignmentOptions::geometric_weight = " + std::to_string(o.geometric_weight) +
+    ThrowInvalidArgument("RgbdAlignmentOptions::geometric_weight = " + std::to_string(o.geometric_weight) +
             " must be finite and >= 0");
   }
 }
@@ -146,11 +142,11 @@ RgbdTermEquations DenseRgbdAlignment::Evaluate(const RgbdFrame& reference,
   if (ref.backend != backend || cur.backend != backend ||
       (backend == Backend::kVulkan &&
        (ref.device != context_->vulkan() || cur.device != context_->vulkan()))) {
-    Invalid("DenseRgbdAlignment: the frames were built on another context or backend than the "
+    ThrowInvalidArgument("DenseRgbdAlignment: the frames were built on another context or backend than the "
             "alignment's (" + std::string(BackendName(backend)) + ")");
   }
   if (level < 0 || level >= reference.levels() || level >= current.levels()) {
-    Invalid("DenseRgbdAlignment: level " + std::to_string(level) + " is not in both frames (" +
+    ThrowInvalidArgument("DenseRgbdAlignment: level " + std::to_string(level) + " is not in both frames (" +
             std::to_string(reference.levels()) + " and " + std::to_string(current.levels()) +
             " levels)");
   }

@@ -10,20 +10,16 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 std::string SizeText(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 template <typename T>
 void CheckImage(const Image<T>& image, const char* what) {
   if (image.width <= 0 || image.height <= 0) {
-    Invalid(std::string("RgbdFrame: ") + what + " is empty (" +
+    ThrowInvalidArgument(std::string("RgbdFrame: ") + what + " is empty (" +
             SizeText(image.width, image.height) + ")");
   }
   if (image.data.size() != size_t(image.width) * size_t(image.height)) {
-    Invalid(std::string("RgbdFrame: ") + what + " has " + std::to_string(image.data.size()) +
+    ThrowInvalidArgument(std::string("RgbdFrame: ") + what + " has " + std::to_string(image.data.size()) +
             " pixels but width x height = " + SizeText(image.width, image.height));
   }
 }
@@ -32,31 +28,31 @@ constexpr int kSmallestLevelSide = 8;
 
 void CheckOptions(const RgbdFrameOptions& o) {
   if (o.levels < 1 || o.levels > 12) {
-    Invalid("RgbdFrameOptions::levels = " + std::to_string(o.levels) + " must be in [1, 12]");
+    ThrowInvalidArgument("RgbdFrameOptions::levels = " + std::to_string(o.levels) + " must be in [1, 12]");
   }
   if (!(o.depth_scale > 0.0f) || !std::isfinite(o.depth_scale)) {
-    Invalid("RgbdFrameOptions::depth_scale = " + std::to_string(o.depth_scale) +
+    ThrowInvalidArgument("RgbdFrameOptions::depth_scale = " + std::to_string(o.depth_scale) +
             " must be finite and > 0");
   }
   if (!(o.min_depth_m >= 0.0f && o.min_depth_m < o.max_depth_m) || !std::isfinite(o.max_depth_m)) {
-    Invalid("RgbdFrameOptions: depth range [" + std::to_string(o.min_depth_m) + ", " +
+    ThrowInvalidArgument("RgbdFrameOptions: depth range [" + std::to_string(o.min_depth_m) + ", " +
             std::to_string(o.max_depth_m) + "] m must satisfy 0 <= min < max, finite");
   }
   if (!(o.max_depth_jump_ratio > 0.0f && o.max_depth_jump_ratio < 1.0f)) {
-    Invalid("RgbdFrameOptions::max_depth_jump_ratio = " + std::to_string(o.max_depth_jump_ratio) +
+    ThrowInvalidArgument("RgbdFrameOptions::max_depth_jump_ratio = " + std::to_string(o.max_depth_jump_ratio) +
             " must be in (0, 1)");
   }
   const BilateralOptions& b = o.bilateral;
   if (b.enabled) {
     if (b.radius < 1 || b.radius > 7) {
-      Invalid("BilateralOptions::radius = " + std::to_string(b.radius) + " must be in [1, 7]");
+      ThrowInvalidArgument("BilateralOptions::radius = " + std::to_string(b.radius) + " must be in [1, 7]");
     }
     if (!(b.sigma_space_px > 0.0f) || !std::isfinite(b.sigma_space_px)) {
-      Invalid("BilateralOptions::sigma_space_px = " + std::to_string(b.sigma_space_px) +
+      ThrowInvalidArgument("BilateralOptions::sigma_space_px = " + std::to_string(b.sigma_space_px) +
               " must be finite and > 0");
     }
     if (!(b.sigma_depth_m > 0.0f) || !std::isfinite(b.sigma_depth_m)) {
-      Invalid("BilateralOptions::sigma_depth_m = " + std::to_string(b.sigma_depth_m) +
+      ThrowInvalidArgument("BilateralOptions::sigma_depth_m = " + std::to_string(b.sigma_depth_m) +
               " must be finite and > 0");
     }
   }
@@ -100,7 +96,7 @@ void RgbdFrame::Reset(Context& context, const RgbImage& rgb, const DepthImageU16
   CheckImage(rgb, "colour image");
   CheckImage(depth, "depth image");
   if (rgb.width != depth.width || rgb.height != depth.height) {
-    Invalid("RgbdFrame: colour image " + SizeText(rgb.width, rgb.height) + " and depth image " +
+    ThrowInvalidArgument("RgbdFrame: colour image " + SizeText(rgb.width, rgb.height) + " and depth image " +
             SizeText(depth.width, depth.height) + " differ in size");
   }
   intrinsics.Validate();
@@ -117,7 +113,7 @@ void RgbdFrame::Reset(Context& context, const RgbImage& rgb, const DepthImageU16
   int w = depth.width, h = depth.height;
   for (int l = 0; l < options.levels; ++l) {
     if (w < kSmallestLevelSide || h < kSmallestLevelSide) {
-      Invalid("RgbdFrame: " + std::to_string(options.levels) + " levels from " +
+      ThrowInvalidArgument("RgbdFrame: " + std::to_string(options.levels) + " levels from " +
               SizeText(depth.width, depth.height) + ": level " + std::to_string(l) + " would be " +
               SizeText(w, h) + ", below " + SizeText(kSmallestLevelSide, kSmallestLevelSide));
     }
@@ -146,7 +142,7 @@ Backend RgbdFrame::backend() const { return storage_->backend; }
 namespace {
 void CheckLevel(const internal::RgbdFrameStorage& s, int level) {
   if (level < 0 || level >= int(s.widths.size())) {
-    Invalid("RgbdFrame: level " + std::to_string(level) + " is not in [0, " +
+    ThrowInvalidArgument("RgbdFrame: level " + std::to_string(level) + " is not in [0, " +
             std::to_string(s.widths.size()) + ")");
   }
 }

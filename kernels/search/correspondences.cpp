@@ -11,13 +11,9 @@
 namespace vkslam {
 namespace {
 
-[[noreturn]] void Invalid(const std::string& message) {
-  throw Error(Error::Category::kInvalidArgument, message);
-}
-
 void CheckBackend(const Context& context, const PointGrid& grid, const char* what) {
   if (context.backend() != grid.backend()) {
-    Invalid(std::string(what) + ": the grid was built on the " + BackendName(grid.backend()) +
+    ThrowInvalidArgument(std::string(what) + ": the grid was built on the " + BackendName(grid.backend()) +
             " backend, the context runs " + BackendName(context.backend()));
   }
 }
@@ -44,7 +40,7 @@ void ValidateCorrespondenceOptions(const PointGrid& grid, const CorrespondenceOp
   } else if (int(o.mode) < 0 || int(o.mode) > 2) {
     s << "CorrespondenceOptions::mode = " << int(o.mode) << " is not a CorrespondenceMode";
   }
-  if (!s.str().empty()) Invalid(s.str());
+  if (!s.str().empty()) ThrowInvalidArgument(s.str());
 }
 
 void ValidateKNearest(const PointGrid& grid, int k, float radius_m) {
@@ -55,7 +51,7 @@ void ValidateKNearest(const PointGrid& grid, int k, float radius_m) {
     s << "FindKNearest: radius_m = " << radius_m << " must be in (0, 4 x grid cell size "
       << grid.cell_size_m() << "]";
   }
-  if (!s.str().empty()) Invalid(s.str());
+  if (!s.str().empty()) ThrowInvalidArgument(s.str());
 }
 
 Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
@@ -68,10 +64,10 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
   requirements.finite_points = false;
   CheckPointCloud(source, "source cloud", requirements);
   ValidateCorrespondenceOptions(grid, options);
-  if (!T_target_source.allFinite()) Invalid("FindCorrespondences: T_target_source is not finite");
+  if (!T_target_source.allFinite()) ThrowInvalidArgument("FindCorrespondences: T_target_source is not finite");
   const bool shooting = options.mode == CorrespondenceMode::kNormalShooting;
   if (shooting && !source.has_normals()) {
-    Invalid("source cloud: has no normals (kNormalShooting needs them)");
+    ThrowInvalidArgument("source cloud: has no normals (kNormalShooting needs them)");
   }
   const bool use_normals = source.has_normals() && options.mode != CorrespondenceMode::kNearest;
   const std::vector<float> source_intensities = options.mode == CorrespondenceMode::kCompatible
