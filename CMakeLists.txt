@@ -134,3 +134,14 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/vkslamConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/vkslamConfig.cmake ${CMAKE_BINARY_DIR}/vkslamConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vkslam)
+# pkg-config for builds without CMake: `pkg-config --cflags --libs vkslam`. The library is
+# static unless BUILD_SHARED_LIBS, so Libs carries what it links privately.
+if(BUILD_SHARED_LIBS)
+  set(VKSLAM_PC_LIBS "")
+else()
+  set(VKSLAM_PC_LIBS "-lceres -lembree3 -lpng16 -fopenmp -lpthread -ldl")
+endif()
+# Relocatable: the prefix is found from the .pc file's own folder.
+file(RELATIVE_PATH VKSLAM_PC_TO_PREFIX /prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig /prefix)
+configure_file(vkslam.pc.in ${CMAKE_BINARY_DIR}/vkslam.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/vkslam.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

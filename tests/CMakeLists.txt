@@ -42,6 +42,13 @@ foreach(spv ${VKSLAM_SHADER_SPV})
   add_test(NAME spirv_val.${name} COMMAND ${SPIRV_VAL} --target-env vulkan1.1 ${spv})
 endforeach()
 
+# The layering holds: a kernels file cannot include a host header (tests/layering/).
+add_test(NAME layering.kernels_cannot_include_host
+  COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER}
+    "-DROOTS=$<JOIN:$<TARGET_PROPERTY:vkslam_kernels,INCLUDE_DIRECTORIES>, >"
+    -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/layering/kernels_include_host.cpp
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.cmake)
+
 # Install the package into a scratch prefix, build tests/install_app against it with
 # find_package(vkslam), run it on a bundled frame.
 add_test(NAME install.find_package_app

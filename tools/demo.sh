@@ -1,16 +1,24 @@
 #!/usr/bin/env bash
-# The main job on bundled data: installs what vkslam needs (and the PCL / Open3D peers for the
-# comparison), builds, estimates normals on a bundled TUM frame with both methods, extracts its
-# planes (label image, colour overlay on the RGB frame, JSON plane list), tracks the bundled
-# frame pair with RGB-D odometry, registers two bundled Stanford bunny scans by ICP, writes the results to demo-out/, then runs a short benchmark
-# against the peers.
-# Usage: tools/demo.sh
+# The main job on bundled data: installs what vkslam needs, builds, estimates normals on a
+# bundled TUM frame with both methods, extracts its planes (label image, colour overlay on the
+# RGB frame, JSON plane list), tracks the bundled frame pair with RGB-D odometry, registers two
+# bundled Stanford bunny scans by ICP, writes the results to demo-out/, then runs a short
+# benchmark. With --peers it also installs PCL and Open3D (about 470 Debian packages, 1.6 GB)
+# and the benchmark compares against them.
+# Usage: tools/demo.sh [--peers]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+peers=OFF
+case "${1:-}" in
+  "") ;;
+  --peers) peers=ON ;;
+  *) echo "usage: tools/demo.sh [--peers]   (unknown option '$1')" >&2; exit 2 ;;
+esac
 source tools/install_deps.sh
-vkslam_install_deps --peers
+if [[ $peers == ON ]]; then vkslam_install_deps --peers; else vkslam_install_deps; fi
 
-cmake -S . -B build/demo -DCMAKE_BUILD_TYPE=Release -DVKSLAM_BENCH_PEERS=ON -DVKSLAM_BUILD_TESTS=OFF
+cmake -S . -B build/demo -DCMAKE_BUILD_TYPE=Release -DVKSLAM_BENCH_PEERS=$peers \
+  -DVKSLAM_BUILD_TESTS=OFF
 cmake --build build/demo -j"$(nproc)" --target vkslam_cli vkslam_bench
 
 frame=tests/data/tum_fr1_xyz/depth/1305031102.262886.png

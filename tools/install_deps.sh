@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages vkslam needs (as root, or through sudo). Sourced by
 # tools/test.sh and tools/demo.sh; `tools/install_deps.sh --peers` also installs the benchmark
-# peers (PCL, Open3D), `--test` the test suite's extra tools (clang for libFuzzer, the aarch64
-# cross compiler). Does nothing when everything is already installed.
+# peers (PCL, Open3D), `--test` what only the test suite uses (GoogleTest, spirv-val, the
+# Vulkan validation layer, clang for libFuzzer, the aarch64 cross compiler). Does nothing when
+# everything is already installed.
 set -euo pipefail
 
 VKSLAM_PACKAGES=(
   build-essential cmake pkg-config
-  mesa-vulkan-drivers libvulkan-dev vulkan-tools vulkan-validationlayers
-  glslang-tools glslang-dev spirv-tools
+  mesa-vulkan-drivers libvulkan-dev glslang-tools
   libglm-dev libeigen3-dev libembree-dev libceres-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libpng-dev
+  libcli11-dev nlohmann-json3-dev libpng-dev
 )
 VKSLAM_PEER_PACKAGES=(libpcl-dev libopen3d-dev)
 # Only the test suite's (tools/test.sh) extra checks use these.
 VKSLAM_TEST_PACKAGES=(
+  libgtest-dev libgmock-dev  # the GoogleTest suite
+  spirv-tools vulkan-validationlayers vulkan-tools  # spirv-val, the validation layer, vulkaninfo
   clang libclang-rt-14-dev  # libFuzzer targets of the file readers (tools/fuzz.sh)
   g++-aarch64-linux-gnu     # the ARM compile check (tools/check_arm.sh)
 )
