@@ -123,7 +123,7 @@ ComponentLabels LabelConnectedComponents(Context& context, const Image<uint16_t>
 // Stage 5. Moments of the points of each label (labels 1..count; 0 is ignored). The CPU sums in
 // double. The device sums each row's pixels of a label in float about that row's first point
 // of it (so float keeps a plane's small spread along its normal), and the host adds the rows in
-// double: the two agree to about 1e-7 relative (tests/kernels/image/planes_kernels_test.cpp).
+// double: the two agree to about 1e-7 relative (tests/kernels/image/planes_moments_test.cpp).
 struct SegmentMoments {
   int64_t count = 0;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
