@@ -8,7 +8,7 @@
 
 #include "vkslam/kernels/core/cpu_clones_internal.h"
 #include "vkslam/kernels/icp/icp_terms_backends.h"
-#include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
+#include "vkslam/kernels/core/normal_equations_internal.h"
 
 namespace vkslam {
 namespace shader {
@@ -101,7 +101,7 @@ struct PairSums {
 
 // Point-to-plane pair terms (IcpPairTerm with metric 1, no normal test) of the eight source
 // points from i on, computed across the eight at once: IcpPairTerm's operations in its order
-// (IcpTransform's and dot's sums left to right, cross's products), lane by lane, so the same
+// (TransformPoint's and dot's sums left to right, cross's products), lane by lane, so the same
 // values; the loss, which may call log, stays IcpLossWeightCost per pair. Checked with the
 // other instantiations in IcpCpuReductionTest.EqualsTheShaderSumsBitForBit.
 inline void PointToPlanePairs8(const IcpTerm::Storage& s, const shader::IcpPush& u, int i,
@@ -119,7 +119,8 @@ inline void PointToPlanePairs8(const IcpTerm::Storage& s, const shader::IcpPush&
     sx[k] = t.x(), sy[k] = t.y(), sz[k] = t.z();
     nx[k] = n.x(), ny[k] = n.y(), nz[k] = n.z();
   }
-  const shader::vec4 r0 = u.rotation_row0, r1 = u.rotation_row1, r2 = u.rotation_row2;
+  const shader::vec4 r0 = u.T_target_source.row0, r1 = u.T_target_source.row1,
+                     r2 = u.T_target_source.row2;
   const Lanes qx = ((r0.x * px + r0.y * py) + r0.z * pz) + r0.w;
   const Lanes qy = ((r1.x * px + r1.y * py) + r1.z * pz) + r1.w;
   const Lanes qz = ((r2.x * px + r2.y * py) + r2.z * pz) + r2.w;
@@ -130,9 +131,9 @@ inline void PointToPlanePairs8(const IcpTerm::Storage& s, const shader::IcpPush&
   const Lanes e2 = r * r;
   for (int k = 0; k < 8; ++k) {
     shader::IcpPair& pair = out[k];
-    pair.rows[0] = shader::NoResidual(1.0f);
-    pair.rows[1] = shader::NoResidual(0.0f);
-    pair.rows[2] = shader::NoResidual(0.0f);
+    pair.rows[0] = shader::NoResidual(shader::kRowRejected);
+    pair.rows[1] = shader::NoResidual(shader::kRowNoCandidate);
+    pair.rows[2] = shader::NoResidual(shader::kRowNoCandidate);
     pair.row_count = 1;
     pair.weight = 0.0f;
     pair.cost = u.limits.w;
@@ -140,7 +141,7 @@ inline void PointToPlanePairs8(const IcpTerm::Storage& s, const shader::IcpPush&
     pair.inlier_d2 = 0.0f;
     if (!found[k] || !(d2[k] <= u.limits.y)) continue;
     pair.rows[0].translation_r = shader::vec4(nx[k], ny[k], nz[k], r[k]);
-    pair.rows[0].rotation_flag = shader::vec4(cx[k], cy[k], cz[k], 2.0f);
+    pair.rows[0].rotation_flag = shader::vec4(cx[k], cy[k], cz[k], shader::kRowResidual);
     const shader::vec2 wc = shader::IcpLossWeightCost(e2[k], u);
     pair.weight = wc.x;
     pair.cost = wc.y;
@@ -160,11 +161,11 @@ shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& pu
   shader::IcpPush u = push;
   u.mode.x = kMetric;
   u.mode.z = kNormalTest;
-  const bool normals = kMetric == 1 || kNormalTest == 1;
-  const bool gicp = kMetric == 2;
+  const bool normals = kMetric == shader::kIcpPointToPlane || kNormalTest == 1;
+  const bool gicp = kMetric == shader::kIcpGicp;
   PairSums sum;
   int i = begin;
-  if constexpr (kMetric == 1 && kNormalTest == 0) {
+  if constexpr (kMetric == shader::kIcpPointToPlane && kNormalTest == 0) {
     shader::IcpPair pairs[8];
     for (; i + 8 <= end; i += 8) {
       PointToPlanePairs8(s, u, i, pairs);
@@ -190,13 +191,6 @@ shader::NormalSums SumBlock(const IcpTerm::Storage& s, const shader::IcpPush& pu
   return sum.Sums();
 }
 
-void AddInto(const shader::NormalSums& s, double* total) {
-  const vec4 parts[8] = {s.s0, s.s1, s.s2, s.s3, s.s4, s.s5, s.s6, s.s7};
-  for (int k = 0; k < 8; ++k) {
-    for (int c = 0; c < 4; ++c) total[4 * k + c] += double(parts[k][c]);
-  }
-}
-
 }  // namespace
 
 NormalEquations ReduceIcpCpu(const IcpTerm::Storage& s, const shader::IcpPush& push, int threads,
@@ -218,7 +212,7 @@ NormalEquations ReduceIcpCpu(const IcpTerm::Storage& s, const shader::IcpPush& p
     partial[size_t(b)] = sum_block(s, push, begin, std::min(n, begin + kIcpPointsPerGroup));
   }
   std::array<double, 32> total{};
-  for (const shader::NormalSums& p : partial) AddInto(p, total.data());
+  for (const shader::NormalSums& p : partial) AddNormalSums(p, total.data());
   *inlier_d2_sum = total[30];
   return UnpackNormalSums(total.data());
 }

@@ -4,7 +4,7 @@
 #include <cstring>
 
 #include "vkslam/kernels/icp/icp_terms_backends.h"
-#include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
+#include "vkslam/kernels/core/normal_equations_internal.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam::internal {
@@ -17,11 +17,11 @@ void RecordIcpReduceVulkan(engine::CommandStream& stream, IcpTerm::Storage& s,
   const engine::ComputeKernel& reduce =
       device.Kernel(engine::ShaderId::kIcpReduce, 8, sizeof(shader::IcpPush), wg,
                     {uint32_t(push.mode.x), uint32_t(push.mode.z == 1 ? 1 : 0)});
-  const engine::ComputeKernel& finish =
-      device.Kernel(engine::ShaderId::kNormalEquationsFinish, 2, sizeof(shader::ReducePush), wg);
+  const engine::ComputeKernel& finish = device.Kernel(engine::ShaderId::kNormalEquationsFinish, 2,
+                                                      sizeof(shader::ReduceCountsPush), wg);
   const int n = push.counts.x;
   const int groups = push.counts.z;
-  constexpr size_t kSumsBytes = 32 * sizeof(float);
+  constexpr size_t kSumsBytes = sizeof(shader::NormalSums);
   engine::DeviceBuffer& partials = device.Workspace("icp.partials", size_t(groups) * kSumsBytes);
   engine::DeviceBuffer& result = device.Workspace("icp.result", kSumsBytes);
   const engine::DeviceBuffer* dummy = s.device_dummy.get();
@@ -43,7 +43,7 @@ void RecordIcpReduceVulkan(engine::CommandStream& stream, IcpTerm::Storage& s,
                    {s.device_pairs.get(), Access::kRead},
                    {&partials, Access::kWrite}},
                   push, uint32_t(groups));
-  shader::ReducePush finish_push{};
+  shader::ReduceCountsPush finish_push{};
   finish_push.counts = shader::ivec4(n, kIcpPointsPerGroup, groups, 0);
   stream.Dispatch(finish, {{&partials, Access::kRead}, {&result, Access::kWrite}}, finish_push,
                   1u);

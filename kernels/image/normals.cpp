@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/image/normals.h"
 #include "vkslam/kernels/image/normals_backends.h"
 
@@ -109,8 +110,8 @@ PreparedNormals PrepareNormals(const RawDepth& raw, const PinholeIntrinsics& k,
   CheckOptions(o);
   PreparedNormals out;
   shader::NormalsPush& push = out.push;
-  push.intrinsics = shader::vec4(k.fx, k.fy, k.cx, k.cy);
-  push.inv_focal_range = shader::vec4(1.0f / k.fx, 1.0f / k.fy, o.min_depth_m, o.max_depth_m);
+  push.camera = internal::PackCamera(k);
+  push.depth_range = shader::vec4(o.min_depth_m, o.max_depth_m, 0.0f, 0.0f);
   const int radius = o.window / 2;
   const int min_neighbours =
       o.min_neighbours != 0 ? o.min_neighbours : (o.window * o.window + 1) / 2;

@@ -1,5 +1,5 @@
-// Internal: the two implementations behind ComputeNormals, called by kernels/image/normals.cpp after
-// it validated the inputs. Both fill a NormalMap already sized to width x height.
+// Internal: the two implementations behind ComputeNormals, called by kernels/image/normals.cpp
+// after it validated the inputs. Both fill a NormalMap already sized to width x height.
 #pragma once
 
 #include <cstddef>
@@ -82,9 +82,16 @@ DeviceNormalMap RecordNormalsVulkan(engine::VulkanDevice& device, engine::Comman
 
 namespace vkslam::shader {
 // The C++ view of the push constants must match the std430 layout the shaders see.
-static_assert(sizeof(NormalsPush) == 64 && offsetof(NormalsPush, size_window) == 32 &&
-              offsetof(NormalsPush, depth_format) == 48);
+static_assert(sizeof(NormalsPush) == 80 && offsetof(NormalsPush, depth_range) == 32 &&
+              offsetof(NormalsPush, size_window) == 48 &&
+              offsetof(NormalsPush, depth_format) == 64);
 static_assert(sizeof(NormalsCellPush) == 16);
+// normals_cross and normals_covariance's push block: NormalsPush, then NormalsCellPush.
+struct NormalsPushBlock {
+  NormalsPush normals;
+  NormalsCellPush mask;
+};
+static_assert(sizeof(NormalsPushBlock) == 96 && offsetof(NormalsPushBlock, mask) == 80);
 static_assert(sizeof(DepthConvertPush) == 32 && offsetof(DepthConvertPush, depth_range) == 8 &&
               offsetof(DepthConvertPush, inv_depth_scale) == 16);
 static_assert(sizeof(DownsamplePush) == 32 && offsetof(DownsamplePush, out_size) == 8 &&

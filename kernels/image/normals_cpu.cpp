@@ -77,15 +77,13 @@ class PointRowRing {
       float* y = x + stride_;
       float* z = y + stride_;
       const int is_float = p_.depth_format.z > 0.0f ? 1 : 0;
-      const vec2 range(p_.inv_focal_range.z, p_.inv_focal_range.w);
-      const vec2 inv_focal(p_.inv_focal_range.x, p_.inv_focal_range.y);
+      const vec2 range(p_.depth_range.x, p_.depth_range.y);
       const size_t base = size_t(v) * size_t(width);
       for (int u = 0; u < width; ++u) {
         // The unpacked half of RawDepthToMetres in the shaders: same conversion, same bits.
         const float depth = shader::SanitizedDepth(RawWord(raw_, base + u), is_float,
                                                    p_.depth_format.y, range);
-        const vec3 point = shader::Unproject(vec2(float(u), float(v)), depth, p_.intrinsics,
-                                             inv_focal);
+        const vec3 point = shader::Unproject(p_.camera, vec2(float(u), float(v)), depth);
         x[u] = point.x;
         y[u] = point.y;
         z[u] = point.z;

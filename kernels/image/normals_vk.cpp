@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "vkslam/engine/vulkan/command_stream.h"
+#include "vkslam/kernels/core/dispatch_internal.h"
 #include "vkslam/kernels/image/normals_backends.h"
 
 namespace vkslam {
@@ -43,13 +44,6 @@ void CopyResults(const float* points, const float* normals, size_t n, NormalMap*
   }
 }
 
-// The shaders' push block: NormalsPush, then NormalsCellPush (std430, 16-byte members).
-struct PushBlock {
-  shader::NormalsPush normals;
-  shader::NormalsCellPush mask;
-};
-static_assert(sizeof(PushBlock) == 80, "push block layout");
-
 }  // namespace
 
 DeviceNormalMap RecordNormalsVulkan(engine::VulkanDevice& device, engine::CommandStream& stream,
@@ -73,30 +67,32 @@ DeviceNormalMap RecordNormalsVulkan(engine::VulkanDevice& device, engine::Comman
       cross ? CovarianceShape{device.ImageWorkgroup(), 1} : CovarianceShapeFor(device);
   const engine::Workgroup wg = shape.workgroup;
   const engine::ComputeKernel& estimate =
-      cross ? device.Kernel(engine::ShaderId::kNormalsCross, 4, sizeof(PushBlock), wg)
-            : device.Kernel(engine::ShaderId::kNormalsCovariance, 4, sizeof(PushBlock), wg,
-                            {uint32_t(push.size_window.z), shape.rows});
+      cross
+          ? device.Kernel(engine::ShaderId::kNormalsCross, 4, sizeof(shader::NormalsPushBlock), wg)
+          : device.Kernel(engine::ShaderId::kNormalsCovariance, 4, sizeof(shader::NormalsPushBlock),
+                          wg, {uint32_t(push.size_window.z), shape.rows});
   const uint32_t gx = engine::GroupsFor(depth.width, wg.x);
   const uint32_t gy = engine::GroupsFor(depth.height, wg.y * shape.rows);
   stream.Upload(raw, depth.data, raw_bytes);
   if (cell_bytes > 0) stream.Upload(cell_mask, cells, cell_bytes);
-  const PushBlock block{push, mask};
+  const shader::NormalsPushBlock block{push, mask};
   stream.Dispatch(estimate,
-                  {{&raw, Access::kRead}, {out.points, Access::kWrite}, {out.normals, Access::kWrite},
+                  {{&raw, Access::kRead},
+                   {out.points, Access::kWrite},
+                   {out.normals, Access::kWrite},
                    {&cell_mask, Access::kRead}},
                   block, gx, gy);
   if (with_valid) {
     const engine::Workgroup image = device.ImageWorkgroup();
     const engine::Workgroup linear{image.x * image.y, 1, 1};
-    const engine::ComputeKernel& flags = device.Kernel(engine::ShaderId::kNormalsValid, 2, 16, linear);
+    const engine::ComputeKernel& flags =
+        device.Kernel(engine::ShaderId::kNormalsValid, 2, 16, linear);
     out.valid = &device.Workspace("normals.valid", std::max<size_t>(16, (n + 3) / 4 * 4));
     const size_t words = (n + 3) / 4;
-    constexpr size_t kMaxGroupsX = 65535;
-    const size_t groups = std::max<size_t>(1, (words + linear.x - 1) / linear.x);
-    const uint32_t fx = uint32_t(std::min(groups, kMaxGroupsX));
-    const uint32_t fy = uint32_t((groups + fx - 1) / fx);
+    const FoldedGroups g = FoldedGroupsFor(words, linear.x);
     const shader::ivec4 size(int(n), 0, 0, 0);
-    stream.Dispatch(flags, {{out.normals, Access::kRead}, {out.valid, Access::kWrite}}, size, fx, fy);
+    stream.Dispatch(flags, {{out.normals, Access::kRead}, {out.valid, Access::kWrite}}, size, g.x,
+                    g.y);
   }
   return out;
 }

@@ -12,6 +12,7 @@
 
 #include "vkslam/engine/vulkan/command_stream.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/kernels/core/dispatch_internal.h"
 #include "vkslam/kernels/image/normals_backends.h"
 #include "vkslam/kernels/image/planes_backends.h"
 
@@ -32,20 +33,6 @@ size_t WordBytes(size_t bytes) { return (bytes + 3) / 4 * 4; }
 engine::Workgroup LinearWorkgroup(const engine::VulkanDevice& device) {
   const engine::Workgroup image = device.ImageWorkgroup();
   return {image.x * image.y, 1, 1};
-}
-
-// Groups for `items` invocations, folded into rows of at most 65535 groups (the minimum
-// maxComputeWorkGroupCount every device has); the shaders rebuild the linear index.
-struct LinearGroups {
-  uint32_t x = 1, y = 1;
-};
-LinearGroups GroupsForItems(size_t items, const engine::Workgroup& wg) {
-  constexpr size_t kMaxGroupsX = 65535;
-  const size_t groups = std::max<size_t>(1, (items + wg.x - 1) / wg.x);
-  LinearGroups g;
-  g.x = uint32_t(std::min(groups, kMaxGroupsX));
-  g.y = uint32_t((groups + g.x - 1) / g.x);
-  return g;
 }
 
 // The NormalMap's three arrays on the device (only those a stage reads are uploaded).
@@ -91,7 +78,7 @@ void RecordMomentChunk(engine::VulkanDevice& device, engine::CommandStream& stre
   const engine::Workgroup wg = LinearWorkgroup(device);
   const engine::ComputeKernel& kernel =
       device.Kernel(engine::ShaderId::kPlanesMoments, 4, sizeof(shader::MomentsPush), wg);
-  const LinearGroups g = GroupsForItems(size_t(h), wg);
+  const FoldedGroups g = FoldedGroupsFor(size_t(h), wg.x);
   // One buffer per chunk of a stream: a download from a host-visible buffer reads it after the
   // fence, so a later chunk must not write the same one.
   DeviceBuffer& slot_buffer = device.Workspace(
@@ -134,7 +121,7 @@ void VoteNormalSphereVulkan(engine::VulkanDevice& device, const NormalMap& norma
   DeviceBuffer& hist = device.Workspace("planes.sphere_counts", bins * 4);
   counts->assign(bins, 0u);
   stream.Upload(hist, counts->data(), bins * 4);
-  const LinearGroups g = GroupsForItems((n + 3) / 4, wg);
+  const FoldedGroups g = FoldedGroupsFor((n + 3) / 4, wg.x);
   stream.Dispatch(vote, {{in.normals, Access::kRead}, {in.valid, Access::kRead},
                          {&hist, Access::kReadWrite}},
                   push, g.x, g.y);
@@ -164,7 +151,7 @@ void AssignNormalModesVulkan(engine::VulkanDevice& device, const NormalMap& norm
     stream.Upload(hist, out->offset_counts.data(), cells * 4);
     stream.Upload(hist_cm, out->offset_depth_cm.data(), cells * 4);
   }
-  const LinearGroups g = GroupsForItems((n + 3) / 4, wg);
+  const FoldedGroups g = FoldedGroupsFor((n + 3) / 4, wg.x);
   stream.Dispatch(assign, {{in.points, Access::kRead}, {in.normals, Access::kRead},
                            {in.valid, Access::kRead}, {&mode_table, Access::kRead},
                            {&mode_image, Access::kWrite}, {&hist, Access::kReadWrite},
@@ -195,7 +182,7 @@ void AssignOffsetClassesVulkan(engine::VulkanDevice& device, const NormalMap& no
   DeviceBuffer& mode_table = UploadTable(device, stream, "planes.modes", modes);
   DeviceBuffer& peak_table = UploadTable(device, stream, "planes.peaks", peaks);
   DeviceBuffer& out = device.Workspace("planes.classes", WordBytes(n * 2));
-  const LinearGroups g = GroupsForItems((n + 1) / 2, wg);
+  const FoldedGroups g = FoldedGroupsFor((n + 1) / 2, wg.x);
   stream.Dispatch(assign, {{in.points, Access::kRead}, {&mode_image, Access::kRead},
                            {&mode_table, Access::kRead}, {&peak_table, Access::kRead},
                            {&out, Access::kWrite}},
@@ -220,7 +207,7 @@ void ReassignToPlanesVulkan(engine::VulkanDevice& device, const NormalMap& norma
   stream.Upload(label_image, labels.data.data(), n * 2);
   DeviceBuffer& plane_table = UploadTable(device, stream, "planes.planes", planes);
   DeviceBuffer& result = device.Workspace("planes.reassigned", WordBytes(n * 2));
-  const LinearGroups g = GroupsForItems((n + 1) / 2, wg);
+  const FoldedGroups g = FoldedGroupsFor((n + 1) / 2, wg.x);
   stream.Dispatch(reassign, {{in.points, Access::kRead}, {in.normals, Access::kRead},
                              {in.valid, Access::kRead}, {&label_image, Access::kRead},
                              {&plane_table, Access::kRead}, {&result, Access::kWrite}},
@@ -251,7 +238,7 @@ void RecordRefine(engine::VulkanDevice& device, engine::CommandStream& stream,
   stream.Upload(label_image, coarse_labels.data.data(), nc * 2);
   DeviceBuffer& plane_table = UploadTable(device, stream, "planes.planes", planes);
   DeviceBuffer& result = device.Workspace("planes.refined", WordBytes(n * 2));
-  const LinearGroups g = GroupsForItems((n + 1) / 2, wg);
+  const FoldedGroups g = FoldedGroupsFor((n + 1) / 2, wg.x);
   stream.Dispatch(refine, {{full.points, Access::kRead}, {full.normals, Access::kRead},
                            {full.valid, Access::kRead}, {&coarse_normals, Access::kRead},
                            {&coarse_valid, Access::kRead}, {&label_image, Access::kRead},
@@ -346,7 +333,7 @@ void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<ui
       device.Kernel(engine::ShaderId::kPlanesComponents, 2, sizeof(shader::ComponentsPush), wg);
   const size_t segments =
       size_t(classes.height) * ((size_t(classes.width) + kSegment - 1) / kSegment);
-  const LinearGroups g = GroupsForItems(segments, wg);
+  const FoldedGroups g = FoldedGroupsFor(segments, wg.x);
 
   engine::CommandStream stream(device);
   DeviceBuffer& class_image = device.Workspace("planes.component_classes", WordBytes(n * 2));

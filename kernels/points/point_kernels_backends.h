@@ -12,6 +12,7 @@
 
 #include "vkslam/engine/vulkan/command_stream.h"
 #include "vkslam/engine/vulkan/vulkan_device.h"
+#include "vkslam/kernels/core/dispatch_internal.h"
 #include "vkslam/shaders/common/glsl_cpp.h"
 
 namespace vkslam {
@@ -19,19 +20,6 @@ namespace shader {
 #include "vkslam/shaders/common/point_kernels_layout.h"
 }  // namespace shader
 
-// 1-D dispatch shape of the point kernels: at most 65535 groups along x (the Vulkan minimum of
-// maxComputeWorkGroupCount, which lavapipe does not enforce), the rest along y; the shaders
-// fold (x, y) back into one index.
-struct LinearGroups {
-  uint32_t x = 1, y = 1;
-};
-inline LinearGroups LinearGroupsFor(size_t items, uint32_t group_size) {
-  constexpr size_t kMaxGroupsX = 65535;
-  size_t groups = (items + group_size - 1) / group_size;
-  groups = groups > 0 ? groups : 1;
-  const size_t x = groups < kMaxGroupsX ? groups : kMaxGroupsX;
-  return {uint32_t(x), uint32_t((groups + x - 1) / x)};
-}
 // The device's image workgroup flattened (64 invocations on CPU devices, 128 on GPUs).
 inline engine::Workgroup LinearWorkgroup(const engine::VulkanDevice& device) {
   const engine::Workgroup image = device.ImageWorkgroup();

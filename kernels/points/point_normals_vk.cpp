@@ -28,7 +28,7 @@ void RecordPointNormalsVulkan(engine::VulkanDevice& device, engine::CommandStrea
   if (covariances_binding == nullptr) {
     covariances_binding = &device.Workspace("point_normals.unused_covariances", 32);
   }
-  const LinearGroups groups = LinearGroupsFor(size_t(push.size.x), wg.x);
+  const FoldedGroups groups = FoldedGroupsFor(size_t(push.size.x), wg.x);
   stream.Dispatch(kernel,
                   {{&points, Access::kRead},
                    {&neighbours, Access::kRead},

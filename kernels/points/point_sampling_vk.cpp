@@ -21,13 +21,13 @@ int Bits(uint32_t value) { return int(value); }  // the push stores uint bits in
 // The kernel that writes the keep mask of n points, and its groups (one invocation per word).
 struct MaskKernel {
   const engine::ComputeKernel& kernel;
-  LinearGroups groups;
+  FoldedGroups groups;
 };
 MaskKernel MaskKernelFor(engine::VulkanDevice& device, engine::ShaderId shader, uint32_t bindings,
                          size_t n) {
   const engine::Workgroup wg = LinearWorkgroup(device);
   return {device.Kernel(shader, bindings, sizeof(shader::SamplingPush), wg),
-          LinearGroupsFor(KeepWords(n), wg.x)};
+          FoldedGroupsFor(KeepWords(n), wg.x)};
 }
 
 // Vectors as the shaders' vec4: w = 0 (normals), or with flag_finite (ring points) w = 1 where
@@ -95,7 +95,7 @@ void NormalSpaceVulkan(engine::VulkanDevice& device, const Eigen::Vector3f* norm
   stream.Upload(counts_buffer, counts.data(), cells * 4);
   const engine::ComputeKernel& count_kernel =
       device.Kernel(engine::ShaderId::kSamplingNormalCells, 2, sizeof(shader::SamplingPush), wg);
-  const LinearGroups groups = LinearGroupsFor(n, wg.x);
+  const FoldedGroups groups = FoldedGroupsFor(n, wg.x);
   stream.Dispatch(count_kernel,
                   {{&normal_buffer, Access::kRead}, {&counts_buffer, Access::kReadWrite}}, push,
                   groups.x, groups.y);
@@ -124,7 +124,7 @@ void LoamSmoothnessVulkan(engine::VulkanDevice& device, const Eigen::Vector3f* p
   const engine::Workgroup wg = LinearWorkgroup(device);
   const engine::ComputeKernel& kernel =
       device.Kernel(engine::ShaderId::kSamplingLoam, 2, sizeof(shader::SamplingPush), wg);
-  const LinearGroups groups = LinearGroupsFor(n, wg.x);
+  const FoldedGroups groups = FoldedGroupsFor(n, wg.x);
   engine::CommandStream stream(device);
   stream.Upload(point_buffer, points4.data(), n * 16);
   stream.Dispatch(kernel, {{&point_buffer, Access::kRead}, {&out, Access::kWrite}}, push, groups.x,

@@ -68,14 +68,14 @@ void VoxelDownsampleVulkan(engine::VulkanDevice& device, const VoxelInputs& in, 
   const shader::VoxelPush push = MakeVoxelPush(in, slots);
   const engine::ComputeKernel& flags = device.Kernel(engine::ShaderId::kVoxelFlags, 3, sizeof(push), wg);
   const engine::ComputeKernel& reduce = device.Kernel(engine::ShaderId::kVoxelReduce, 13, sizeof(push), wg);
-  const GridGroups over_flags = GridGroupsFor(n + 1, wg.x);
+  const FoldedGroups over_flags = FoldedGroupsFor(n + 1, wg.x);
   stream.Dispatch(flags,
                   {{grid.slots, Access::kRead},
                    {grid.point_slots, Access::kRead},
                    {&numbers, Access::kWrite}},
                   push, over_flags.x, over_flags.y);
   RecordExclusiveScan(device, stream, numbers, n + 1);
-  const GridGroups over_points = GridGroupsFor(n, wg.x);
+  const FoldedGroups over_points = FoldedGroupsFor(n, wg.x);
   stream.Dispatch(reduce,
                   {{grid.slots, Access::kRead},
                    {grid.scan, Access::kRead},

@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/kernels/core/rigid_transform.h"
+#include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
 
 namespace vkslam {
@@ -34,20 +36,12 @@ void CheckWeighting(const RobustWeighting& w, const char* term) {
 }
 
 void CheckPose(const Eigen::Isometry3d& T) {
-  const Eigen::Matrix4d m = T.matrix();
-  if (!m.allFinite()) ThrowInvalidArgument("DenseRgbdAlignment: T_current_reference is not finite");
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  const double error = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
-  if (error > 1e-4 || R.determinant() < 0.0) {
-    ThrowInvalidArgument("DenseRgbdAlignment: T_current_reference's rotation is not a rotation (|R^T R - I| = " +
-            std::to_string(error) + ", det = " + std::to_string(R.determinant()) + ")");
-  }
+  CheckRigidTransform(T.matrix(), "DenseRgbdAlignment: T_current_reference");
 }
 
 shader::ReducePush ReduceFor(const RobustWeighting& w) {
   shader::ReducePush p{};
-  const float loss = w.loss == RobustLoss::kL2 ? 0.0f : (w.loss == RobustLoss::kHuber ? 1.0f : 2.0f);
-  p.weighting = shader::vec4(loss, w.student_t_dof, w.huber_k, w.sigma * w.sigma);
+  p.weighting = shader::vec4(float(int(w.loss)), w.student_t_dof, w.huber_k, w.sigma * w.sigma);
   p.scale = shader::vec4(w.min_sigma * w.min_sigma, 0.0f, 0.0f, 0.0f);
   return p;
 }
@@ -105,25 +99,6 @@ void CheckAlignmentOptions(const RgbdAlignmentOptions& o) {
   }
 }
 
-namespace internal {
-
-NormalEquations UnpackNormalSums(const double* s) {
-  NormalEquations e;
-  int k = 0;
-  for (int r = 0; r < 6; ++r) {
-    for (int c = r; c < 6; ++c) {
-      e.H(r, c) = e.H(c, r) = s[k++];
-    }
-  }
-  for (int r = 0; r < 6; ++r) e.g(r) = s[k++];
-  e.cost = s[k++];
-  e.count = int64_t(s[k++]);
-  e.candidates = int64_t(s[k++]);
-  return e;
-}
-
-}  // namespace internal
-
 DenseRgbdAlignment::DenseRgbdAlignment(Context& context)
     : context_(&context), workspace_(std::make_unique<internal::AlignmentWorkspace>()) {}
 DenseRgbdAlignment::~DenseRgbdAlignment() = default;
@@ -153,14 +128,8 @@ RgbdTermEquations DenseRgbdAlignment::Evaluate(const RgbdFrame& reference,
 
   internal::PreparedAlignment prepared;
   shader::WarpPush warp{};
-  const Eigen::Matrix4f T = T_current_reference.matrix().cast<float>();
-  warp.rotation_row0 = shader::vec4(T(0, 0), T(0, 1), T(0, 2), T(0, 3));
-  warp.rotation_row1 = shader::vec4(T(1, 0), T(1, 1), T(1, 2), T(1, 3));
-  warp.rotation_row2 = shader::vec4(T(2, 0), T(2, 1), T(2, 2), T(2, 3));
-  const PinholeIntrinsics kr = reference.intrinsics(level), kc = current.intrinsics(level);
-  warp.reference_camera = shader::vec4(kr.fx, kr.fy, kr.cx, kr.cy);
-  warp.reference_inverse = shader::vec4(1.0f / kr.fx, 1.0f / kr.fy, 0.0f, 0.0f);
-  warp.current_camera = shader::vec4(kc.fx, kc.fy, kc.cx, kc.cy);
+  warp.T_current_reference = internal::PackSe3Rows(T_current_reference);
+  warp.current_camera = internal::PackCamera(current.intrinsics(level));
   warp.sizes = shader::ivec4(reference.width(level), reference.height(level),
                              current.width(level), current.height(level));
   warp.limits = shader::vec4(options.max_distance_m,

@@ -4,8 +4,14 @@
 
 #include <vector>
 
+#include "vkslam/kernels/core/normal_equations_internal.h"
 #include "vkslam/kernels/rgbd/rgbd_alignment.h"
 #include "vkslam/kernels/rgbd/rgbd_backends.h"
+
+namespace vkslam::shader {
+static_assert(kRobustL2 == int(RobustLoss::kL2) && kRobustHuber == int(RobustLoss::kHuber) &&
+              kRobustStudentT == int(RobustLoss::kStudentT));
+}  // namespace vkslam::shader
 
 namespace vkslam::internal {
 
@@ -34,9 +40,6 @@ struct AlignmentWorkspace {
   std::vector<int> row_count;        // accepted residuals per image row
   std::vector<int> row_candidates;   // candidates per image row
 };
-
-// The packed sums (the 32 values of shaders/common/rgbd.glsl NormalSums) as NormalEquations.
-NormalEquations UnpackNormalSums(const double* sums);
 
 // Residuals per reduction group on the Vulkan backend, and the group size.
 constexpr int kReduceGroupSize = 64;

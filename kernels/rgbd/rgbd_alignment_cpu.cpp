@@ -32,13 +32,13 @@ vec4 ToVec4(const Eigen::Vector4f& v) { return vec4(v.x(), v.y(), v.z(), v.w());
 ResidualRow PhotometricRowAt(const RgbdLevelHost& ref, const RgbdLevelHost& cur, int i,
                              const shader::WarpPush& p) {
   const vec4 point = ToVec4(ref.normals.points[i]);
-  if (point.w == 0.0f) return shader::NoResidual(0.0f);
-  const vec3 q = shader::TransformPoint(vec3(point), p);
-  if (q.z <= 0.0f) return shader::NoResidual(1.0f);
-  const vec2 uv = shader::ProjectPoint(q, p.current_camera);
+  if (point.w == 0.0f) return shader::NoResidual(shader::kRowNoCandidate);
+  const vec3 q = shader::TransformPoint(p.T_current_reference, vec3(point));
+  if (q.z <= 0.0f) return shader::NoResidual(shader::kRowRejected);
+  const vec2 uv = shader::Project(p.current_camera, q);
   const int w = p.sizes.z;
   if (!(uv.x >= 0.0f && uv.y >= 0.0f && uv.x < float(w - 1) && uv.y < float(p.sizes.w - 1))) {
-    return shader::NoResidual(1.0f);
+    return shader::NoResidual(shader::kRowRejected);
   }
   const int cx = int(std::floor(uv.x)), cy = int(std::floor(uv.y));
   const vec2 t = uv - vec2(float(cx), float(cy));
@@ -57,21 +57,23 @@ ResidualRow GeometricRowAt(const RgbdLevelHost& ref, const RgbdLevelHost& cur, i
                            const shader::WarpPush& p) {
   const vec4 point = ToVec4(ref.normals.points[i]);
   const vec3 n_ref = vec3(ToVec4(ref.normals.normals[i]));
-  if (point.w == 0.0f || shader::dot(n_ref, n_ref) == 0.0f) return shader::NoResidual(0.0f);
-  const vec3 q = shader::TransformPoint(vec3(point), p);
-  if (q.z <= 0.0f) return shader::NoResidual(1.0f);
-  const vec2 uv = shader::ProjectPoint(q, p.current_camera) + vec2(0.5f);
+  if (point.w == 0.0f || shader::dot(n_ref, n_ref) == 0.0f)
+    return shader::NoResidual(shader::kRowNoCandidate);
+  const vec3 q = shader::TransformPoint(p.T_current_reference, vec3(point));
+  if (q.z <= 0.0f) return shader::NoResidual(shader::kRowRejected);
+  const vec2 uv = shader::Project(p.current_camera, q) + vec2(0.5f);
   if (!(uv.x >= 0.0f && uv.y >= 0.0f && uv.x < float(p.sizes.z) && uv.y < float(p.sizes.w))) {
-    return shader::NoResidual(1.0f);
+    return shader::NoResidual(shader::kRowRejected);
   }
   const int j = int(uv.y) * p.sizes.z + int(uv.x);
   const vec4 s = ToVec4(cur.normals.points[j]);
   const vec3 n = vec3(ToVec4(cur.normals.normals[j]));
   const vec3 d = q - vec3(s);
-  const bool matched = s.w != 0.0f && shader::dot(n, n) != 0.0f &&
-                       shader::dot(d, d) <= p.limits.x * p.limits.x &&
-                       shader::dot(shader::RotateVector(n_ref, p), n) >= p.limits.y;
-  return matched ? shader::PointToPlaneRow(q, vec3(s), n) : shader::NoResidual(1.0f);
+  const bool matched =
+      s.w != 0.0f && shader::dot(n, n) != 0.0f && shader::dot(d, d) <= p.limits.x * p.limits.x &&
+      shader::dot(shader::RotateVector(p.T_current_reference, n_ref), n) >= p.limits.y;
+  return matched ? shader::PointToPlaneRow(q, vec3(s), n)
+                 : shader::NoResidual(shader::kRowRejected);
 }
 
 // Residual rows kept per image row, compacted: row v's accepted residuals (flag 2) occupy
@@ -105,8 +107,8 @@ void ResidualPass(const RgbdLevelHost& ref, const RgbdLevelHost& cur, int width,
       const ResidualRow row = photometric ? PhotometricRowAt(ref, cur, i, term.warp)
                                           : GeometricRowAt(ref, cur, i, term.warp);
       const float flag = row.rotation_flag.w;
-      candidates += flag > 0.0f ? 1 : 0;
-      if (flag != 2.0f) continue;
+      candidates += flag > shader::kRowNoCandidate ? 1 : 0;
+      if (flag != shader::kRowResidual) continue;
       const size_t k = base + size_t(count++);
       c.j[0][k] = row.translation_r.x;
       c.j[1][k] = row.translation_r.y;

@@ -9,7 +9,7 @@
 namespace vkslam::internal {
 namespace {
 
-constexpr size_t kSumsBytes = 32 * sizeof(float);  // one NormalSums
+constexpr size_t kSumsBytes = sizeof(shader::NormalSums);
 
 struct TermBuffers {
   engine::DeviceBuffer* rows_a;
@@ -92,14 +92,18 @@ void RecordTerm(engine::VulkanDevice& device, engine::CommandStream& stream,
   const engine::ComputeKernel& partials =
       device.Kernel(engine::ShaderId::kNormalEquationsPartials, 4, sizeof(shader::ReducePush), reduce_wg);
   const engine::ComputeKernel& finish =
-      device.Kernel(engine::ShaderId::kNormalEquationsFinish, 2, sizeof(shader::ReducePush), reduce_wg);
+      device.Kernel(engine::ShaderId::kNormalEquationsFinish, 2, sizeof(shader::ReduceCountsPush),
+                    reduce_wg);
   stream.Dispatch(partials,
                   {{b.rows_a, Access::kRead},
                    {b.rows_b, Access::kRead},
                    {b.scale, Access::kRead},
                    {b.partials, Access::kWrite}},
                   reduce, uint32_t(groups));
-  stream.Dispatch(finish, {{b.partials, Access::kRead}, {b.result, Access::kWrite}}, reduce, 1);
+  shader::ReduceCountsPush finish_push{};
+  finish_push.counts = reduce.counts;
+  stream.Dispatch(finish, {{b.partials, Access::kRead}, {b.result, Access::kWrite}}, finish_push,
+                  1);
   stream.Download(*b.result, sums, kSumsBytes);
   if (term.estimate_scale) {
     stream.Download(*b.scale, scale, sizeof(float));
@@ -109,9 +113,7 @@ void RecordTerm(engine::VulkanDevice& device, engine::CommandStream& stream,
 }
 
 void Unpack(const float* sums, float sigma2, TermResult* result) {
-  double values[32];
-  for (int k = 0; k < 32; ++k) values[k] = double(sums[k]);
-  result->equations = UnpackNormalSums(values);
+  result->equations = UnpackNormalSums(sums);
   result->sigma2 = sigma2;
 }
 

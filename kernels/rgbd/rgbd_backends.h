@@ -66,8 +66,8 @@ void BuildRgbdFrameVulkan(engine::VulkanDevice& device, const RgbImage& rgb,
 namespace vkslam::shader {
 static_assert(sizeof(ImageSizePush) == 16);
 static_assert(sizeof(BilateralPush) == 32 && offsetof(BilateralPush, weights) == 16);
-static_assert(sizeof(WarpPush) == 128 && offsetof(WarpPush, current_camera) == 80 &&
-              offsetof(WarpPush, sizes) == 96 && offsetof(WarpPush, limits) == 112);
+static_assert(sizeof(WarpPush) == 112 && offsetof(WarpPush, current_camera) == 48 &&
+              offsetof(WarpPush, sizes) == 80 && offsetof(WarpPush, limits) == 96);
 static_assert(sizeof(ReducePush) == 48 && offsetof(ReducePush, weighting) == 16 &&
               offsetof(ReducePush, scale) == 32);
 }  // namespace vkslam::shader

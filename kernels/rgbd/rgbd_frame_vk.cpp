@@ -8,13 +8,6 @@
 namespace vkslam::internal {
 namespace {
 
-// normals_cross' push block: NormalsPush, then NormalsCellPush (no cell mask here).
-struct NormalsPushBlock {
-  shader::NormalsPush normals;
-  shader::NormalsCellPush mask;
-};
-static_assert(sizeof(NormalsPushBlock) == 80, "push block layout");
-
 // A level's buffer, kept when it already has the size (RgbdFrame::Reset).
 void LevelBuffer(engine::VulkanDevice& device, size_t bytes, const char* what, int level,
                  std::unique_ptr<engine::DeviceBuffer>* buffer) {
@@ -43,7 +36,7 @@ void BuildRgbdFrameVulkan(engine::VulkanDevice& device, const RgbImage& rgb,
   const engine::ComputeKernel& gradient =
       device.Kernel(engine::ShaderId::kRgbdGradient, 2, sizeof(shader::ImageSizePush), wg);
   const engine::ComputeKernel& normals =
-      device.Kernel(engine::ShaderId::kNormalsCross, 4, sizeof(NormalsPushBlock), wg);
+      device.Kernel(engine::ShaderId::kNormalsCross, 4, sizeof(shader::NormalsPushBlock), wg);
 
   const int levels = int(frame->widths.size());
   frame->levels.resize(size_t(levels));
@@ -114,7 +107,7 @@ void BuildRgbdFrameVulkan(engine::VulkanDevice& device, const RgbImage& rgb,
     stream.Dispatch(gradient,
                     {{level.intensity.get(), Access::kRead}, {level.gradient.get(), Access::kWrite}},
                     size, gx, gy);
-    NormalsPushBlock block{};
+    shader::NormalsPushBlock block{};
     block.normals = FrameNormalsPush(*frame, l);
     stream.Dispatch(normals,
                     {{level.depth.get(), Access::kRead},

@@ -2,8 +2,8 @@
 // correspondence_knn.comp: the same answers from the same per-candidate math
 // (shaders/common/spatial_grid.glsl), OpenMP over queries, no allocation per query. The
 // normal-shooting, compatible-point and k-NN searches walk the grid's cells as the shaders do;
-// the nearest search, ICP's, descends a tree of boxes instead (kernels/search/point_tree_backends.h), with the
-// same warm start and certificate as the device's.
+// the nearest search, ICP's, descends a tree of boxes instead
+// (kernels/search/point_tree_backends.h), with the same warm start and certificate as the device's.
 #include <omp.h>
 #if defined(__SSE__)
 #include <xmmintrin.h>
@@ -13,6 +13,7 @@
 #include <cmath>
 #include <limits>
 
+#include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -175,23 +176,16 @@ void NearestCpu(const PointGrid::Storage& s, const PointTree& tree,
                 const Eigen::Vector4f* source_points, size_t count, const shader::SearchPush& push,
                 float radius2, int threads, int32_t* out_index, float* out_distance2,
                 const NearestWarmStart* warm) {
-  const shader::vec4 r0 = push.row0, r1 = push.row1, r2 = push.row2;
   const float inv_cell = 1.0f / s.cell_size_m;
   const int32_t* previous_index = warm != nullptr ? warm->previous_index : nullptr;
   const float* previous_others2 = warm != nullptr ? warm->previous_others2 : nullptr;
   float* out_others2 = warm != nullptr ? warm->out_others2 : nullptr;
-  shader::vec4 l0(0.f), l1(0.f), l2(0.f);
-  if (previous_others2 != nullptr) {
-    shader::SearchPush last{};
-    SetTransformRows(warm->T_previous, &last);
-    l0 = last.row0;
-    l1 = last.row1;
-    l2 = last.row2;
-  }
+  shader::Se3Rows last{};
+  if (previous_others2 != nullptr) last = internal::PackSe3Rows(warm->T_previous);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, kQueryChunk) if (count > 2048)
   for (int64_t i = 0; i < int64_t(count); ++i) {
     const Eigen::Vector4f& p = source_points[i];
-    const vec3 q = shader::TransformPoint(r0, r1, r2, vec3(p.x(), p.y(), p.z()));
+    const vec3 q = shader::TransformPoint(push.T_target_source, vec3(p.x(), p.y(), p.z()));
     int best = -1;
     float best_d2 = 0.f;
     const bool usable = Finite(q) && shader::QueryInRange(q, inv_cell);
@@ -203,7 +197,7 @@ void NearestCpu(const PointGrid::Storage& s, const PointTree& tree,
     if (usable && previous_index != nullptr && previous_index[i] < 0 &&
         previous_others2 != nullptr) {
       // No target point was within the radius, and every one was at least sqrt(others2) away.
-      const vec3 q_last = shader::TransformPoint(l0, l1, l2, vec3(p.x(), p.y(), p.z()));
+      const vec3 q_last = shader::TransformPoint(last, vec3(p.x(), p.y(), p.z()));
       const float lower = CertifiedLower(previous_others2[i], q, q_last, s.cell_size_m);
       certified = lower > 0.f && lower * lower > radius2;
       if (certified) others2 = lower * lower;
@@ -216,7 +210,7 @@ void NearestCpu(const PointGrid::Storage& s, const PointTree& tree,
         best_d2 = d2;
       }
       if (previous_others2 != nullptr) {
-        const vec3 q_last = shader::TransformPoint(l0, l1, l2, vec3(p.x(), p.y(), p.z()));
+        const vec3 q_last = shader::TransformPoint(last, vec3(p.x(), p.y(), p.z()));
         const float bound =
             CertifiedOthers(d2, radius2, previous_others2[i], q, q_last, s.cell_size_m);
         certified = bound >= 0.f;
@@ -258,17 +252,17 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
   const PointGrid::Storage& s = grid.storage();
   const int mode = int(options.mode);
   shader::SearchPush push{};
-  SetTransformRows(T_target_source, &push);
+  push.T_target_source = internal::PackSe3Rows(T_target_source);
   const float radius = options.max_distance_m;
   const float radius2 = radius * radius;
-  if (mode == 0) {
+  if (mode == shader::kSearchNearest) {
     NearestCpu(s, NearestTreeCpu(grid), source_points, count, push, radius2, threads, out_index,
                out_distance2, warm);
     return;
   }
   // Normal shooting and compatible points walk the grid's cells as the shader does.
   const CpuGrid& cells = CellsCpu(grid);
-  const shader::vec4 r0 = push.row0, r1 = push.row1, r2 = push.row2;
+  const shader::Se3Rows& T = push.T_target_source;
   const uint32_t mask = s.slot_count - 1u;
   const float inv_cell = 1.0f / s.cell_size_m;
   const bool target_normals = !s.normals.empty();
@@ -289,26 +283,28 @@ void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source
 #pragma omp parallel for num_threads(threads) schedule(dynamic, kQueryChunk) if (count > 2048)
   for (int64_t i = 0; i < int64_t(count); ++i) {
     const Eigen::Vector4f& p = source_points[i];
-    const vec3 q = shader::TransformPoint(r0, r1, r2, vec3(p.x(), p.y(), p.z()));
+    const vec3 q = shader::TransformPoint(T, vec3(p.x(), p.y(), p.z()));
     vec3 n(0.f);
     if (source_normals != nullptr) {
       const Eigen::Vector4f& sn = source_normals[i];
-      n = shader::RotateVector(r0, r1, r2, vec3(sn.x(), sn.y(), sn.z()));
+      n = shader::RotateVector(T, vec3(sn.x(), sn.y(), sn.z()));
     }
     const float source_intensity = source_intensities != nullptr ? source_intensities[i] : 0.f;
     int best = -1;
     float best_key = 0.f, best_d2 = 0.f;
-    const bool usable =
-        Finite(q) && shader::QueryInRange(q, inv_cell) && (mode != 1 || shader::Dot3(n, n) > 0.f);
+    const bool usable = Finite(q) && shader::QueryInRange(q, inv_cell) &&
+                        (mode != shader::kSearchNormalShooting || shader::Dot3(n, n) > 0.f);
     if (usable) {
-      auto bound = [&] { return mode != 1 && best >= 0 ? best_key : radius2; };
+      auto bound = [&] {
+        return mode != shader::kSearchNormalShooting && best >= 0 ? best_key : radius2;
+      };
       ForEachWithin(cells, mask, inv_cell, s.cell_size_m, radius, radius2, q, true, bound,
                     [&](uint32_t k, vec3 t, float d2) {
         const int j = int(order[k]);
         float key = d2;
-        if (mode == 1) {
+        if (mode == shader::kSearchNormalShooting) {
           key = shader::LineDistance2(t, q, n);
-        } else if (mode == 2) {
+        } else if (mode == shader::kSearchCompatible) {
           const vec3 tn = target_normals ? vec3(target_n[j].x(), target_n[j].y(), target_n[j].z())
                                          : vec3(0.f);
           const float ti = target_intensities ? target_i[j] : 0.f;

@@ -33,14 +33,6 @@ engine::Workgroup GridWorkgroup(const engine::VulkanDevice& device) {
   return {std::min<uint32_t>(image.x * image.y, 256), 1, 1};
 }
 
-GridGroups GridGroupsFor(size_t items, uint32_t group_size) {
-  const size_t groups = std::max<size_t>(1, (items + group_size - 1) / group_size);
-  GridGroups g;
-  g.x = uint32_t(std::min<size_t>(groups, kGridMaxGroupsX));
-  g.y = uint32_t((groups + g.x - 1) / g.x);
-  return g;
-}
-
 void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& stream,
                          const DeviceBuffer& scan, size_t count) {
   const engine::Workgroup wg = GridWorkgroup(device);
@@ -67,14 +59,14 @@ void RecordExclusiveScan(engine::VulkanDevice& device, engine::CommandStream& st
   for (const Level& l : levels) {
     shader::ScanPush push{};
     push.range = shader::ivec4(int(l.count), int(l.offset), int(l.sums), int(block));
-    const GridGroups g = GridGroupsFor(l.blocks, 1);
+    const FoldedGroups g = FoldedGroupsFor(l.blocks, 1);
     stream.Dispatch(blocks, {{&scan, Access::kReadWrite}}, push, g.x, g.y);
   }
   for (size_t i = levels.size() - 1; i-- > 0;) {
     const Level& l = levels[i];
     shader::ScanPush push{};
     push.range = shader::ivec4(int(l.count), int(l.offset), int(l.sums), int(block));
-    const GridGroups g = GridGroupsFor(l.count, wg.x);
+    const FoldedGroups g = FoldedGroupsFor(l.count, wg.x);
     stream.Dispatch(add, {{&scan, Access::kReadWrite}}, push, g.x, g.y);
   }
 }
@@ -90,8 +82,8 @@ void RecordGridBuildVulkan(engine::VulkanDevice& device, engine::CommandStream& 
   shader::GridBuildPush push{};
   push.size = shader::ivec4(int(n), int(slots), 0, 0);
   push.cell = shader::vec4(1.0f / cell_size_m, cell_size_m, 0.f, 0.f);
-  const GridGroups over_slots = GridGroupsFor(size_t(slots) + 1, wg.x);
-  const GridGroups over_points = GridGroupsFor(n, wg.x);
+  const FoldedGroups over_slots = FoldedGroupsFor(size_t(slots) + 1, wg.x);
+  const FoldedGroups over_points = FoldedGroupsFor(n, wg.x);
   stream.Dispatch(clear,
                   {{b.slots, Access::kWrite}, {b.scan, Access::kWrite}, {b.stats, Access::kWrite}},
                   push, over_slots.x, over_slots.y);
@@ -159,7 +151,7 @@ const PointGrid::Storage& CellsVulkan(const PointGrid& grid) {
     shader::GridBuildPush push{};
     push.size = shader::ivec4(int(n), int(s.slot_count), 0, 0);
     push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, 0.f, 0.f);
-    const GridGroups over_slots = GridGroupsFor(s.slot_count, wg.x);
+    const FoldedGroups over_slots = FoldedGroupsFor(s.slot_count, wg.x);
     stream.Dispatch(boxes,
                     {{s.slots.get(), Access::kRead},
                      {s.scan.get(), Access::kRead},

@@ -1,4 +1,4 @@
-// Depth conversion, validity and unprojection shared by every depth kernel.
+// Depth conversion and validity shared by every depth kernel (unprojection: camera.glsl).
 #ifndef VKSLAM_DEPTH_GLSL
 #define VKSLAM_DEPTH_GLSL
 
@@ -17,12 +17,6 @@ bool DepthUsable(float z, float min_m, float max_m) {
 float SanitizedDepth(uint raw, int input_is_float, float inv_scale, vec2 range) {
   float z = input_is_float != 0 ? uintBitsToFloat(raw) : float(raw) * inv_scale;
   return DepthUsable(z, range.x, range.y) ? z : 0.0f;
-}
-
-// Pinhole back-projection of pixel centre uv at depth z (camera.h): multiplications by the
-// inverse focal lengths, so both backends round identically.
-vec3 Unproject(vec2 uv, float z, vec4 intrinsics, vec2 inv_focal) {
-  return vec3((uv.x - intrinsics.z) * z * inv_focal.x, (uv.y - intrinsics.w) * z * inv_focal.y, z);
 }
 
 // A neighbour depth belongs to the centre's surface: measured and within a depth-relative

@@ -1,22 +1,12 @@
 // Per-correspondence math of ICP (kernels/icp/icp_terms.h), shared by icp_reduce.comp and the CPU
-// twin (kernels/icp/icp_terms_cpu.cpp). Residual rows and sums are those of the dense alignment
-// (rgbd.glsl: ResidualRow, NormalSums, left perturbation delta = (v, w)).
+// twin (kernels/icp/icp_terms_cpu.cpp). Residual rows and sums are those of every pose term
+// (normal_equations.glsl: ResidualRow, NormalSums, left perturbation delta = (v, w)).
 #ifndef VKSLAM_ICP_GLSL
 #define VKSLAM_ICP_GLSL
 
 #include "icp_layout.h"
-#include "rgbd.glsl"
-
-vec3 IcpTransform(vec3 p, IcpPush u) {
-  return vec3(dot(vec3(u.rotation_row0), p) + u.rotation_row0.w,
-              dot(vec3(u.rotation_row1), p) + u.rotation_row1.w,
-              dot(vec3(u.rotation_row2), p) + u.rotation_row2.w);
-}
-
-vec3 IcpRotate(vec3 n, IcpPush u) {
-  return vec3(dot(vec3(u.rotation_row0), n), dot(vec3(u.rotation_row1), n),
-              dot(vec3(u.rotation_row2), n));
-}
+#include "normal_equations.glsl"
+#include "se3.glsl"
 
 // A symmetric 3x3 matrix from its upper triangle (xx, xy, xz, yy, yz, zz) stored as two vec4
 // (xx xy xz yy | yz zz 0 0).
@@ -26,7 +16,7 @@ mat3 SymmetricFromPacked(vec4 a, vec4 b) {
 
 // The combined GICP covariance C_target + R C_source R^T (Segal et al. 2009, eq. 2).
 mat3 GicpCovariance(mat3 c_source, mat3 c_target, IcpPush u) {
-  mat3 r = transpose(mat3(vec3(u.rotation_row0), vec3(u.rotation_row1), vec3(u.rotation_row2)));
+  mat3 r = RotationOf(u.T_target_source);
   return c_target + r * c_source * transpose(r);
 }
 
@@ -62,12 +52,12 @@ vec2 IcpLossWeightCost(float e2, IcpPush u) {
   int loss = u.mode.y;
   float k = u.limits.x;
   float k2 = k * k;
-  if (loss == 1) {
+  if (loss == kIcpLossHuber) {
     float e = sqrt(e2);
     return e <= k ? vec2(1.0f, e2) : vec2(k / e, 2.0f * k * e - k2);
   }
-  if (loss == 2) return vec2(1.0f / (1.0f + e2 / k2), k2 * log(1.0f + e2 / k2));
-  if (loss == 3) {
+  if (loss == kIcpLossCauchy) return vec2(1.0f / (1.0f + e2 / k2), k2 * log(1.0f + e2 / k2));
+  if (loss == kIcpLossTukey) {
     if (e2 >= k2) return vec2(0.0f, k2 / 3.0f);
     float s = 1.0f - e2 / k2;
     return vec2(s * s, k2 / 3.0f * (1.0f - s * s * s));
@@ -93,29 +83,31 @@ struct IcpPair {
 IcpPair IcpPairTerm(vec3 p, vec3 n_source, mat3 c_source, vec3 s, vec3 n_target, mat3 c_target,
                     bool found, IcpPush u) {
   IcpPair pair;
-  pair.rows[0] = NoResidual(1.0f);
-  pair.rows[1] = NoResidual(0.0f);
-  pair.rows[2] = NoResidual(0.0f);
-  pair.row_count = u.mode.x == 1 ? 1 : 3;
+  pair.rows[0] = NoResidual(kRowRejected);
+  pair.rows[1] = NoResidual(kRowNoCandidate);
+  pair.rows[2] = NoResidual(kRowNoCandidate);
+  pair.row_count = u.mode.x == kIcpPointToPlane ? 1 : 3;
   pair.weight = 0.0f;
   pair.cost = u.limits.w;
   pair.accepted = 0.0f;
   pair.inlier_d2 = 0.0f;
   if (!found) return pair;
-  vec3 q = IcpTransform(p, u);
+  vec3 q = TransformPoint(u.T_target_source, p);
   vec3 d = q - s;
   float d2 = dot(d, d);
   bool normal_ok = true;
-  if (u.mode.z == 1) normal_ok = dot(IcpRotate(n_source, u), n_target) >= u.limits.z;
+  if (u.mode.z == 1) {
+    normal_ok = dot(RotateVector(u.T_target_source, n_source), n_target) >= u.limits.z;
+  }
   if (!(d2 <= u.limits.y) || !normal_ok) return pair;
   int metric = u.mode.x;
   float e2 = 0.0f;
-  if (metric == 1) {
+  if (metric == kIcpPointToPlane) {
     pair.rows[0] = RowFromPointDerivative(n_target, q, dot(n_target, d));
     e2 = pair.rows[0].translation_r.w * pair.rows[0].translation_r.w;
   } else {
     mat3 w = mat3(1.0f);
-    if (metric == 2) w = WhiteningRows(GicpCovariance(c_source, c_target, u));
+    if (metric == kIcpGicp) w = WhiteningRows(GicpCovariance(c_source, c_target, u));
     // GLSL indexes columns: w[k] is row k of W (see WhiteningRows).
     pair.rows[0] = RowFromPointDerivative(w[0], q, dot(w[0], d));
     pair.rows[1] = RowFromPointDerivative(w[1], q, dot(w[1], d));
@@ -136,15 +128,15 @@ IcpPair IcpPairTerm(vec3 p, vec3 n_source, mat3 c_source, vec3 s, vec3 n_target,
 // accepted pairs, candidates = source points) and the inlier distance in s7.z.
 NormalSums AddIcpPair(NormalSums s, IcpPair pair) {
   ResidualRow r0 = pair.rows[0];
-  r0.rotation_flag.w = pair.accepted > 0.0f ? 2.0f : 1.0f;
+  r0.rotation_flag.w = pair.accepted > 0.0f ? kRowResidual : kRowRejected;
   s = AddResidual(s, r0, pair.weight, pair.cost);
   if (pair.accepted > 0.0f && pair.row_count == 3) {
     ResidualRow r1 = pair.rows[1];
     ResidualRow r2 = pair.rows[2];
     // The pair is counted once: the other rows add only their H, g part.
     NormalSums extra = ZeroSums();
-    r1.rotation_flag.w = 2.0f;
-    r2.rotation_flag.w = 2.0f;
+    r1.rotation_flag.w = kRowResidual;
+    r2.rotation_flag.w = kRowResidual;
     extra = AddResidual(extra, r1, pair.weight, 0.0f);
     extra = AddResidual(extra, r2, pair.weight, 0.0f);
     extra.s7 = vec4(0.0f);

@@ -5,6 +5,7 @@
 #ifndef VKSLAM_NORMALS_GLSL
 #define VKSLAM_NORMALS_GLSL
 
+#include "camera.glsl"
 #include "depth.glsl"
 #include "normals_layout.h"
 
@@ -14,7 +15,7 @@ float RawDepthToMetres(uint word, int i, NormalsPush p) {
   bool is_float = p.depth_format.z > 0.0f;
   uint raw = is_float ? word : (word >> uint(16 * (i & 1))) & 0xffffu;
   return SanitizedDepth(raw, is_float ? 1 : 0, p.depth_format.y,
-                        vec2(p.inv_focal_range.z, p.inv_focal_range.w));
+                        vec2(p.depth_range.x, p.depth_range.y));
 }
 
 struct NormalResult {

@@ -3,9 +3,11 @@
 #ifndef VKSLAM_NORMALS_LAYOUT_H
 #define VKSLAM_NORMALS_LAYOUT_H
 
+#include "camera_layout.h"
+
 struct NormalsPush {
-  vec4 intrinsics;       // fx, fy, cx, cy (pixels)
-  vec4 inv_focal_range;  // 1 / fx, 1 / fy, min depth m, max depth m
+  CameraLayout camera;
+  vec4 depth_range;      // min depth m, max depth m, unused x2
   ivec4 size_window;     // width, height, window radius r (k = 2 r + 1), min_neighbours
   vec4 depth_format;     // max_depth_jump_ratio, metres per uint16 unit, input is float (1) or
                          // packed uint16 pairs (0), unused

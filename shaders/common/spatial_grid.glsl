@@ -4,6 +4,7 @@
 #ifndef VKSLAM_SPATIAL_GRID_GLSL
 #define VKSLAM_SPATIAL_GRID_GLSL
 
+#include "se3.glsl"
 #include "spatial_grid_layout.h"
 
 // Table slot that holds no cell (slot.w, the owner point index).
@@ -14,11 +15,6 @@ const int kGridNoOwner = -1;
 const float kGridCellLimit = 1073741824.0f;
 const float kGridTargetLimit = 16777216.0f;
 const float kGridQueryLimit = 33554432.0f;
-// Search flags (SearchPush::size.w).
-const int kSearchTargetNormals = 1;
-const int kSearchTargetIntensities = 2;
-const int kSearchSourceNormals = 4;
-const int kSearchSourceIntensities = 8;
 // Phases of the nearest search (NearestPush::size.z); correspondence_nearest_certify.comp
 // queues the queries that kNearestSearchQueued searches.
 const int kNearestSearchQueued = 1;  // search the queued queries, warm-started
@@ -70,18 +66,6 @@ float Dot3(vec3 a, vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
 // The search's total order on candidates: smaller key, then smaller target index.
 bool Precedes(float key, int index, float best_key, int best_index) {
   return key < best_key || (key == best_key && index < best_index);
-}
-
-// T_target_source applied to a source point / direction (rows of the push constants).
-vec3 TransformPoint(vec4 r0, vec4 r1, vec4 r2, vec3 p) {
-  return vec3(r0.x * p.x + r0.y * p.y + r0.z * p.z + r0.w,
-              r1.x * p.x + r1.y * p.y + r1.z * p.z + r1.w,
-              r2.x * p.x + r2.y * p.y + r2.z * p.z + r2.w);
-}
-
-vec3 RotateVector(vec4 r0, vec4 r1, vec4 r2, vec3 n) {
-  return vec3(r0.x * n.x + r0.y * n.y + r0.z * n.z, r1.x * n.x + r1.y * n.y + r1.z * n.z,
-              r2.x * n.x + r2.y * n.y + r2.z * n.z);
 }
 
 // A lower bound of the squared distance from q to any point of cell c (the box

@@ -4,6 +4,8 @@
 #ifndef VKSLAM_SPATIAL_GRID_LAYOUT_H
 #define VKSLAM_SPATIAL_GRID_LAYOUT_H
 
+#include "se3_layout.h"
+
 // Grid build (grid_clear, grid_insert, grid_scatter).
 struct GridBuildPush {
   ivec4 size;  // points, table slots S (a power of two), unused x2
@@ -23,13 +25,23 @@ struct ScanPush {
   ivec4 range;  // count, data offset (words), sums offset (words), unused
 };
 
+// SearchPush::size.z of correspondence_search, the mode (CorrespondenceMode's order;
+// static_asserts in spatial_grid_backends.h).
+const int kSearchNearest = 0;
+const int kSearchNormalShooting = 1;
+const int kSearchCompatible = 2;
+
+// Search flags (SearchPush::size.w).
+const int kSearchTargetNormals = 1;
+const int kSearchTargetIntensities = 2;
+const int kSearchSourceNormals = 4;
+const int kSearchSourceIntensities = 8;
+
 // Correspondence and k-nearest searches (correspondence_search, correspondence_knn).
 struct SearchPush {
-  vec4 row0;    // T_target_source row 0 (r00 r01 r02 t0)
-  vec4 row1;    // row 1
-  vec4 row2;    // row 2
-  ivec4 size;   // queries, table slots S, mode (0 nearest, 1 normal shooting, 2 compatible;
-                // knn: k), flags (kSearch* bits below)
+  Se3Rows T_target_source;
+  ivec4 size;   // queries, table slots S, mode (kSearchNearest, ...; knn: k), flags
+                // (kSearch* bits above)
   vec4 cell;    // 1 / cell size (1/m), cell size (m), search radius (m), radius^2 (m^2)
   vec4 limits;  // cos(max normal angle), max intensity difference (< 0: no limit), unused x2
 };
@@ -43,12 +55,9 @@ const int kDeviceTreeLeaf = 64;
 // The warm nearest search of ICP (correspondence_nearest*): 128 bytes, the push-constant size
 // every device offers.
 struct NearestPush {
-  vec4 row0;     // T_target_source row 0 (r00 r01 r02 t0)
-  vec4 row1;     // row 1
-  vec4 row2;     // row 2
-  vec4 motion0;  // (T_target_source - the last search's T) row 0: a query's motion is these
-  vec4 motion1;  //   rows times (p, 1)
-  vec4 motion2;
+  Se3Rows T_target_source;
+  Se3Rows motion;  // T_target_source - the last search's T: a query's motion is these rows
+                   // times (p, 1)
   ivec4 size;    // queries, table slots S (the tree's inner nodes), phase (kNearest*), unused
   vec4 cell;     // 1 / cell size (1/m), cell size (m), search radius (m), radius^2 (m^2)
 };

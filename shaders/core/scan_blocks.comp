@@ -6,6 +6,7 @@
 // Dispatch: one group per block, folded into rows of gl_NumWorkGroups.x groups.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid_layout.h"
 layout(std430, binding = 0) buffer Scan { uint words[]; };
 layout(push_constant) uniform Push { ScanPush p; };
@@ -14,7 +15,7 @@ const uint kItems = 8u;       // words per invocation
 shared uint partial[256];     // one total per invocation (the host keeps groups <= 256)
 
 void main() {
-  uint block = gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x;
+  uint block = FoldedGroupIndex();
   uint lane = gl_LocalInvocationID.x;
   uint lanes = gl_WorkGroupSize.x;
   uint count = uint(p.range.x);

@@ -17,6 +17,8 @@
 #ifndef VKSLAM_NEAREST_PHASES_GLSL
 #define VKSLAM_NEAREST_PHASES_GLSL
 
+#include "glsl_only/folded_index.glsl"
+
 struct Search {
   int best;
   float best_d2;
@@ -30,8 +32,7 @@ void SearchNearest(vec3 q, inout Search s);
 // (Written with `phase` tested at each use: the same logic around one `queued` flag made
 // lavapipe's tree search 5-10 % slower, bunny pair 158 -> 174 ms.)
 void RunNearestPhase() {
-  uint k = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-           gl_GlobalInvocationID.x;
+  uint k = FoldedIndex();
   int phase = p.size.z;
   uint n = uint(p.size.x);
   if (phase == kNearestSearchQueued && k >= queue[0] + queue[1]) return;
@@ -41,7 +42,7 @@ void RunNearestPhase() {
     i = int(k < queue[0] ? queue[2u + k] : queue[2u + n - 1u - (k - queue[0])]);
   }
   vec3 source = source_points[i].xyz;
-  vec3 q = TransformPoint(p.row0, p.row1, p.row2, source);
+  vec3 q = TransformPoint(p.T_target_source, source);
   bool usable = !any(isnan(q)) && !any(isinf(q)) && QueryInRange(q, p.cell.x);
   if (!usable) {  // (never queued)
     pairs[i] = -1;

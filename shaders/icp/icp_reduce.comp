@@ -20,7 +20,7 @@ layout(std430, binding = 7) writeonly buffer Partials { NormalSums partials[]; }
 layout(push_constant) uniform Push { IcpPush push; };
 // The metric (push.mode.x) and the normal test (push.mode.z) as compile-time values, so that
 // each pipeline keeps only its metric's arithmetic.
-layout(constant_id = 3) const int kMetric = 1;
+layout(constant_id = 3) const int kMetric = kIcpPointToPlane;
 layout(constant_id = 4) const int kNormalTest = 0;
 shared NormalSums sums[gl_WorkGroupSize.x];
 
@@ -32,8 +32,8 @@ void main() {
   int group_size = int(gl_WorkGroupSize.x);
   int begin = int(gl_WorkGroupID.x) * u.counts.y;
   int end = min(begin + u.counts.y, u.counts.x);
-  bool normals = u.mode.x == 1 || u.mode.z == 1;
-  bool gicp = u.mode.x == 2;
+  bool normals = u.mode.x == kIcpPointToPlane || u.mode.z == 1;
+  bool gicp = u.mode.x == kIcpGicp;
   NormalSums sum = ZeroSums();
   for (int i = begin + t; i < end; i += group_size) {
     int j = pairs[i];

@@ -53,12 +53,11 @@ void main() {
       z[row * kSpan + col] = tile_depth[(corner.y + row) * kTileWidth + corner.x + col];
     }
   }
-  vec2 inv_focal = vec2(p.inv_focal_range.x, p.inv_focal_range.y);
   for (int k = 0; k < kRows; ++k) {
     ivec2 px = tile_origin + corner + ivec2(r, r + k);
     if (px.x >= p.size_window.x || px.y >= p.size_window.y) continue;
     float zc = z[(k + r) * kSpan + r];
-    vec3 centre = Unproject(vec2(px), zc, p.intrinsics, inv_focal);
+    vec3 centre = Unproject(p.camera, vec2(px), zc);
     int i = px.y * p.size_window.x + px.x;
     if (!CellWanted(px)) {
       points[i] = zc > 0.0f ? vec4(centre, 1.0f) : vec4(0.0f);
@@ -68,8 +67,8 @@ void main() {
     WindowMoments m = EmptyMoments();
     for (int dv = -r; dv <= r; ++dv) {
       for (int du = -r; du <= r; ++du) {
-        vec3 point = Unproject(vec2(px.x + du, px.y + dv), z[(k + r + dv) * kSpan + r + du],
-                               p.intrinsics, inv_focal);
+        vec3 point = Unproject(p.camera, vec2(px.x + du, px.y + dv),
+                               z[(k + r + dv) * kSpan + r + du]);
         m = AddWindowPoint(m, centre, point, p);
       }
     }

@@ -25,8 +25,7 @@ float DepthAt(int u, int v) {
 }
 
 vec3 PointAt(int u, int v) {
-  return Unproject(vec2(u, v), DepthAt(u, v), p.intrinsics,
-                   vec2(p.inv_focal_range.x, p.inv_focal_range.y));
+  return Unproject(p.camera, vec2(u, v), DepthAt(u, v));
 }
 
 void main() {

@@ -9,6 +9,7 @@
 // Push: ClusterPush. Dispatch: one invocation per output word (4 pixels), 1-D as planes_vote.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/planes.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) readonly buffer Normals { vec4 normals[]; };
@@ -20,8 +21,7 @@ layout(std430, binding = 6) buffer OffsetDepths { uint offset_depth_cm[]; };
 layout(push_constant) uniform Push { ClusterPush p; };
 
 int Word() {
-  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-             gl_GlobalInvocationID.x);
+  return int(FoldedIndex());
 }
 
 void main() {

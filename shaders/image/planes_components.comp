@@ -15,6 +15,7 @@
 // segment of push.size.z pixels, 1-D as planes_vote.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/planes_layout.h"
 layout(std430, binding = 0) readonly buffer Classes { uint class_words[]; };
 // Other invocations hook and shorten trees while this one walks them: every access must go to
@@ -26,8 +27,7 @@ layout(push_constant) uniform Push { ComponentsPush p; };
 const uint kNone = 0xffffffffu;
 
 uint Segment() {
-  return gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-         gl_GlobalInvocationID.x;
+  return FoldedIndex();
 }
 
 uint HalfOf(uint word, uint i) { return (word >> (16u * (i & 1u))) & 0xffffu; }

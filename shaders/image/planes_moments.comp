@@ -10,6 +10,7 @@
 // Push: MomentsPush. Dispatch: one invocation per row, 1-D as planes_vote.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/planes.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) readonly buffer Labels { uint label_words[]; };
@@ -24,8 +25,7 @@ int LabelAt(int i) {
 }
 
 void main() {
-  int v = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int v = int(FoldedIndex());
   int w = p.size.x, h = p.size.y, chunk = p.size.z, first = p.size.w;
   int count = p.shape.y;
   if (v >= h) return;

@@ -7,6 +7,7 @@
 // x and y as planes_vote.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/planes.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) readonly buffer ModeImage { uint mode_words[]; };
@@ -16,8 +17,7 @@ layout(std430, binding = 4) writeonly buffer Classes { uint class_words[]; };
 layout(push_constant) uniform Push { OffsetClassPush p; };
 
 int Word() {
-  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-             gl_GlobalInvocationID.x);
+  return int(FoldedIndex());
 }
 
 void main() {

@@ -9,6 +9,7 @@
 // Push: RefinePush. Dispatch: one invocation per output word (2 pixels), 1-D as planes_vote.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/planes.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) readonly buffer Normals { vec4 normals[]; };
@@ -21,8 +22,7 @@ layout(std430, binding = 7) writeonly buffer Refined { uint out_words[]; };
 layout(push_constant) uniform Push { RefinePush p; };
 
 int Word() {
-  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-             gl_GlobalInvocationID.x);
+  return int(FoldedIndex());
 }
 
 int LabelAt(int i) { return int((label_words[i >> 1] >> (16 * (i & 1))) & 0xffffu); }

@@ -6,6 +6,7 @@
 // folded over x and y (see Word()), ceil(words / wg.x) groups in all.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/planes.glsl"
 layout(std430, binding = 0) readonly buffer Normals { vec4 normals[]; };
 layout(std430, binding = 1) readonly buffer Valid { uint valid_words[]; };
@@ -14,8 +15,7 @@ layout(push_constant) uniform Push { SphereGridPush p; };
 
 // Linear word index: a row of groups spans x, further rows y (keeps groups per axis in limits).
 int Word() {
-  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-             gl_GlobalInvocationID.x);
+  return int(FoldedIndex());
 }
 
 void main() {

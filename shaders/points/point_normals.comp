@@ -6,6 +6,7 @@
 // into rows of gl_NumWorkGroups.x groups (more than 65535 groups go to y).
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/point_normals.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) readonly buffer Neighbours { int neighbours[]; };
@@ -14,8 +15,7 @@ layout(std430, binding = 3) writeonly buffer Covariances { vec4 covariances[]; }
 layout(push_constant) uniform Push { PointNormalsPush p; };
 
 void main() {
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   int n = p.size.x;
   int k = p.size.y;
   if (i >= n) return;

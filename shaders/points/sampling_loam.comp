@@ -7,14 +7,14 @@
 // of gl_NumWorkGroups.x groups.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/point_sampling.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) writeonly buffer Smoothness { float smoothness[]; };
 layout(push_constant) uniform Push { SamplingPush p; };
 
 void main() {
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   int n = p.size.x;
   if (i >= n) return;
   int width = p.size.w;

@@ -8,6 +8,7 @@
 // gl_NumWorkGroups.x groups.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/point_sampling.glsl"
 layout(std430, binding = 0) readonly buffer Normals { vec4 normals[]; };
 layout(std430, binding = 1) buffer Counts { uint counts[]; };
@@ -22,8 +23,7 @@ void main() {
   int local = int(gl_LocalInvocationIndex);
   for (int c = local; c < cells; c += group_size) group_counts[c] = 0u;
   barrier();
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   if (i < p.size.x) {
     int cell = NormalCubeCell(normals[i].xyz, p.size.z);
     if (cell >= 0) atomicAdd(group_counts[cell], 1u);

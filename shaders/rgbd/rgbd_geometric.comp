@@ -20,20 +20,20 @@ layout(push_constant) uniform Push { WarpPush p; };
 ResidualRow RowAt(int i) {
   vec4 point = reference_points[i];
   vec3 n_ref = vec3(reference_normals[i]);
-  if (point.w == 0.0f || dot(n_ref, n_ref) == 0.0f) return NoResidual(0.0f);
-  vec3 q = TransformPoint(vec3(point), p);
-  if (q.z <= 0.0f) return NoResidual(1.0f);
-  vec2 uv = ProjectPoint(q, p.current_camera) + vec2(0.5f);
+  if (point.w == 0.0f || dot(n_ref, n_ref) == 0.0f) return NoResidual(kRowNoCandidate);
+  vec3 q = TransformPoint(p.T_current_reference, vec3(point));
+  if (q.z <= 0.0f) return NoResidual(kRowRejected);
+  vec2 uv = Project(p.current_camera, q) + vec2(0.5f);
   if (!(uv.x >= 0.0f && uv.y >= 0.0f && uv.x < float(p.sizes.z) && uv.y < float(p.sizes.w))) {
-    return NoResidual(1.0f);
+    return NoResidual(kRowRejected);
   }
   int j = int(uv.y) * p.sizes.z + int(uv.x);
   vec4 s = current_points[j];
   vec3 n = vec3(current_normals[j]);
   vec3 d = q - vec3(s);
   bool matched = s.w != 0.0f && dot(n, n) != 0.0f && dot(d, d) <= p.limits.x * p.limits.x &&
-                 dot(RotateVector(n_ref, p), n) >= p.limits.y;
-  return matched ? PointToPlaneRow(q, vec3(s), n) : NoResidual(1.0f);
+                 dot(RotateVector(p.T_current_reference, n_ref), n) >= p.limits.y;
+  return matched ? PointToPlaneRow(q, vec3(s), n) : NoResidual(kRowRejected);
 }
 
 void main() {

@@ -20,14 +20,14 @@ layout(push_constant) uniform Push { WarpPush p; };
 
 ResidualRow RowAt(int i) {
   vec4 point = reference_points[i];
-  if (point.w == 0.0f) return NoResidual(0.0f);
-  vec3 q = TransformPoint(vec3(point), p);
-  if (q.z <= 0.0f) return NoResidual(1.0f);
-  vec2 uv = ProjectPoint(q, p.current_camera);
+  if (point.w == 0.0f) return NoResidual(kRowNoCandidate);
+  vec3 q = TransformPoint(p.T_current_reference, vec3(point));
+  if (q.z <= 0.0f) return NoResidual(kRowRejected);
+  vec2 uv = Project(p.current_camera, q);
   int w = p.sizes.z;
   // Ordered comparisons only: a NaN pixel position is rejected too.
   if (!(uv.x >= 0.0f && uv.y >= 0.0f && uv.x < float(w - 1) && uv.y < float(p.sizes.w - 1))) {
-    return NoResidual(1.0f);
+    return NoResidual(kRowRejected);
   }
   ivec2 c = ivec2(floor(uv));
   vec2 t = uv - vec2(c);

@@ -23,7 +23,7 @@ void main() {
   vec2 sum = vec2(0.0f);
   for (int i = begin + t; i < end; i += group_size) {
     vec2 rf = residuals[i];
-    float used = rf.y == 2.0f ? 1.0f : 0.0f;
+    float used = rf.y == kRowResidual ? 1.0f : 0.0f;
     float term = p.counts.w == 1 ? StudentTScaleTerm(rf.x, sigma2, p.weighting.y) : rf.x * rf.x;
     sum += vec2(used * term, used);
   }

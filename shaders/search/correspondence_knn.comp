@@ -11,6 +11,7 @@
 // query, 1-D folded into rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid.glsl"
 layout(std430, binding = 0) readonly buffer Slots { ivec4 slots[]; };
 layout(std430, binding = 1) readonly buffer Scan { uint starts[]; };
@@ -64,8 +65,7 @@ void VisitCell(ivec3 cell, vec3 q, float slack, int k_wanted) {
 }
 
 void main() {
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   if (i >= p.size.x) return;
   int k_wanted = p.size.z;
   float inv_cell = p.cell.x;

@@ -16,6 +16,7 @@
 // into rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid.glsl"
 layout(std430, binding = 0) readonly buffer TargetPoints { vec4 target_points[]; };
 layout(std430, binding = 1) readonly buffer SourcePoints { vec4 source_points[]; };
@@ -26,13 +27,12 @@ layout(std430, binding = 5) buffer Queue { uint queue[]; };
 layout(push_constant) uniform Push { NearestPush p; };
 
 void main() {
-  uint k = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-           gl_GlobalInvocationID.x;
+  uint k = FoldedIndex();
   uint n = uint(p.size.x);
   if (k >= n) return;
   int i = int(k);
   vec3 source = source_points[i].xyz;
-  vec3 q = TransformPoint(p.row0, p.row1, p.row2, source);
+  vec3 q = TransformPoint(p.T_target_source, source);
   bool usable = !any(isnan(q)) && !any(isinf(q)) && QueryInRange(q, p.cell.x);
   if (!usable) {  // never queued, no pair
     pairs[i] = -1;
@@ -48,7 +48,7 @@ void main() {
     d2 = Distance2(target_points[last].xyz, q);
     warm = d2 <= radius2;
   }
-  vec3 motion = TransformPoint(p.motion0, p.motion1, p.motion2, source);
+  vec3 motion = TransformPoint(p.motion, source);
   float lower = CertifiedLower(others2[i], sqrt(Dot3(motion, motion)), q, p.cell.y);
   bool certain = lower > 0.0f && (last >= 0 ? warm && sqrt(d2) < lower : lower * lower > radius2);
   if (certain) {  // the last answer stands (pairs[i] unchanged)

@@ -10,6 +10,7 @@
 // Dispatch: one invocation per source point, 1-D folded into rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid.glsl"
 layout(std430, binding = 0) readonly buffer Slots { ivec4 slots[]; };
 layout(std430, binding = 1) readonly buffer Scan { uint starts[]; };
@@ -46,7 +47,7 @@ Best VisitCell(ivec3 cell, vec3 q, vec3 n, float source_intensity, Best best) {
   if (s.w == kGridNoOwner) return best;
   uint begin = starts[slot];
   float slack = 0.001f * p.cell.y + 0.000001f * (abs(q.x) + abs(q.y) + abs(q.z));
-  float bound = mode != 1 && best.index >= 0 ? best.key : p.cell.w;
+  float bound = mode != kSearchNormalShooting && best.index >= 0 ? best.key : p.cell.w;
   if (BoxLowerBound2(boxes[2u * begin].xyz, boxes[2u * begin + 1u].xyz, q, slack) > bound) {
     return best;
   }
@@ -57,9 +58,9 @@ Best VisitCell(ivec3 cell, vec3 q, vec3 n, float source_intensity, Best best) {
     if (d2 > p.cell.w) continue;
     int j = int(order[k]);
     float key = d2;
-    if (mode == 1) {
+    if (mode == kSearchNormalShooting) {
       key = LineDistance2(t, q, n);
-    } else if (mode == 2) {
+    } else if (mode == kSearchCompatible) {
       vec3 tn = (flags & kSearchTargetNormals) != 0 ? target_normals[j].xyz : vec3(0.0f);
       float ti = (flags & kSearchTargetIntensities) != 0 ? target_intensities[j] : 0.0f;
       if (!Compatible(tn, ti, n, source_intensity, flags, p.limits)) continue;
@@ -74,8 +75,7 @@ Best VisitCell(ivec3 cell, vec3 q, vec3 n, float source_intensity, Best best) {
 }
 
 void main() {
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   if (i >= p.size.x) return;
   int mode = p.size.z;
   int flags = p.size.w;
@@ -83,10 +83,10 @@ void main() {
   float cell_size = p.cell.y;
   float radius = p.cell.z;
   float radius2 = p.cell.w;
-  vec3 q = TransformPoint(p.row0, p.row1, p.row2, source_points[i].xyz);
+  vec3 q = TransformPoint(p.T_target_source, source_points[i].xyz);
   vec3 n = vec3(0.0f);
   if ((flags & kSearchSourceNormals) != 0) {
-    n = RotateVector(p.row0, p.row1, p.row2, source_normals[i].xyz);
+    n = RotateVector(p.T_target_source, source_normals[i].xyz);
   }
   float source_intensity = (flags & kSearchSourceIntensities) != 0 ? source_intensities[i] : 0.0f;
   Best best;
@@ -94,7 +94,7 @@ void main() {
   best.key = 0.0f;
   best.d2 = 0.0f;
   bool usable = !any(isnan(q)) && !any(isinf(q)) && QueryInRange(q, inv_cell) &&
-                (mode != 1 || Dot3(n, n) > 0.0f);
+                (mode != kSearchNormalShooting || Dot3(n, n) > 0.0f);
   if (usable) {
     // The query's own cell first, then the rest of the radius box, skipping cells that cannot
     // hold a better candidate (nearest and compatible rank by distance; normal shooting by the
@@ -108,7 +108,7 @@ void main() {
         for (int cx = lo.x; cx <= hi.x; ++cx) {
           ivec3 cell = ivec3(cx, cy, cz);
           if (SameCell(cell, own)) continue;
-          float bound = mode != 1 && best.index >= 0 ? best.key : radius2;
+          float bound = mode != kSearchNormalShooting && best.index >= 0 ? best.key : radius2;
           if (CellLowerBound2(cell, q, cell_size) > bound) continue;
           best = VisitCell(cell, q, n, source_intensity, best);
         }

@@ -7,6 +7,7 @@
 // rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid.glsl"
 layout(std430, binding = 0) readonly buffer Slots { ivec4 slots[]; };
 layout(std430, binding = 1) readonly buffer Scan { uint starts[]; };
@@ -15,8 +16,7 @@ layout(std430, binding = 3) writeonly buffer Boxes { vec4 boxes[]; };
 layout(push_constant) uniform Push { GridBuildPush p; };
 
 void main() {
-  uint slot = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x;
+  uint slot = FoldedIndex();
   if (slot >= uint(p.size.y) || slots[slot].w == kGridNoOwner) return;
   uint begin = starts[slot];
   uint end = starts[slot + 1u];

@@ -10,6 +10,7 @@
 // Dispatch: one invocation per point, 1-D folded into rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) buffer Slots { ivec4 slots[]; };
@@ -19,8 +20,7 @@ layout(std430, binding = 4) buffer Stats { uint stats[]; };
 layout(push_constant) uniform Push { GridBuildPush p; };
 
 void main() {
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   if (i >= p.size.x) return;
   float inv_cell = p.cell.x;
   ivec3 cell = CellOf(points[i].xyz, inv_cell);

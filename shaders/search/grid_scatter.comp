@@ -6,6 +6,7 @@
 // Dispatch: one invocation per point, 1-D folded into rows.
 #extension GL_GOOGLE_include_directive : require
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;
+#include "glsl_only/folded_index.glsl"
 #include "common/spatial_grid.glsl"
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };
 layout(std430, binding = 1) readonly buffer PointSlots { uvec2 point_slots[]; };
@@ -15,8 +16,7 @@ layout(std430, binding = 4) writeonly buffer Sorted { vec4 sorted_points[]; };
 layout(push_constant) uniform Push { GridBuildPush p; };
 
 void main() {
-  int i = int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x +
-              gl_GlobalInvocationID.x);
+  int i = int(FoldedIndex());
   if (i >= p.size.x) return;
   uvec2 slot_rank = point_slots[i];
   uint position = scan_words[slot_rank.x] + slot_rank.y;

@@ -15,7 +15,7 @@
 #include "vkslam/tests/support/test_support.h"
 #include "vkslam/kernels/search/correspondences.h"
 #include "vkslam/kernels/icp/icp_terms_backends.h"
-#include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
+#include "vkslam/kernels/core/normal_equations_internal.h"
 #include "vkslam/kernels/search/spatial_grid.h"
 
 namespace vkslam {
@@ -59,11 +59,7 @@ NormalEquations ShaderReduction(const IcpTerm::Storage& s, const shader::IcpPush
                                                         xyz(s.target_points[jj]), nt, ct,
                                                         j >= 0, u));
     }
-    const shader::vec4 parts[8] = {sum.s0, sum.s1, sum.s2, sum.s3,
-                                   sum.s4, sum.s5, sum.s6, sum.s7};
-    for (int k = 0; k < 8; ++k) {
-      for (int c = 0; c < 4; ++c) total[4 * k + c] += double(parts[k][c]);
-    }
+    internal::AddNormalSums(sum, total);
   }
   *inlier_d2 = total[30];
   return internal::UnpackNormalSums(total);
@@ -100,9 +96,9 @@ TEST(IcpCpuReductionTest, EqualsTheShaderSumsBitForBit) {
     for (int variant = 0; variant < 8; ++variant) {  // 4 losses, with and without the normal test
       const int loss = variant / 2, normal_test = variant % 2;
       shader::IcpPush u{};
-      u.rotation_row0 = shader::vec4(R(0, 0), R(0, 1), R(0, 2), 0.1f);
-      u.rotation_row1 = shader::vec4(R(1, 0), R(1, 1), R(1, 2), -0.2f);
-      u.rotation_row2 = shader::vec4(R(2, 0), R(2, 1), R(2, 2), 0.05f);
+      u.T_target_source.row0 = shader::vec4(R(0, 0), R(0, 1), R(0, 2), 0.1f);
+      u.T_target_source.row1 = shader::vec4(R(1, 0), R(1, 1), R(1, 2), -0.2f);
+      u.T_target_source.row2 = shader::vec4(R(2, 0), R(2, 1), R(2, 2), 0.05f);
       u.counts = shader::ivec4(n, internal::kIcpPointsPerGroup, 0, 0);
       u.mode = shader::ivec4(metric, loss, normal_test, 0);
       u.limits = shader::vec4(0.5f, 3.0f, 0.2f, 3.0f);  // some pairs fail the distance test

@@ -11,6 +11,7 @@
 
 #include "vkslam/tests/support/gradient_checker_support.h"
 #include "vkslam/host/solvers/se3_manifold_internal.h"
+#include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/rgbd/rgbd_backends.h"
 
 namespace vkslam {
@@ -58,7 +59,8 @@ class PhotometricPixelCost : public ceres::SizedCostFunction<1, kPoseAmbientSize
       const Eigen::Vector2d g = ImageGradient(u, v);
       const shader::ResidualRow row = shader::PhotometricRow(
           ToVec3(q), float(Image(u, v)), shader::vec2(float(g.x()), float(g.y())),
-          float(reference_), shader::vec4(float(kFx), float(kFy), float(kCx), float(kCy)));
+          float(reference_),
+          internal::PackCamera(PinholeIntrinsics{float(kFx), float(kFy), float(kCx), float(kCy)}));
       Eigen::Map<Eigen::Matrix<double, 1, kPoseAmbientSize, Eigen::RowMajor>> J(jacobians[0]);
       J = AmbientJacobianFromTangent<1>(parameters[0], Row(row));
     }
