@@ -54,28 +54,34 @@ Context::Context(Backend requested, const ContextOptions& options) {
   cpu_threads_ = options.cpu_threads > 0 ? options.cpu_threads : omp_get_max_threads();
 
   if (requested != Backend::kCpu) {
+    // Left to auto, a CPU Vulkan device (lavapipe) is passed over: it runs the same shaders
+    // several times slower than the CPU backend on the same cores.
+    const bool automatic = requested == Backend::kAuto;
     try {
-      vulkan_ = std::make_unique<engine::VulkanDevice>(options);
+      vulkan_ = std::make_unique<engine::VulkanDevice>(options, !automatic);
+      vulkan_->chosen_automatically = automatic;
       backend_ = Backend::kVulkan;
       device_name_ = vulkan_->info().name;
-      selection_reason_ = std::string(BackendName(requested)) + " (" + origin + "): Vulkan " +
-                          vulkan_->info().type + " device '" + device_name_ + "'";
-      if (vulkan_->info().type == "cpu") {
-        selection_reason_ += " (a CPU implementation; no GPU device was found)";
-      }
+      const std::string device = vulkan_->info().type + " device '" + device_name_ + "'";
+      selection_reason_ = automatic ? "auto chose the Vulkan backend: " + device
+                                    : "backend vulkan (" + origin + "): " + device;
     } catch (const Error& e) {
-      if (requested == Backend::kVulkan || e.category() != Error::Category::kDevice) throw;
+      if (!automatic || e.category() != Error::Category::kDevice) throw;
       backend_ = Backend::kCpu;
-      selection_reason_ = std::string("auto (") + origin + "): CPU backend because " + e.what();
+      // The reason without Error's "vkslam (device): " prefix: it reads as one sentence.
+      std::string why = e.what();
+      const std::string prefix = std::string("vkslam (") + CategoryName(e.category()) + "): ";
+      if (why.compare(0, prefix.size(), prefix) == 0) why.erase(0, prefix.size());
+      selection_reason_ = "auto chose the CPU backend: " + why;
     }
   } else {
     backend_ = Backend::kCpu;
-    selection_reason_ = std::string("cpu (") + origin + ")";
+    selection_reason_ = "backend cpu (" + origin + ")";
   }
   if (backend_ == Backend::kCpu) {
     device_name_ = "cpu (OpenMP, " + std::to_string(cpu_threads_) + " threads)";
   }
-  if (!options.quiet) std::cerr << "vkslam: backend " << selection_reason_ << "\n";
+  if (!options.quiet) std::cerr << "vkslam: " << selection_reason_ << "\n";
 }
 
 Context::~Context() = default;

@@ -3,13 +3,37 @@
 // Backend::kVulkan runs kernels as compute shaders on a Vulkan 1.1+ device (discrete GPU,
 // integrated GPU, or a CPU implementation such as Mesa's lavapipe). Backend::kCpu runs the
 // OpenMP twin of every shader; it gives the same answers within the tolerances each kernel
-// header states. Backend::kAuto prefers a real GPU, then a CPU Vulkan device, then the CPU
-// backend, and logs once (to stderr, unless ContextOptions::quiet) which it took and why.
+// header states.
+//
+// Backend::kAuto takes a real GPU (discrete > integrated > virtual), else the CPU backend. It never
+// takes a CPU Vulkan device (lavapipe): that runs the same shaders several times slower than the
+// CPU backend on the same cores, so it is used only when asked for (Backend::kVulkan,
+// VKSLAM_BACKEND=vulkan, or a device index: ContextOptions::device_index / VKSLAM_DEVICE). The
+// choice and its reason are logged once to stderr (unless ContextOptions::quiet) and kept in
+// selection_reason(), e.g. "auto chose the CPU backend: the only Vulkan device, llvmpipe, is a
+// CPU implementation (slower than the CPU backend on the same cores); VKSLAM_BACKEND=vulkan uses
+// it".
 //
 // The environment variable VKSLAM_BACKEND=cpu|vulkan|auto overrides Backend::kAuto (the
 // default), so users and CI can steer any program that leaves the choice to vkslam; an explicit
-// kCpu or kVulkan request is honoured as asked. Asking for kVulkan when no device is usable throws Error (kDevice) whose
-// message says why: no loader library, no ICD / physical device, no compute queue, too old.
+// kCpu or kVulkan request is honoured as asked. Asking for kVulkan when no device is usable
+// throws Error (kDevice) whose message says why: no loader library, no ICD / physical device, no
+// compute queue, too old. VKSLAM_DEVICE=<index> must be a whole non-negative decimal index of
+// ListVulkanDevices(); anything else ("abc", "0x", "-1", out of range) throws Error
+// (kInvalidArgument) naming the variable, its value and the valid indices.
+//
+// Device limits: a kernel whose buffers exceed the device's maxStorageBufferRange (128 MiB on
+// lavapipe, at least 128 MiB and commonly 2-4 GiB on GPUs: e.g. a 4096x4096 depth image's
+// vec4 maps are 256 MiB) throws Error (kUnsupported) naming the buffer, both sizes and the
+// device, and the CPU backend (--backend cpu, Backend::kCpu, VKSLAM_BACKEND=cpu), which has no
+// such limit; when kAuto picked the device the message says so. There is no silent per-call
+// fallback: a call runs on the backend the context holds.
+//
+// CPU threads under contention: libgomp reads OMP_WAIT_POLICY once, when it is loaded, and by
+// default spins a waiting thread for milliseconds; with another process busy on a core, two
+// threads then ran 2-3x slower than one (bunny and TUM point-to-plane registration, 2 cores).
+// Run with OMP_WAIT_POLICY=passive (measured: no slower than one thread under contention), or
+// ContextOptions::cpu_threads = 1, where the cores are shared.
 //
 // A Context is not thread-safe: use one per thread. It is movable, not copyable.
 #pragma once
@@ -30,26 +54,14 @@ Backend ParseBackend(const std::string& text);
 // "VKSLAM_BACKEND" when it is set. Throws like ParseBackend on a bad value.
 Backend BackendFromEnvironment(std::string* origin = nullptr);
 
-// The structure ICP's nearest search walks on the Vulkan backend (FindCorrespondences' other
-// searches always walk the grid).
-enum class DeviceNearestStructure {
-  // The tree on a CPU device (lavapipe), the grid on a GPU.
-  kAuto,
-  // The grid of cells, built on the device with the target (no host work per target).
-  kGrid,
-  // The tree of boxes of the CPU backend (kernels/search/point_tree_backends.h), built by the host for each
-  // target and uploaded: on a CPU device the host is the device's own processor, and there
-  // the tree searches faster than the grid (measured on lavapipe: bunny pair 309 -> 180 ms).
-  kTree,
-};
-
 struct ContextOptions {
   // Enable VK_LAYER_KHRONOS_validation and count every message it emits (see
   // Context::validation_messages()). Also switched on by VKSLAM_VALIDATION=1. Throws if the
   // layer is not installed (Debian: vulkan-validationlayers).
   bool enable_validation = false;
-  // Index into ListVulkanDevices() to force a device; -1 picks by type (discrete > integrated >
-  // virtual > CPU). Also set by VKSLAM_DEVICE=<index>.
+  // Index into ListVulkanDevices() to force a device (any type, also under kAuto); -1 picks by
+  // type (discrete > integrated > virtual > CPU, CPU only for kVulkan); < -1 throws. Overridden
+  // by VKSLAM_DEVICE=<index>.
   int device_index = -1;
   // Do not print the one-line backend choice to stderr.
   bool quiet = false;
@@ -59,8 +71,6 @@ struct ContextOptions {
   // buffers, as on a discrete GPU, even where memory is unified (tests use it to exercise
   // that path on lavapipe).
   bool force_staging_buffers = false;
-  // Vulkan only: see DeviceNearestStructure.
-  DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
 };
 
 // One Vulkan physical device as seen by the loader.
@@ -97,7 +107,7 @@ class Context {
   Backend backend() const { return backend_; }
   // "cpu (OpenMP, N threads)" or the Vulkan device name.
   const std::string& device_name() const { return device_name_; }
-  // Why this backend was chosen (the line kAuto logs).
+  // Why this backend was chosen (the line the context logs, without "vkslam: ").
   const std::string& selection_reason() const { return selection_reason_; }
   int cpu_threads() const { return cpu_threads_; }
 

@@ -12,7 +12,10 @@ DeviceBuffer::DeviceBuffer(VulkanDevice& device, size_t bytes, const std::string
     throw Error(Error::Category::kUnsupported,
                 "buffer '" + what + "' needs " + std::to_string(bytes >> 20) +
                     " MiB, more than the device's maxStorageBufferRange of " +
-                    std::to_string(limit >> 20) + " MiB; use a smaller image or the CPU backend");
+                    std::to_string(limit >> 20) + " MiB of '" + device.info().name + "'" +
+                    (device.chosen_automatically ? " (picked by Backend::kAuto)" : "") +
+                    "; use a smaller input, or the CPU backend, which has no such limit "
+                    "(--backend cpu, Backend::kCpu or VKSLAM_BACKEND=cpu)");
   }
   const VulkanApi& vk = device.api();
   VkBufferCreateInfo info{};

@@ -27,14 +27,12 @@ const char* TypeName(VkPhysicalDeviceType type) {
 }
 
 // Higher is preferred: real GPUs first, CPU implementations last.
-int TypeRank(VkPhysicalDeviceType type) {
-  switch (type) {
-    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 4;
-    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 3;
-    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
-    case VK_PHYSICAL_DEVICE_TYPE_CPU: return 1;
-    default: return 0;
-  }
+int TypeRank(const std::string& type) {
+  if (type == "discrete") return 4;
+  if (type == "integrated") return 3;
+  if (type == "virtual") return 2;
+  if (type == "cpu") return 1;
+  return 0;
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL OnValidationMessage(
@@ -162,7 +160,75 @@ bool EnvFlag(const char* name) {
   return v != nullptr && v[0] != '\0' && std::strcmp(v, "0") != 0;
 }
 
+// "0 'llvmpipe' (cpu), 1 'X' (discrete)": the indices a caller may pass.
+std::string DeviceList(const std::vector<DeviceInfo>& devices) {
+  std::string list;
+  for (const DeviceInfo& d : devices) {
+    list +=
+        (list.empty() ? "" : ", ") + std::to_string(d.index) + " '" + d.name + "' (" + d.type + ")";
+  }
+  return list;
+}
+
 }  // namespace
+
+int ParseDeviceIndex(const std::string& text, const std::string& origin, size_t device_count) {
+  const std::string valid = device_count == 0
+                                ? "there is no Vulkan device"
+                                : "valid indices are 0 to " + std::to_string(device_count - 1);
+  const bool digits =
+      !text.empty() && text.size() <= 9 &&
+      std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const long value = digits ? std::stol(text) : -1;
+  if (!digits || value >= long(device_count)) {
+    ThrowInvalidArgument(origin + " = '" + text + "' is not a Vulkan device index: it must be a " +
+                         "whole non-negative decimal number; " + valid);
+  }
+  return int(value);
+}
+
+int ChooseDevice(const std::vector<DeviceInfo>& devices, int forced, bool accept_cpu_device) {
+  if (forced >= 0) {
+    if (forced >= int(devices.size())) {
+      ThrowInvalidArgument("device index " + std::to_string(forced) +
+                           " out of range: " + std::to_string(devices.size()) +
+                           " Vulkan device(s): " + DeviceList(devices));
+    }
+    const DeviceInfo& d = devices[forced];
+    if (!d.usable) {
+      throw Error(Error::Category::kDevice, "Vulkan device " + std::to_string(forced) + " '" +
+                                                d.name + "' is not usable: " + d.unusable_reason);
+    }
+    return forced;
+  }
+  int chosen = -1;
+  std::string unusable;
+  std::vector<const DeviceInfo*> cpu_devices;
+  for (size_t i = 0; i < devices.size(); ++i) {
+    const DeviceInfo& d = devices[i];
+    if (!d.usable) {
+      unusable += " '" + d.name + "': " + d.unusable_reason + ";";
+    } else if (d.type == "cpu" && !accept_cpu_device) {
+      cpu_devices.push_back(&d);
+    } else if (chosen < 0 || TypeRank(d.type) > TypeRank(devices[chosen].type)) {
+      chosen = int(i);
+    }
+  }
+  if (chosen >= 0) return chosen;
+  if (!cpu_devices.empty()) {
+    std::string names;
+    for (const DeviceInfo* d : cpu_devices) names += (names.empty() ? "" : ", ") + d->name;
+    const bool one = cpu_devices.size() == 1 && unusable.empty();
+    throw Error(
+        Error::Category::kDevice,
+        std::string(one ? "the only Vulkan device, " : "no Vulkan GPU; the usable device(s) ") +
+            names + (one ? ", is" : " are") +
+            " a CPU implementation (slower than the CPU backend on the same cores); "
+            "VKSLAM_BACKEND=vulkan uses it" +
+            (unusable.empty() ? "" : "; not usable:" + unusable));
+  }
+  throw Error(Error::Category::kDevice, "no usable Vulkan device:" + unusable);
+}
 
 std::vector<DeviceInfo> VulkanDevice::Enumerate(std::string* why) {
   VulkanApi api;
@@ -181,7 +247,7 @@ std::vector<DeviceInfo> VulkanDevice::Enumerate(std::string* why) {
   return out;
 }
 
-VulkanDevice::VulkanDevice(const ContextOptions& options) {
+VulkanDevice::VulkanDevice(const ContextOptions& options, bool accept_cpu_device) {
   std::string why;
   force_staging_ = options.force_staging_buffers;
   if (!api_.LoadGlobal(&why)) throw Error(Error::Category::kDevice, why);
@@ -210,40 +276,18 @@ VulkanDevice::VulkanDevice(const ContextOptions& options) {
                   "no Vulkan physical device (no ICD reports a device; Debian: apt-get install "
                   "mesa-vulkan-drivers for lavapipe)");
     }
+    std::vector<DeviceInfo> infos;
+    for (const Candidate& c : candidates) infos.push_back(c.info);
     int forced = options.device_index;
+    if (forced < -1) {
+      ThrowInvalidArgument("ContextOptions::device_index = " + std::to_string(forced) +
+                           " must be -1 (choose by type) or a device index");
+    }
     if (const char* env = std::getenv("VKSLAM_DEVICE"); env != nullptr && env[0] != '\0') {
-      forced = std::atoi(env);
+      forced = ParseDeviceIndex(env, "VKSLAM_DEVICE", candidates.size());
     }
-    const Candidate* chosen = nullptr;
-    if (forced >= 0) {
-      if (forced >= static_cast<int>(candidates.size())) {
-        throw Error(Error::Category::kInvalidArgument,
-                    "device index " + std::to_string(forced) + " out of range: " +
-                        std::to_string(candidates.size()) + " Vulkan device(s)");
-      }
-      chosen = &candidates[forced];
-      if (!chosen->info.usable) {
-        throw Error(Error::Category::kDevice, "Vulkan device " + std::to_string(forced) + " '" +
-                                                  chosen->info.name +
-                                                  "' is not usable: " + chosen->info.unusable_reason);
-      }
-    } else {
-      std::string reasons;
-      for (const Candidate& c : candidates) {
-        if (!c.info.usable) {
-          reasons += " '" + c.info.name + "': " + c.info.unusable_reason + ";";
-          continue;
-        }
-        if (chosen == nullptr || TypeRank(c.type) > TypeRank(chosen->type)) chosen = &c;
-      }
-      if (chosen == nullptr) {
-        throw Error(Error::Category::kDevice, "no usable Vulkan device:" + reasons);
-      }
-    }
+    const Candidate* chosen = &candidates[ChooseDevice(infos, forced, accept_cpu_device)];
     info_ = chosen->info;
-    nearest_on_tree_ = options.device_nearest == DeviceNearestStructure::kTree ||
-                       (options.device_nearest == DeviceNearestStructure::kAuto &&
-                        info_.type == "cpu");
     physical_device_ = chosen->handle;
     queue_family_ = chosen->compute_family;
 

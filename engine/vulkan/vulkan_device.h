@@ -2,8 +2,9 @@
 //
 // Owns what every dispatch needs: the compute queue, a command pool, the pipeline cache, the
 // compute kernels created so far (one per shader and workgroup shape), and the validation-layer
-// message log. Device choice: discrete GPU > integrated > virtual > CPU (lavapipe), among devices
-// with Vulkan >= 1.1 and a compute queue.
+// message log. Device choice (ChooseDevice): discrete GPU > integrated > virtual > CPU (lavapipe),
+// among devices with Vulkan >= 1.1 and a compute queue; a CPU device only when the caller accepts
+// one.
 #pragma once
 
 #include <map>
@@ -29,10 +30,23 @@ struct Workgroup {
   }
 };
 
+// Parses a device index given as text (VKSLAM_DEVICE): a whole decimal number in
+// [0, device_count). Throws Error (kInvalidArgument) naming `origin`, the text and the valid
+// indices otherwise (no sign, no hex, no trailing characters).
+int ParseDeviceIndex(const std::string& text, const std::string& origin, size_t device_count);
+
+// The index into `devices` to open. forced >= 0 picks that device (Error kInvalidArgument when out
+// of range, kDevice when unusable), whatever its type. forced == -1 picks the best usable device
+// by type; with accept_cpu_device false a CPU implementation is never picked. Throws Error
+// (kDevice) with the reason (naming the devices passed over) when nothing fits.
+int ChooseDevice(const std::vector<DeviceInfo>& devices, int forced, bool accept_cpu_device);
+
 class VulkanDevice {
  public:
-  // Throws Error (kDevice) with the reason when no usable device exists.
-  explicit VulkanDevice(const ContextOptions& options);
+  // Opens the device ChooseDevice picks from options.device_index (or VKSLAM_DEVICE, which
+  // overrides it) and accept_cpu_device. Throws Error (kDevice) with the reason when no usable
+  // device fits, Error (kInvalidArgument) on a bad index.
+  explicit VulkanDevice(const ContextOptions& options, bool accept_cpu_device = true);
   ~VulkanDevice();
   VulkanDevice(const VulkanDevice&) = delete;
   VulkanDevice& operator=(const VulkanDevice&) = delete;
@@ -48,8 +62,11 @@ class VulkanDevice {
   const DeviceInfo& info() const { return info_; }
   const VkPhysicalDeviceLimits& limits() const { return limits_; }
   bool force_staging_buffers() const { return force_staging_; }
-  // Whether ICP's nearest search walks the host-built tree (ContextOptions::device_nearest).
-  bool nearest_on_tree() const { return nearest_on_tree_; }
+  // A CPU implementation of Vulkan (lavapipe): the device runs on the host's own cores.
+  bool is_cpu_device() const { return info_.type == "cpu"; }
+  // Set by Context when Backend::kAuto (not the caller) chose this device; errors about limits
+  // then say how to ask for the CPU backend instead.
+  bool chosen_automatically = false;
   bool has_timestamps() const { return timestamp_period_ns_ > 0; }
   double timestamp_period_ns() const { return timestamp_period_ns_; }
 
@@ -101,7 +118,6 @@ class VulkanDevice {
   VkPhysicalDeviceLimits limits_{};
   double timestamp_period_ns_ = 0;
   bool force_staging_ = false;
-  bool nearest_on_tree_ = false;
   DeviceInfo info_;
   struct KernelKey {
     ShaderId shader;

@@ -1,4 +1,5 @@
-// Voxel-grid downsampling of a point cloud on the spatial hash grid (kernels/search/spatial_grid.h).
+// Voxel-grid downsampling of a point cloud on the spatial hash grid
+// (kernels/search/spatial_grid.h).
 //
 // Voxels are the grid's cells: p lies in voxel floor(p * (1 / voxel_size_m)) (float32, as
 // PointGrid). The output holds one point per occupied voxel, in the order of each voxel's
@@ -9,6 +10,10 @@
 //   colours      (if present) the mean colour;
 //   intensities  (if present) the mean intensity.
 // Unorganized output (height 1).
+//
+// Backends: Vulkan builds the grid over all points on the device; the CPU backend makes one
+// serial pass in index order over a cell table sized for the voxels (not the points), then
+// the means in parallel. Both give the same sums, so the same cloud.
 //
 // Determinism and accuracy: sums are integers (64-bit as uint pairs; no float atomics), so the
 // two backends agree bit for bit on devices with correctly rounded float division and square

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -12,8 +13,6 @@ namespace {
 
 using engine::Access;
 
-constexpr int kFlagTargetNormals = 1, kFlagTargetIntensities = 2, kFlagSourceNormals = 4,
-              kFlagSourceIntensities = 8;  // kSearch* in spatial_grid.glsl
 constexpr int kNearestSearchQueued = 1, kNearestSearchAll = 2;  // kNearest* in spatial_grid.glsl
 
 // Stands in for an absent optional buffer (a binding always needs one).
@@ -37,12 +36,12 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
   const engine::ComputeKernel& search =
       device.Kernel(engine::ShaderId::kCorrespondenceSearch, 12, sizeof(shader::SearchPush), wg);
   shader::SearchPush push{};
-  SetTransformRows(T_target_source, &push);
+  push.T_target_source = internal::PackSe3Rows(T_target_source);
   int flags = 0;
-  if (s.normals_buffer) flags |= kFlagTargetNormals;
-  if (s.intensities_buffer) flags |= kFlagTargetIntensities;
-  if (source_normals != nullptr) flags |= kFlagSourceNormals;
-  if (source_intensities != nullptr) flags |= kFlagSourceIntensities;
+  if (s.normals_buffer) flags |= shader::kSearchTargetNormals;
+  if (s.intensities_buffer) flags |= shader::kSearchTargetIntensities;
+  if (source_normals != nullptr) flags |= shader::kSearchSourceNormals;
+  if (source_intensities != nullptr) flags |= shader::kSearchSourceIntensities;
   push.size = shader::ivec4(int(count), int(s.slot_count), int(options.mode), flags);
   const float radius = options.max_distance_m;
   push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, radius, radius * radius);
@@ -56,7 +55,7 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
   const engine::DeviceBuffer* ti = s.intensities_buffer ? s.intensities_buffer.get() : &none;
   const engine::DeviceBuffer* sn = source_normals != nullptr ? source_normals : &none;
   const engine::DeviceBuffer* si = source_intensities != nullptr ? source_intensities : &none;
-  const GridGroups g = GridGroupsFor(count, wg.x);
+  const FoldedGroups g = FoldedGroupsFor(count, wg.x);
   stream.Dispatch(search,
                   {{s.slots.get(), Access::kRead},
                    {s.scan.get(), Access::kRead},
@@ -75,31 +74,24 @@ void RecordCorrespondencesVulkan(engine::CommandStream& stream, const PointGrid&
 
 void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                          const engine::DeviceBuffer& source_points, uint32_t count,
-                         const Eigen::Matrix4f& T_target_source,
-                         const Eigen::Matrix4f& T_previous, float radius_m, bool warm,
+                         const Eigen::Matrix4f& T_target_source, const Eigen::Matrix4f& T_previous,
+                         float radius_m, bool warm, DeviceNearestStructure walk,
                          const engine::DeviceBuffer& pairs, const engine::DeviceBuffer& distance2,
                          const engine::DeviceBuffer& others2, const engine::DeviceBuffer& queue) {
   const PointGrid::Storage& s = grid.storage();
   engine::VulkanDevice& device = *s.device;
   const engine::Workgroup wg = GridWorkgroup(device);
   // The host-built tree where the device is the host's processor, the device-built grid else.
-  const bool on_tree = device.nearest_on_tree();
+  const bool on_tree = NearestWalksTreeVulkan(device, walk);
   const engine::ComputeKernel& nearest =
-      device.Kernel(on_tree ? engine::ShaderId::kCorrespondenceNearestTree : engine::ShaderId::kCorrespondenceNearest, 11,
-                    sizeof(shader::NearestPush), wg);
-  shader::SearchPush rows{};
-  SetTransformRows(T_target_source, &rows);
-  shader::SearchPush motion{};
-  SetTransformRows(T_target_source - T_previous, &motion);
+      device.Kernel(on_tree ? engine::ShaderId::kCorrespondenceNearestTree
+                            : engine::ShaderId::kCorrespondenceNearest,
+                    11, sizeof(shader::NearestPush), wg);
   shader::NearestPush push{};
-  push.row0 = rows.row0;
-  push.row1 = rows.row1;
-  push.row2 = rows.row2;
-  push.motion0 = motion.row0;
-  push.motion1 = motion.row1;
-  push.motion2 = motion.row2;
+  push.T_target_source = internal::PackSe3Rows(T_target_source);
+  push.motion = internal::PackSe3Rows(Eigen::Matrix4f(T_target_source - T_previous));
   push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, radius_m, radius_m * radius_m);
-  const GridGroups g = GridGroupsFor(count, wg.x);
+  const FoldedGroups g = FoldedGroupsFor(count, wg.x);
   // Bindings 0-4: the structure searched (the shaders' headers); the rest are shared.
   const engine::DeviceBuffer* structure[5];
   int structure_size = 0;
@@ -159,7 +151,7 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                    {&queue, Access::kReadWrite}},
                   push, g.x, g.y);
   shader::QueueGroupsPush groups_push{};
-  groups_push.size = shader::ivec4(int(count), int(wg.x), int(kGridMaxGroupsX), 0);
+  groups_push.size = shader::ivec4(int(count), int(wg.x), int(kMaxFoldedGroupsX), 0);
   stream.Dispatch(queue_groups, {{&queue, Access::kReadWrite}}, groups_push, 1);
   search(kNearestSearchQueued);
 }
@@ -176,7 +168,7 @@ void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
   shader::SearchPush push{};
   push.size = shader::ivec4(int(count), int(s.slot_count), k, 0);
   push.cell = shader::vec4(1.0f / s.cell_size_m, s.cell_size_m, radius_m, radius_m * radius_m);
-  const GridGroups g = GridGroupsFor(count, wg.x);
+  const FoldedGroups g = FoldedGroupsFor(count, wg.x);
   stream.Dispatch(knn,
                   {{s.slots.get(), Access::kRead},
                    {s.scan.get(), Access::kRead},

@@ -42,12 +42,6 @@ void CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell
   }
 }
 
-void SetTransformRows(const Eigen::Matrix4f& T, shader::SearchPush* push) {
-  push->row0 = shader::vec4(T(0, 0), T(0, 1), T(0, 2), T(0, 3));
-  push->row1 = shader::vec4(T(1, 0), T(1, 1), T(1, 2), T(1, 3));
-  push->row2 = shader::vec4(T(2, 0), T(2, 1), T(2, 2), T(2, 3));
-}
-
 void UploadPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage);
 
 PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGridOptions& options)
@@ -91,8 +85,13 @@ size_t PointGrid::occupied_cells() const {
 Backend PointGrid::backend() const { return storage_->backend; }
 const PointCloud& PointGrid::target() const { return storage_->target; }
 
-bool NearestSearchWalksTree(const Context& context) {
-  return context.backend() == Backend::kCpu || context.vulkan()->nearest_on_tree();
+bool NearestSearchWalksTree(const Context& context, DeviceNearestStructure structure) {
+  return context.backend() == Backend::kCpu || NearestWalksTreeVulkan(*context.vulkan(), structure);
+}
+
+bool NearestWalksTreeVulkan(const engine::VulkanDevice& device, DeviceNearestStructure structure) {
+  return structure == DeviceNearestStructure::kTree ||
+         (structure == DeviceNearestStructure::kAuto && device.is_cpu_device());
 }
 
 const CpuGrid& CellsCpu(const PointGrid& grid) {

@@ -66,10 +66,26 @@ class PointGrid {
   std::unique_ptr<Storage> storage_;
 };
 
+// The structure ICP's nearest search (IcpTermOptions::device_nearest) walks on the Vulkan
+// backend; FindCorrespondences' other searches always walk the grid's cells. The CPU backend
+// always walks the tree.
+enum class DeviceNearestStructure {
+  // The tree on a CPU Vulkan device (lavapipe), the grid on a GPU.
+  kAuto,
+  // The grid's cells, built on the device with the target (no host work per target).
+  kGrid,
+  // The tree of boxes of the CPU backend (kernels/search/point_tree_backends.h), built by the
+  // host for each target and uploaded: on a CPU device the host is the device's own processor,
+  // and there the tree searches faster than the grid (measured on lavapipe: bunny pair
+  // 309 -> 180 ms).
+  kTree,
+};
+
 // Whether IcpTerm's nearest search (ICP's correspondences) walks the grid's tree of boxes
-// rather than its cells on this context: on the CPU backend and on a CPU Vulkan device
-// (ContextOptions::device_nearest). There the cells of a grid that serves only that search are
+// rather than its cells on this context with `structure`: always on the CPU backend, on Vulkan
+// as DeviceNearestStructure says. There the cells of a grid that serves only that search are
 // never built, so their size does not matter.
-bool NearestSearchWalksTree(const Context& context);
+bool NearestSearchWalksTree(const Context& context,
+                            DeviceNearestStructure structure = DeviceNearestStructure::kAuto);
 
 }  // namespace vkslam

@@ -12,16 +12,16 @@
 // The Vulkan starts live in the first words of the `scan` buffer (the scan's block sums follow).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "vkslam/engine/vulkan/command_stream.h"
 #include "vkslam/engine/vulkan/device_buffer.h"
 #include "vkslam/engine/vulkan/vulkan_device.h"
+#include "vkslam/kernels/core/dispatch_internal.h"
 #include "vkslam/kernels/search/correspondences.h"
 #include "vkslam/kernels/search/point_tree_backends.h"
 #include "vkslam/kernels/search/spatial_grid.h"
@@ -30,6 +30,9 @@
 namespace vkslam {
 namespace shader {
 #include "vkslam/shaders/common/spatial_grid_layout.h"
+static_assert(kSearchNearest == int(CorrespondenceMode::kNearest) &&
+              kSearchNormalShooting == int(CorrespondenceMode::kNormalShooting) &&
+              kSearchCompatible == int(CorrespondenceMode::kCompatible));
 static_assert(sizeof(GridBuildPush) == 32 && offsetof(GridBuildPush, cell) == 16);
 static_assert(sizeof(VoxelPush) == 48 && offsetof(VoxelPush, intensity) == 32);
 static_assert(sizeof(ScanPush) == 16);
@@ -59,18 +62,9 @@ size_t GridScanWords(size_t count, uint32_t block_words);
 // Throws kInvalidArgument naming the first point with |p| * inv_cell >= 2^24.
 void CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
                           const char* what);
-// T_target_source as the search push constants' three rows.
-void SetTransformRows(const Eigen::Matrix4f& T, shader::SearchPush* push);
 
 // 1-D kernels: as many invocations per group as an image kernel on this device.
 engine::Workgroup GridWorkgroup(const engine::VulkanDevice& device);
-// Groups for `items` invocations folded into rows of at most 65535 groups.
-struct GridGroups {
-  uint32_t x = 1, y = 1;
-};
-// Workgroups in x of a folded dispatch: the least maxComputeWorkGroupCount[0] Vulkan allows.
-constexpr uint32_t kGridMaxGroupsX = 65535;
-GridGroups GridGroupsFor(size_t items, uint32_t group_size);
 
 // Records the build of a grid over the n points already uploaded (or to be uploaded earlier in
 // `stream`) into buffers.points; with `stats_out` set, the occupied-cell count is downloaded
@@ -199,14 +193,16 @@ struct NearestWarmStart {
 // the device: `pairs` / `others2` (count entries each) hold the last search's answers and bounds
 // when `warm`, and receive this one's; T_previous is the last search's pose. `queue` holds
 // NearestQueueWords(count) words: two counts, the queued queries, the queued search's
-// indirect workgroup counts.
+// indirect workgroup counts. It walks the structure NearestWalksTreeVulkan picks.
 inline size_t NearestQueueWords(size_t count) { return count + 5; }
 void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                          const engine::DeviceBuffer& source_points, uint32_t count,
-                         const Eigen::Matrix4f& T_target_source,
-                         const Eigen::Matrix4f& T_previous, float radius_m, bool warm,
+                         const Eigen::Matrix4f& T_target_source, const Eigen::Matrix4f& T_previous,
+                         float radius_m, bool warm, DeviceNearestStructure structure,
                          const engine::DeviceBuffer& pairs, const engine::DeviceBuffer& distance2,
                          const engine::DeviceBuffer& others2, const engine::DeviceBuffer& queue);
+// Whether the Vulkan nearest search on `device` walks the tree: kTree, or kAuto on a CPU device.
+bool NearestWalksTreeVulkan(const engine::VulkanDevice& device, DeviceNearestStructure structure);
 // The CPU twin; source_normals / source_intensities may be null (as above).
 void FindCorrespondencesCpu(const PointGrid& grid, const Eigen::Vector4f* source_points,
                             const Eigen::Vector4f* source_normals, size_t count,

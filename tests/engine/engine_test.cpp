@@ -71,6 +71,143 @@ TEST(BackendChoice, AutoPrefersAGpuThenTheCpuDevice) {
   EXPECT_THROW(Context(Backend::kVulkan, o), Error);
 }
 
+DeviceInfo FakeDevice(int index, const std::string& name, const std::string& type,
+                      bool usable = true) {
+  DeviceInfo d;
+  d.index = index;
+  d.name = name;
+  d.type = type;
+  d.usable = usable;
+  if (!usable) d.unusable_reason = "Vulkan 1.0.0 < 1.1";
+  return d;
+}
+
+// kAuto's rule on device lists this machine may not have: a real GPU of the best type, never a
+// CPU implementation unless asked for (accept_cpu_device) or forced by index.
+TEST(BackendChoice, AutoTakesARealGpuButNeverACpuDevice) {
+  const DeviceInfo lavapipe = FakeDevice(0, "llvmpipe (LLVM 15.0.6, 256 bits)", "cpu");
+  try {
+    engine::ChooseDevice({lavapipe}, -1, false);
+    ADD_FAILURE() << "auto took the CPU device";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), Error::Category::kDevice);
+    EXPECT_THAT(e.what(), HasSubstr("the only Vulkan device, llvmpipe (LLVM 15.0.6, 256 bits), is "
+                                    "a CPU implementation"));
+    EXPECT_THAT(e.what(), HasSubstr("VKSLAM_BACKEND=vulkan"));
+  }
+  EXPECT_EQ(engine::ChooseDevice({lavapipe}, -1, true), 0);
+  EXPECT_EQ(engine::ChooseDevice({lavapipe}, 0, false), 0);  // forced by index
+  EXPECT_EQ(engine::ChooseDevice({lavapipe, FakeDevice(1, "gpu", "discrete")}, -1, false), 1);
+  EXPECT_EQ(engine::ChooseDevice(
+                {FakeDevice(0, "v", "virtual"), lavapipe, FakeDevice(2, "igpu", "integrated")}, -1,
+                false),
+            2);
+  EXPECT_EQ(engine::ChooseDevice({FakeDevice(0, "v", "virtual"), lavapipe}, -1, false), 0);
+  EXPECT_EQ(engine::ChooseDevice({lavapipe, FakeDevice(1, "v", "virtual")}, -1, true), 1);
+  // An unusable GPU is passed over and named.
+  try {
+    engine::ChooseDevice({FakeDevice(0, "old gpu", "discrete", false), lavapipe}, -1, false);
+    ADD_FAILURE() << "auto took an unusable or CPU device";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("old gpu"));
+    EXPECT_THAT(e.what(), HasSubstr("CPU implementation"));
+  }
+  EXPECT_THROW(engine::ChooseDevice({FakeDevice(0, "old gpu", "discrete", false)}, 0, true), Error);
+  try {
+    engine::ChooseDevice({lavapipe}, 1, true);
+    ADD_FAILURE() << "index 1 of one device";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.category(), Error::Category::kInvalidArgument);
+    EXPECT_THAT(e.what(), HasSubstr("0 'llvmpipe"));
+  }
+}
+
+// On this machine: auto opens a Vulkan device only if it is not a CPU implementation, and the
+// reason names what it took and why.
+TEST(BackendChoice, AutoOnThisMachineSkipsCpuDevices) {
+  const char* old = std::getenv("VKSLAM_BACKEND");
+  const std::string saved = old ? old : "";
+  unsetenv("VKSLAM_BACKEND");
+  const char* old_device = std::getenv("VKSLAM_DEVICE");
+  const std::string saved_device = old_device ? old_device : "";
+  unsetenv("VKSLAM_DEVICE");
+  bool has_gpu = false, has_cpu_device = false;
+  for (const DeviceInfo& d : ListVulkanDevices()) {
+    has_gpu |= d.usable && d.type != "cpu";
+    has_cpu_device |= d.usable && d.type == "cpu";
+  }
+  ContextOptions o;
+  o.quiet = true;
+  Context c(Backend::kAuto, o);
+  if (has_gpu) {
+    ASSERT_EQ(c.backend(), Backend::kVulkan) << c.selection_reason();
+    EXPECT_NE(c.vulkan()->info().type, "cpu");
+    EXPECT_THAT(c.selection_reason(), HasSubstr("auto chose the Vulkan backend"));
+  } else {
+    EXPECT_EQ(c.backend(), Backend::kCpu) << c.selection_reason();
+    EXPECT_THAT(c.selection_reason(), HasSubstr("auto chose the CPU backend"));
+    if (has_cpu_device) {
+      EXPECT_THAT(c.selection_reason(),
+                  ::testing::StartsWith("auto chose the CPU backend: the only Vulkan device, "));
+      // Asked for by name, the CPU device is taken.
+      setenv("VKSLAM_BACKEND", "vulkan", 1);
+      Context asked(Backend::kAuto, o);
+      EXPECT_EQ(asked.backend(), Backend::kVulkan);
+      EXPECT_EQ(Context(Backend::kVulkan, o).backend(), Backend::kVulkan);
+    }
+  }
+  if (old)
+    setenv("VKSLAM_BACKEND", saved.c_str(), 1);
+  else
+    unsetenv("VKSLAM_BACKEND");
+  if (old_device) setenv("VKSLAM_DEVICE", saved_device.c_str(), 1);
+}
+
+TEST(BackendChoice, DeviceIndexTextIsParsedStrictly) {
+  EXPECT_EQ(engine::ParseDeviceIndex("0", "VKSLAM_DEVICE", 2), 0);
+  EXPECT_EQ(engine::ParseDeviceIndex("1", "VKSLAM_DEVICE", 2), 1);
+  for (const char* bad :
+       {"abc", "0x", "0x1", "-1", "+1", " 1", "1 ", "1.5", "2", "99", "", "99999999999999999999"}) {
+    try {
+      engine::ParseDeviceIndex(bad, "VKSLAM_DEVICE", 2);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.category(), Error::Category::kInvalidArgument);
+      EXPECT_THAT(e.what(), HasSubstr("VKSLAM_DEVICE = '" + std::string(bad) + "'"));
+      EXPECT_THAT(e.what(), HasSubstr("valid indices are 0 to 1"));
+    }
+  }
+}
+
+// VKSLAM_DEVICE=abc used to mean device 0 (atoi), -1 auto: both now throw, under kAuto too.
+TEST(BackendChoice, BadDeviceEnvironmentThrows) {
+  VKSLAM_SKIP_UNLESS(Backend::kVulkan);
+  const char* old = std::getenv("VKSLAM_DEVICE");
+  const std::string saved = old ? old : "";
+  ContextOptions o;
+  o.quiet = true;
+  for (const char* bad : {"abc", "0x", "-1"}) {
+    setenv("VKSLAM_DEVICE", bad, 1);
+    for (Backend b : {Backend::kVulkan, Backend::kAuto}) {
+      try {
+        Context c(b, o);
+        ADD_FAILURE() << "VKSLAM_DEVICE=" << bad << " accepted (" << c.selection_reason() << ")";
+      } catch (const Error& e) {
+        EXPECT_EQ(e.category(), Error::Category::kInvalidArgument) << e.what();
+        EXPECT_THAT(e.what(), HasSubstr("VKSLAM_DEVICE"));
+      }
+    }
+  }
+  setenv("VKSLAM_DEVICE", "0", 1);
+  EXPECT_EQ(Context(Backend::kVulkan, o).backend(), Backend::kVulkan);
+  if (old)
+    setenv("VKSLAM_DEVICE", saved.c_str(), 1);
+  else
+    unsetenv("VKSLAM_DEVICE");
+  o.device_index = -2;
+  EXPECT_THROW(Context(Backend::kVulkan, o), Error);
+}
+
 // With no ICD the loader finds no driver: Vulkan must fail with the reason, auto must fall back.
 TEST(BackendChoice, NoDriverGivesAReasonAndAutoFallsBack) {
   const char* old = std::getenv("VK_ICD_FILENAMES");
@@ -88,7 +225,7 @@ TEST(BackendChoice, NoDriverGivesAReasonAndAutoFallsBack) {
   if (BackendFromEnvironment() == Backend::kAuto) {
     Context c(Backend::kAuto, o);
     EXPECT_EQ(c.backend(), Backend::kCpu);
-    EXPECT_THAT(c.selection_reason(), HasSubstr("CPU backend because"));
+    EXPECT_THAT(c.selection_reason(), HasSubstr("auto chose the CPU backend"));
   }
   if (old) setenv("VK_ICD_FILENAMES", saved.c_str(), 1); else unsetenv("VK_ICD_FILENAMES");
 }
@@ -107,7 +244,7 @@ TEST(ShaderRegistry, EveryShaderIsEmbeddedAndReflects) {
   }
   const engine::ShaderInterface i = engine::ReflectShader(s.words, s.word_count);
   EXPECT_EQ(i.storage_buffer_bindings, (std::vector<uint32_t>{0, 1, 2, 3}));
-  EXPECT_EQ(i.push_constant_bytes, 80u);  // NormalsPush and NormalsCellPush
+  EXPECT_EQ(i.push_constant_bytes, sizeof(shader::NormalsPushBlock));  // 96: NormalsPush + cells
   EXPECT_THROW(engine::FindShader("no_such_shader"), Error);
   const uint32_t garbage[6] = {1, 2, 3, 4, 5, 6};
   EXPECT_THROW(engine::ReflectShader(garbage, 6), Error);
@@ -136,6 +273,19 @@ TEST_F(EngineTest, OversizedBufferIsRefusedClearly) {
     EXPECT_EQ(e.category(), Error::Category::kUnsupported);
     EXPECT_THAT(e.what(), HasSubstr("maxStorageBufferRange"));
     EXPECT_THAT(e.what(), HasSubstr("test.huge"));
+    EXPECT_THAT(e.what(), HasSubstr("--backend cpu"));
+    EXPECT_THAT(e.what(), HasSubstr("Backend::kCpu"));
+    EXPECT_THAT(e.what(), ::testing::Not(HasSubstr("picked by Backend::kAuto")));
+  }
+  // A device auto picked says so (on a GPU, auto's choice; lavapipe only when asked).
+  ContextOptions o;
+  engine::VulkanDevice picked(o);
+  picked.chosen_automatically = true;
+  try {
+    engine::DeviceBuffer too_big(picked, limit + 16, "test.huge");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("picked by Backend::kAuto"));
   }
   // Through the public API: a depth image whose vec4 outputs exceed the limit.
   const int side = int(std::sqrt(double(limit) / 16)) + 64;

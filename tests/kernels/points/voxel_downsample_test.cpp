@@ -6,8 +6,10 @@
 #include <map>
 #include <random>
 #include <tuple>
+#include <utility>
 
 #include "vkslam/tests/support/test_support.h"
+#include "vkslam/host/io/point_cloud_io.h"
 #include "vkslam/kernels/points/voxel_downsample.h"
 
 namespace vkslam::testing {
@@ -122,6 +124,36 @@ TEST_F(VoxelDownsampleParityTest, CpuAndVulkanAgreeExactly) {
     for (size_t v = 0; v < a.size(); ++v) {
       differ += a.points[v] != b.points[v] || a.normals[v] != b.normals[v] ||
                 a.colours[v] != b.colours[v] || a.intensities[v] != b.intensities[v];
+    }
+    EXPECT_EQ(differ, 0u) << "voxel " << voxel << ": " << a.size() << " voxels";
+  }
+}
+
+// A real scan, and an organized sweep where runs of consecutive points share a voxel and later
+// rows return to voxels first seen rows before (the CPU twin's last-voxel shortcut and the
+// growth of its cell table), bit for bit.
+TEST_F(VoxelDownsampleParityTest, ScansAndSweepsAgreeExactly) {
+  const PointCloud bunny = ReadPointCloud(DataPath("stanford_bunny/bun000.ply"));
+  PointCloud sweep;
+  for (int v = 0; v < 240; ++v) {
+    for (int u = 0; u < 320; ++u) {
+      const float z = 1.f + 0.3f * std::sin(0.05f * float(u)) * std::cos(0.07f * float(v));
+      sweep.points.push_back({(float(u) - 160.f) * z / 260.f, (float(v) - 120.f) * z / 260.f, z});
+      sweep.intensities.push_back(float((u * 7 + v * 3) % 255));
+    }
+  }
+  sweep.width = int(sweep.size());
+  using Case = std::pair<const PointCloud*, float>;
+  for (const auto& [cloud, voxel] :
+       {Case(&bunny, 0.002f), Case(&bunny, 0.0005f), Case(&sweep, 0.01f), Case(&sweep, 0.002f)}) {
+    const PointCloud a = VoxelDownsample(cpu(), *cloud, voxel);
+    const PointCloud b = VoxelDownsample(gpu(), *cloud, voxel);
+    ASSERT_EQ(a.size(), b.size()) << "voxel " << voxel;
+    EXPECT_GT(a.size(), 2000u) << "voxel " << voxel;
+    size_t differ = 0;
+    for (size_t v = 0; v < a.size(); ++v) {
+      differ += a.points[v] != b.points[v] ||
+                (!a.intensities.empty() && a.intensities[v] != b.intensities[v]);
     }
     EXPECT_EQ(differ, 0u) << "voxel " << voxel << ": " << a.size() << " voxels";
   }

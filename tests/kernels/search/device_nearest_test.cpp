@@ -1,4 +1,4 @@
-// ICP's device nearest search on both of its structures (ContextOptions::device_nearest): the
+// ICP's device nearest search on both of its structures (IcpTermOptions::device_nearest): the
 // device-built grid (correspondence_nearest.comp, what GPUs run) and the host-built tree
 // (correspondence_nearest_tree.comp, what a CPU device such as lavapipe runs). Each is run here
 // on lavapipe whatever the default, and its warm-started pairs along an ICP path must equal the
@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "vkslam/tests/support/test_support.h"
+#include "vkslam/engine/vulkan/vulkan_device.h"
 #include "vkslam/host/io/point_cloud_io.h"
 #include "vkslam/kernels/search/correspondences.h"
 #include "vkslam/kernels/icp/icp_terms.h"
@@ -31,18 +32,35 @@ namespace {
 
 using testing::SkipReason;
 
-// A context per structure, validation on (any message fails the test that caused it).
-Context& StructureContext(DeviceNearestStructure structure) {
-  static std::unique_ptr<Context> contexts[3];
-  std::unique_ptr<Context>& c = contexts[int(structure)];
+// One Vulkan context, validation on (any message fails the test that caused it); the structure
+// is an option of each search.
+Context& ValidatedContext() {
+  static std::unique_ptr<Context> c;
   if (!c) {
     ContextOptions o;
     o.quiet = true;
     o.enable_validation = true;
-    o.device_nearest = structure;
     c = std::make_unique<Context>(Backend::kVulkan, o);
   }
   return *c;
+}
+
+// The structure follows the option, and kAuto the device type the engine reports.
+TEST(DeviceNearestStructure, OptionAndDeviceTypeDecide) {
+  Context& cpu = testing::SharedContext(Backend::kCpu);
+  for (DeviceNearestStructure s : {DeviceNearestStructure::kAuto, DeviceNearestStructure::kGrid,
+                                   DeviceNearestStructure::kTree}) {
+    EXPECT_TRUE(NearestSearchWalksTree(cpu, s)) << "the CPU backend always walks the tree";
+  }
+  VKSLAM_SKIP_UNLESS(Backend::kVulkan);
+  Context& gpu = ValidatedContext();
+  EXPECT_FALSE(NearestSearchWalksTree(gpu, DeviceNearestStructure::kGrid));
+  EXPECT_TRUE(NearestSearchWalksTree(gpu, DeviceNearestStructure::kTree));
+  EXPECT_EQ(NearestSearchWalksTree(gpu, DeviceNearestStructure::kAuto),
+            gpu.vulkan()->info().type == "cpu")
+      << gpu.vulkan()->info().type;
+  EXPECT_EQ(NearestSearchWalksTree(gpu),
+            NearestSearchWalksTree(gpu, DeviceNearestStructure::kAuto));
 }
 
 class DeviceNearestParityTest : public ::testing::TestWithParam<DeviceNearestStructure> {
@@ -54,7 +72,7 @@ class DeviceNearestParityTest : public ::testing::TestWithParam<DeviceNearestStr
       EXPECT_EQ(messages.size(), checked_messages_) << "validation: " << messages.back();
     }
   }
-  Context& gpu() { return StructureContext(GetParam()); }
+  Context& gpu() { return ValidatedContext(); }
   Context& cpu() { return testing::SharedContext(Backend::kCpu); }
 
   // Runs an IcpTerm on the device along `path` and compares every search with the CPU's cold
@@ -68,6 +86,7 @@ class DeviceNearestParityTest : public ::testing::TestWithParam<DeviceNearestStr
     IcpTermOptions o;
     o.metric = IcpMetric::kPointToPoint;
     o.search.max_distance_m = radius;
+    o.device_nearest = GetParam();
     size_t pairs = 0;
     for (size_t k = 0; k < path.size(); ++k) {
       term.Evaluate(path[k], o);
