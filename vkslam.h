@@ -26,6 +26,7 @@
 #include "vkslam/kernels/image/normals.h"
 #include "vkslam/kernels/image/planes.h"
 #include "vkslam/kernels/core/point_cloud.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 #include "vkslam/kernels/points/point_normals.h"
 #include "vkslam/kernels/points/point_sampling.h"
 #include "vkslam/kernels/image/pyramid.h"

@@ -1,27 +1,23 @@
-// Register(): the coarse-to-fine ICP loop over the device kernels (voxel grid, k-NN normals,
-// correspondence search and reduction) with a closed-form or Ceres pose update per iteration.
+// Register(): the ICP loop (icp_loop.h) with the device search's pairs (voxel grid, k-NN
+// normals, correspondence search and reduction in kernels/), and the shared option checks.
 #include "vkslam/host/registration/icp_registration.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "vkslam/engine/error.h"
-#include "vkslam/host/solvers/closed_form_registration.h"
-#include "vkslam/host/solvers/dense_pose_solver.h"
+#include "vkslam/host/registration/icp_loop.h"
 #include "vkslam/host/registration/icp_registration_internal.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 #include "vkslam/kernels/points/point_normals.h"
 #include "vkslam/kernels/search/spatial_grid.h"
 #include "vkslam/kernels/points/voxel_downsample.h"
 
 namespace vkslam {
-namespace {
-
-}  // namespace
-
 namespace internal {
 
 void CheckRegistrationOptions(const RegistrationOptions& o) {
@@ -56,18 +52,7 @@ void CheckRegistrationOptions(const RegistrationOptions& o) {
 }
 
 void CheckRigidPose(const Eigen::Isometry3d& T) {
-  const Eigen::Matrix4d& m = T.matrix();
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if (!m.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() >
-                            1e-6 ||
-      R.determinant() < 0 || m.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) {
-    ThrowInvalidArgument("T_initial is not a finite rigid transform (R^T R = I within 1e-6, det R = +1, "
-            "last row 0 0 0 1)");
-  }
-}
-
-double RotationAngleDeg(const Eigen::Matrix3d& R) {
-  return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
+  CheckRigidTransform(T.matrix(), "T_initial");
 }
 
 // Grid cells per search radius. Smaller cells test fewer candidates but cost more hash probes;
@@ -118,78 +103,10 @@ NeighbourLists Neighbours(Context& context, const PointCloud& cloud, int k, floa
   return lists;
 }
 
-void RunScaleIterations(const RegistrationScale& scale, const RegistrationOptions& o,
-                        const std::function<LoopEvaluation(const Eigen::Isometry3d&)>& evaluate,
-                        const std::function<LoopUpdate(const Eigen::Isometry3d&)>& update,
-                        Eigen::Isometry3d* T, Eigen::Matrix4d* affine,
-                        RegistrationScaleReport report, RegistrationResult* result) {
-  LoopEvaluation eval = evaluate(*T);
-  report.termination = "max_iterations reached";
-  bool converged = false, failed = false;
-  for (int it = 0; it < scale.max_iterations; ++it) {
-    if (eval.pairs < 6) {
-      report.termination = "too few pairs (" + std::to_string(eval.pairs) + ") within " +
-                            std::to_string(scale.max_distance_m) + " m";
-      failed = true;
-      break;
-    }
-    const LoopUpdate u = update(*T);
-    if (!u.failure.empty()) {
-      report.termination = "pose update failed: " + u.failure;
-      failed = true;
-      break;
-    }
-    const Eigen::Isometry3d step = u.T * T->inverse();
-    *T = u.T;
-    *affine = u.affine;
-    ++report.iterations;
-    const LoopEvaluation next = evaluate(*T);
-    const bool small_change = std::abs(next.fitness - eval.fitness) < o.relative_fitness &&
-                              std::abs(next.inlier_rmse - eval.inlier_rmse) < o.relative_rmse;
-    const bool small_step = step.translation().norm() < o.min_update_translation_m &&
-                            RotationAngleDeg(step.linear()) < o.min_update_rotation_deg;
-    eval = next;
-    if (small_change || small_step) {
-      report.termination = small_change ? "relative fitness and RMSE change below tolerance"
-                                         : "update below tolerance";
-      converged = true;
-      break;
-    }
-  }
-  report.fitness = eval.fitness;
-  report.inlier_rmse = eval.inlier_rmse;
-  result->iterations += report.iterations;
-  result->fitness = eval.fitness;
-  result->inlier_rmse = eval.inlier_rmse;
-  result->converged = converged;
-  result->failed = failed;
-  result->termination = report.termination;
-  result->scales.push_back(report);
-}
-
-DenseSolverOptions IcpStepSolverOptions(int ceres_iterations) {
-  DenseSolverOptions solver;
-  solver.max_iterations = {ceres_iterations};
-  solver.min_inliers = 3;
-  solver.min_inlier_ratio = 0.0;
-  solver.max_translation_m = std::numeric_limits<double>::infinity();
-  solver.max_rotation_deg = std::numeric_limits<double>::infinity();
-  solver.min_eigenvalue_ratio = 0.0;
-  return solver;
-}
-
-void SkipScale(RegistrationScaleReport report, const std::string& why, RegistrationResult* result) {
-  report.termination = why;
-  result->failed = true;
-  result->converged = false;
-  result->termination = why;
-  result->scales.push_back(report);
-}
-
 }  // namespace internal
 
+using internal::IcpHostPairs;
 using internal::Neighbours;
-using internal::RotationAngleDeg;
 using internal::SearchGrid;
 
 namespace {
@@ -232,118 +149,103 @@ ScaleData PrepareScale(Context& context, const PointCloud& source, const PointCl
   return d;
 }
 
-IcpTermOptions TermOptions(const RegistrationOptions& o, const RegistrationScale& scale) {
-  IcpTermOptions t;
-  switch (o.method) {
-    case RegistrationMethod::kPointToPoint: t.metric = IcpMetric::kPointToPoint; break;
-    case RegistrationMethod::kGicp: t.metric = IcpMetric::kGicp; break;
-    default: t.metric = IcpMetric::kPointToPlane; break;
-  }
-  t.loss = o.loss;
-  t.loss_scale = o.loss_scale > 0.f ? o.loss_scale
-                 : t.metric == IcpMetric::kGicp ? 2.f
-                                                : scale.max_distance_m / 3.f;
-  t.search.mode = o.correspondence;
-  t.search.max_distance_m = scale.max_distance_m;
-  t.search.max_normal_angle_deg = o.max_normal_angle_deg < 180.f ? o.max_normal_angle_deg : 30.f;
-  t.search.max_intensity_difference = o.max_intensity_difference;
-  t.trim_fraction = o.trim_fraction;
-  t.median_factor = o.median_factor;
-  t.max_normal_angle_deg = o.max_normal_angle_deg;
-  return t;
-}
-
-// The accepted pairs of the last evaluation as (T p, s, n_s, IRLS weight) for the closed forms.
-struct HostPairs {
-  std::vector<Eigen::Vector3d> a, b, normals;
-  std::vector<double> weights;
-};
-
-HostPairs CollectPairs(IcpTerm& term, const Eigen::Isometry3d& T, const IcpTermOptions& t) {
-  const Correspondences c = term.LastCorrespondences();
-  const PointCloud& source = term.source();
-  const PointCloud& target = term.target().target();
-  HostPairs pairs;
-  for (size_t i = 0; i < c.target_index.size(); ++i) {
-    const int32_t j = c.target_index[i];
-    if (j < 0) continue;
-    const Eigen::Vector3d q = T * source.points[i].cast<double>();
-    const Eigen::Vector3d s = target.points[size_t(j)].cast<double>();
-    pairs.a.push_back(q);
-    pairs.b.push_back(s);
-    if (target.has_normals()) pairs.normals.push_back(target.normals[size_t(j)].cast<double>());
-    double e2 = (q - s).squaredNorm();
-    if (t.metric == IcpMetric::kPointToPlane && target.has_normals()) {
-      const double r = pairs.normals.back().dot(q - s);
-      e2 = r * r;
-    }
-    pairs.weights.push_back(IcpLossWeight(t.loss, t.loss_scale, float(e2)));
-  }
-  return pairs;
-}
-
-// Ceres on the pairs held fixed (one level, the pairs' normal equations per pose). Ceres starts
-// at the pose the pairs were searched from, whose normal equations the search's evaluation
-// already holds: that one is not reduced again (Ceres' pose parameters give the pose back within
-// rounding, hence the 1e-12 tolerance).
-class FixedPairsProblem final : public DenseAlignmentProblem {
+// The pairs of the device correspondence search (kernels/icp: search, rejection, reduction).
+class SearchPairs final : public internal::IcpPairProvider {
  public:
-  FixedPairsProblem(IcpTerm& term, const Eigen::Isometry3d& T_searched,
-                    const NormalEquations& at_searched)
-      : term_(term), T_searched_(T_searched), at_searched_(at_searched) {}
-  int levels() const override { return 1; }
-  NormalEquations Evaluate(int, const Eigen::Isometry3d& T) override {
-    if ((T.matrix() - T_searched_.matrix()).cwiseAbs().maxCoeff() < 1e-12) return at_searched_;
+  SearchPairs(IcpTerm term, const IcpTermOptions& options)
+      : term_(std::move(term)), options_(options) {}
+  IcpEvaluation Evaluate(const Eigen::Isometry3d& T) override {
+    return term_.Evaluate(T, options_);
+  }
+  NormalEquations EvaluateFixed(const Eigen::Isometry3d& T) override {
     return term_.EvaluateWithLastPairs(T).equations;
+  }
+  IcpHostPairs HostPairs(const Eigen::Isometry3d& T) override {
+    const Correspondences c = term_.LastCorrespondences();
+    const PointCloud& source = term_.source();
+    const PointCloud& target = term_.target().target();
+    IcpHostPairs pairs;
+    for (size_t i = 0; i < c.target_index.size(); ++i) {
+      const int32_t j = c.target_index[i];
+      if (j < 0) continue;
+      pairs.a.push_back(T * source.points[i].cast<double>());
+      pairs.b.push_back(target.points[size_t(j)].cast<double>());
+      if (target.has_normals()) pairs.normals.push_back(target.normals[size_t(j)].cast<double>());
+    }
+    return pairs;
   }
 
  private:
-  IcpTerm& term_;
-  const Eigen::Isometry3d& T_searched_;
-  const NormalEquations& at_searched_;
+  IcpTerm term_;
+  IcpTermOptions options_;
 };
 
-struct Update {
-  Eigen::Isometry3d T;
-  Eigen::Matrix4d affine;
-  bool ok = true;
-  std::string why;
-};
+}  // namespace
 
-Update ComputeUpdate(IcpTerm& term, const Eigen::Isometry3d& T, const NormalEquations& at_T,
-                     const IcpTermOptions& t, const RegistrationOptions& o) {
-  Update u{T, T.matrix(), true, ""};
-  if (o.method == RegistrationMethod::kPointToPoint || o.method == RegistrationMethod::kAffine) {
-    const HostPairs pairs = CollectPairs(term, T, t);
-    if (o.method == RegistrationMethod::kPointToPoint) {
-      const RigidFit fit = FitRigidPointToPoint(pairs.a, pairs.b, &pairs.weights);
-      if (fit.degenerate) return {T, T.matrix(), false, "degenerate point-to-point pairs"};
-      u.T = fit.T * T;
-      u.affine = u.T.matrix();
-    } else {
-      const AffineFit fit = FitAffinePointToPlane(pairs.a, pairs.b, pairs.normals, &pairs.weights);
-      if (fit.degenerate) {
-        return {T, T.matrix(), false,
-                "affine point-to-plane system has rank " + std::to_string(fit.rank) + " < 12"};
-      }
-      u.T = fit.T_rigid * T;
-      Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
-      step.topLeftCorner<3, 3>() = fit.A;
-      step.topRightCorner<3, 1>() = fit.t;
-      u.affine = step * T.matrix();
-    }
-    return u;
+const char* RegistrationTerminationName(RegistrationTermination termination) {
+  switch (termination) {
+    case RegistrationTermination::kNotRun: return "not run";
+    case RegistrationTermination::kSmallChange: return "small change";
+    case RegistrationTermination::kSmallUpdate: return "small update";
+    case RegistrationTermination::kMaxIterations: return "max iterations";
+    case RegistrationTermination::kTooFewPairs: return "too few pairs";
+    case RegistrationTermination::kUpdateFailed: return "update failed";
+    case RegistrationTermination::kScaleSkipped: return "scale skipped";
   }
-  FixedPairsProblem problem(term, T, at_T);
-  const DenseSolverOptions solver = internal::IcpStepSolverOptions(o.ceres_iterations);
-  const DenseSolveResult r = SolveDenseAlignment(problem, T, solver);
-  if (r.failed) return {T, T.matrix(), false, r.message};
-  u.T = r.T_current_reference;
-  u.affine = u.T.matrix();
-  return u;
+  return "?";
+}
+
+namespace {
+
+// Median distance from 256 evenly strided points to their nearest other (distinct) point.
+double MedianSpacing(const PointCloud& cloud) {
+  constexpr size_t kSamples = 256;
+  const size_t n = cloud.size();
+  const size_t step = std::max<size_t>(1, n / kSamples);
+  std::vector<float> nearest;
+  for (size_t i = 0; i < n; i += step) {
+    const Eigen::Vector3f q = cloud.points[i];
+    float best = std::numeric_limits<float>::infinity();
+    for (const Eigen::Vector3f& p : cloud.points) {
+      const float d2 = (p - q).squaredNorm();
+      if (d2 > 0.f && d2 < best) best = d2;
+    }
+    if (std::isfinite(best)) nearest.push_back(best);
+  }
+  if (nearest.empty()) return 0.0;
+  auto mid = nearest.begin() + nearest.size() / 2;
+  std::nth_element(nearest.begin(), mid, nearest.end());
+  return std::sqrt(double(*mid));
+}
+
+double BoxDiagonal(const PointCloud& cloud) {
+  Eigen::Vector3f lo = cloud.points.front(), hi = lo;
+  for (const Eigen::Vector3f& p : cloud.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return double((hi - lo).norm());
 }
 
 }  // namespace
+
+SuggestedScales SuggestRegistrationScales(const PointCloud& source, const PointCloud& target) {
+  PointCloudRequirements req;
+  req.min_points = 3;
+  CheckPointCloud(source, "source cloud", req);
+  CheckPointCloud(target, "target cloud", req);
+  SuggestedScales out;
+  out.spacing_m = std::max(MedianSpacing(source), MedianSpacing(target));
+  out.extent_m = std::max(BoxDiagonal(source), BoxDiagonal(target));
+  const double v = std::max(4.0 * out.spacing_m, out.extent_m / 400.0);
+  RegistrationScale coarse, fine;
+  coarse.voxel_size_m = float(2.0 * v);
+  coarse.max_distance_m = float(12.0 * v);
+  fine.voxel_size_m = float(v);
+  fine.max_distance_m = float(3.0 * v);
+  if (!(v > 0.0)) {  // every point at one place: nothing to adapt to
+    coarse = fine = RegistrationScale{};
+  }
+  out.scales = {coarse, fine};
+  return out;
+}
 
 const char* RegistrationMethodName(RegistrationMethod method) {
   switch (method) {
@@ -365,7 +267,6 @@ RegistrationMethod ParseRegistrationMethod(const std::string& text) {
 
 RegistrationResult Register(Context& context, const PointCloud& source, const PointCloud& target,
                             const Eigen::Isometry3d& T_initial, const RegistrationOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
   internal::CheckRegistrationOptions(o);
   PointCloudRequirements req;
   req.min_points = 3;
@@ -373,45 +274,29 @@ RegistrationResult Register(Context& context, const PointCloud& source, const Po
   CheckPointCloud(target, "target cloud", req);
   internal::CheckRigidPose(T_initial);
 
-  RegistrationResult result;
-  Eigen::Isometry3d T = T_initial;
-  Eigen::Matrix4d affine = T.matrix();
-  for (size_t level = 0; level < o.scales.size(); ++level) {
-    const RegistrationScale& scale = o.scales[level];
+  const auto setup = [&](const RegistrationScale& scale, RegistrationScaleReport* report,
+                         std::string* skip) -> std::unique_ptr<internal::IcpPairProvider> {
     ScaleData data = PrepareScale(context, source, target, scale, o);
-    RegistrationScaleReport report;
-    report.source_points = data.source.size();
-    report.target_points = data.target.size();
+    report->source_points = data.source.size();
+    report->target_points = data.target.size();
     if (data.source.size() < 3 || data.target.size() < 3) {
-      internal::SkipScale(report, "fewer than 3 points after downsampling", &result);
-      continue;
+      *skip = "fewer than 3 points after downsampling";
+      return nullptr;
     }
     // A nearest search that walks the tree (kernels/search/point_tree_backends.h) never builds the grid's
     // cells, so their size does not matter there.
     std::shared_ptr<const PointGrid> grid =
-        o.correspondence == CorrespondenceMode::kNearest && NearestSearchWalksTree(context)
+        o.correspondence == CorrespondenceMode::kNearest &&
+                NearestSearchWalksTree(context, o.device_nearest)
             ? std::make_shared<PointGrid>(context, data.target,
                                           PointGridOptions{scale.max_distance_m})
             : SearchGrid(context, data.target, scale.max_distance_m);
     IcpTerm term(context, data.source, grid, std::move(data.source_covariances),
                  std::move(data.target_covariances));
-    const IcpTermOptions t = TermOptions(o, scale);
-    IcpEvaluation eval;
-    const auto evaluate = [&](const Eigen::Isometry3d& pose) {
-      eval = term.Evaluate(pose, t);
-      return internal::LoopEvaluation{eval.equations.count, eval.fitness, eval.inlier_rmse};
-    };
-    const auto update = [&](const Eigen::Isometry3d& pose) {
-      const Update u = ComputeUpdate(term, pose, eval.equations, t, o);
-      return internal::LoopUpdate{u.T, u.affine, u.ok ? std::string() : u.why};
-    };
-    internal::RunScaleIterations(scale, o, evaluate, update, &T, &affine, report, &result);
-    result.information = eval.equations.H;
-  }
-  result.T_target_source = T;
-  result.affine = affine;
-  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return result;
+    return std::make_unique<SearchPairs>(std::move(term),
+                                         internal::IcpScaleTermOptions(o, scale));
+  };
+  return internal::RunIcp(o, T_initial, setup);
 }
 
 }  // namespace vkslam

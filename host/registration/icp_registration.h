@@ -24,6 +24,11 @@
 //      both below the tolerances, or the update smaller than min_update (translation and
 //      rotation), or max_iterations reached.
 //
+// Steps 3 and 4 are the one ICP loop (host/registration/icp_loop.h, internal) that every
+// registration runs behind a pair provider: here the device correspondence search, in
+// RegisterToMesh the ray casts; scan-to-map and multi-scan alignment plug in there.
+// Scales for clouds of unknown size: SuggestRegistrationScales below (the CLI's default).
+//
 // Errors (vkslam::Error kInvalidArgument, naming the cloud or option): empty clouds, fewer
 // than 3 finite points, non-finite points, |coordinate| beyond 1e6, a non-rigid or non-finite
 // T_initial, bad options. A registration that finds too few pairs does not throw: it returns
@@ -79,7 +84,32 @@ struct RegistrationOptions {
   // takes one Gauss-Newton step: more did not lower the ICP iteration count on the tests' and
   // bench's pairs, and each costs a reduction.
   int ceres_iterations = 1;
+  // Vulkan: what the kNearest search walks (kernels/search/spatial_grid.h; kAuto: the tree on a
+  // CPU device, the grid on a GPU).
+  DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
 };
+
+// Why a scale stopped (RegistrationScaleReport) or the finest scale did (RegistrationResult),
+// the text reason beside it giving the numbers.
+enum class RegistrationTermination {
+  kNotRun,         // nothing ran (a default-constructed result)
+  kSmallChange,    // converged: fitness and inlier RMSE changed by less than relative_fitness /
+                   // relative_rmse
+  kSmallUpdate,    // converged: the update was below min_update_translation_m and _rotation_deg
+  kMaxIterations,  // max_iterations without convergence (not a failure)
+  kTooFewPairs,    // failed: fewer than 6 accepted pairs (T: the pose before that step)
+  kUpdateFailed,   // failed: the pose update failed (degenerate closed form, Ceres failure)
+  kScaleSkipped,   // failed: fewer than 3 points after downsampling (the scale was left out)
+};
+const char* RegistrationTerminationName(RegistrationTermination termination);
+inline bool RegistrationConverged(RegistrationTermination t) {
+  return t == RegistrationTermination::kSmallChange || t == RegistrationTermination::kSmallUpdate;
+}
+inline bool RegistrationFailed(RegistrationTermination t) {
+  return t == RegistrationTermination::kTooFewPairs ||
+         t == RegistrationTermination::kUpdateFailed ||
+         t == RegistrationTermination::kScaleSkipped;
+}
 
 struct RegistrationScaleReport {
   size_t source_points = 0;
@@ -87,7 +117,9 @@ struct RegistrationScaleReport {
   int iterations = 0;
   double fitness = 0.0;
   double inlier_rmse = 0.0;
-  std::string termination;
+  RegistrationTermination reason = RegistrationTermination::kNotRun;
+  std::string termination;  // the reason in words, with its numbers
+  double time_ms = 0.0;     // wall time of the scale (downsampling and normals included)
 };
 
 struct RegistrationResult {
@@ -97,21 +129,47 @@ struct RegistrationResult {
   double fitness = 0.0;      // finest scale, at the result: accepted pairs / source points
   double inlier_rmse = 0.0;  // m
   int iterations = 0;        // over all scales
-  // Gauss-Newton information of the pose at the result (point-to-plane normal equations of
-  // the finest scale, in the left-perturbation coordinates of normal_equations.h; for
-  // kPointToPoint and kAffine the point-to-point ones).
+  // Gauss-Newton information of the pose at the result (the normal equations of the finest
+  // scale's metric, in the left-perturbation coordinates of normal_equations.h: point-to-plane
+  // for kPointToPlane and kAffine, point-to-point for kPointToPoint, GICP's for kGicp).
   Matrix6d information = Matrix6d::Zero();
-  bool converged = false;   // a convergence test held on the finest scale
-  // The finest scale stopped on too few pairs or a failed pose update (T is then the pose
-  // before that step); max_iterations without convergence is not a failure.
+  // Why the finest scale stopped; converged == RegistrationConverged(reason), failed ==
+  // RegistrationFailed(reason) (T is then the pose before the failed step; max_iterations
+  // without convergence is not a failure).
+  RegistrationTermination reason = RegistrationTermination::kNotRun;
+  bool converged = false;
   bool failed = false;
-  std::string termination;  // why the finest scale stopped
+  std::string termination;  // the reason in words
   std::vector<RegistrationScaleReport> scales;
-  double seconds = 0.0;     // wall time of the call
+  double time_ms = 0.0;     // wall time of the call
 };
 
 RegistrationResult Register(Context& context, const PointCloud& source, const PointCloud& target,
                             const Eigen::Isometry3d& T_initial,
                             const RegistrationOptions& options = {});
+
+// Default scales for Register() / RegisterToMesh() when the caller has none, adapted to the
+// clouds' size and sampling (as KISS-ICP adapts its threshold rather than fixing metres):
+//   spacing s = the larger of the two clouds' median nearest-neighbour distances (over 256
+//               evenly strided points of each, against all its points, duplicates skipped);
+//   extent  D = the larger of the two bounding-box diagonals;
+//   fine voxel v = max(4 s, D / 400): about 4 x 4 points per voxel face on a surface, and never
+//               finer than D / 400 (a LiDAR scan's median spacing is its dense along-ring spacing
+//               near the sensor, far below the spacing that matters; D / 400 reproduces the
+//               0.25 m fine voxel a Velodyne pair of ~95 m extent was tuned with);
+//   scales    {voxel 2 v, max distance 12 v}, {voxel v, max distance 3 v}: the coarse distance
+//             (6 coarse voxels) reaches a start ~10 % of an object's size off (the bunny at
+//             10 deg / 2 cm), the fine one (3 voxels) keeps only pairs on the same surface.
+// Measured (tests/host/registration): every Stanford bunny pair within 0.4 deg / 1.2 mm from a
+// 10 deg / 2 cm start; the Velodyne and TUM pairs as with the fixed LiDAR-scale defaults.
+// Cost: O(256 x points) distance tests per cloud, single-threaded (~10 ms per 100k points).
+// max_iterations stays the RegistrationScale default. Throws kInvalidArgument on a cloud that
+// fails CheckPointCloud (min 3 points).
+struct SuggestedScales {
+  std::vector<RegistrationScale> scales;  // coarsest first
+  double spacing_m = 0.0;                 // s above
+  double extent_m = 0.0;                  // D above
+};
+SuggestedScales SuggestRegistrationScales(const PointCloud& source, const PointCloud& target);
 
 }  // namespace vkslam

@@ -2,155 +2,125 @@
 #include "vkslam/host/registration/mesh_registration.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "vkslam/engine/error.h"
-#include "vkslam/host/solvers/closed_form_registration.h"
-#include "vkslam/host/solvers/dense_pose_solver.h"
+#include "vkslam/host/registration/icp_loop.h"
 #include "vkslam/host/registration/icp_registration_internal.h"
+#include "vkslam/kernels/icp/icp_terms.h"
+#include "vkslam/kernels/search/spatial_grid.h"
 #include "vkslam/kernels/points/point_normals.h"
 #include "vkslam/kernels/points/voxel_downsample.h"
 
 namespace vkslam {
 namespace {
 
-// One scale's accepted pairs: source point index, hit point and face normal (target frame).
-struct MeshPairs {
-  std::vector<size_t> source_index;
-  std::vector<Eigen::Vector3d> hit, normal;
-  double fitness = 0.0;
-  double inlier_rmse = 0.0;
-};
-
-struct Settings {
-  RegistrationMethod method;
-  IcpLoss loss;
-  float loss_scale;
-  float max_distance_m;
-  float trim_fraction;
-  float median_factor;
-  MeshShootingOptions shooting;
-};
-
-// Ray casts at T, then trimming and the median test on |distance|.
-MeshPairs Shoot(const MeshRaycaster& mesh, const PointCloud& cloud, const Eigen::Isometry3d& T,
-                const Settings& s) {
-  const MeshCorrespondences c = mesh.ShootNormals(cloud, T, s.shooting);
-  std::vector<float> distances;
-  for (size_t i = 0; i < c.triangle_index.size(); ++i) {
-    if (c.triangle_index[i] >= 0) distances.push_back(std::abs(c.distance_m[i]));
-  }
-  float limit = s.max_distance_m;
-  if (!distances.empty() && (s.trim_fraction > 0.f || s.median_factor > 0.f)) {
-    std::vector<float> sorted = distances;
-    std::sort(sorted.begin(), sorted.end());
-    if (s.trim_fraction > 0.f) {
-      const size_t keep = size_t(std::floor(double(sorted.size()) * (1.0 - s.trim_fraction)));
-      limit = keep == 0 ? -1.f : std::min(limit, sorted[keep - 1]);
-    }
-    if (s.median_factor > 0.f) {
-      limit = std::min(limit, s.median_factor * sorted[(sorted.size() - 1) / 2]);
-    }
-  }
-  MeshPairs pairs;
-  double sum2 = 0.0;
-  for (size_t i = 0; i < c.triangle_index.size(); ++i) {
-    if (c.triangle_index[i] < 0 || !(std::abs(c.distance_m[i]) <= limit)) continue;
-    pairs.source_index.push_back(i);
-    pairs.hit.push_back(c.points[i].cast<double>());
-    pairs.normal.push_back(c.normals[i].cast<double>());
-    sum2 += double(c.distance_m[i]) * double(c.distance_m[i]);
-  }
-  const size_t n = pairs.source_index.size();
-  pairs.fitness = cloud.empty() ? 0.0 : double(n) / double(cloud.size());
-  pairs.inlier_rmse = n == 0 ? 0.0 : std::sqrt(sum2 / double(n));
-  return pairs;
-}
-
-// Point-to-plane normal equations of the pairs held fixed at pose T (normal_equations.h's left
-// perturbation: J = [n, q x n] for r = n . (q - s)), with the truncated cost of Register().
-NormalEquations PointToPlane(const PointCloud& cloud, const MeshPairs& pairs,
-                             const Eigen::Isometry3d& T, const Settings& s) {
-  NormalEquations e;
-  for (size_t k = 0; k < pairs.source_index.size(); ++k) {
-    const Eigen::Vector3d q = T * cloud.points[pairs.source_index[k]].cast<double>();
-    const Eigen::Vector3d& n = pairs.normal[k];
-    const double r = n.dot(q - pairs.hit[k]);
-    Vector6d J;
-    J << n, q.cross(n);
-    const float e2 = float(r * r);
-    const double w = IcpLossWeight(s.loss, s.loss_scale, e2);
-    e.H += w * J * J.transpose();
-    e.g += w * r * J;
-    e.cost += IcpLossCost(s.loss, s.loss_scale, e2);
-  }
-  e.count = int64_t(pairs.source_index.size());
-  e.candidates = int64_t(cloud.size());
-  e.cost += double(s.max_distance_m) * s.max_distance_m * double(e.candidates - e.count);
-  return e;
-}
-
-class MeshPairsProblem final : public DenseAlignmentProblem {
+// Ray casts at T (normal shooting, scale.max_distance_m each way, the normal angle tested as
+// lines by the ray caster), then trimming and the median test on |distance|; the accepted hits
+// become the target points of an IcpTerm whose reduction (kernels/icp, IcpTerm::EvaluatePairs)
+// gives the normal equations, as for the device search's pairs.
+class RayPairs final : public internal::IcpPairProvider {
  public:
-  MeshPairsProblem(const PointCloud& cloud, const MeshPairs& pairs, const Settings& s)
-      : cloud_(cloud), pairs_(pairs), s_(s) {}
-  int levels() const override { return 1; }
-  NormalEquations Evaluate(int, const Eigen::Isometry3d& T) override {
-    return PointToPlane(cloud_, pairs_, T, s_);
+  RayPairs(Context& context, const MeshRaycaster& mesh, PointCloud cloud,
+           const RegistrationOptions& o, const RegistrationScale& scale)
+      : context_(context),
+        mesh_(mesh),
+        cloud_(std::move(cloud)),
+        shooting_{scale.max_distance_m, o.max_normal_angle_deg},
+        trim_fraction_(o.trim_fraction),
+        median_factor_(o.median_factor),
+        options_(internal::IcpScaleTermOptions(o, scale)) {
+    // The rejections are the ray caster's and this class's: the term only reduces.
+    options_.trim_fraction = 0.f;
+    options_.median_factor = 0.f;
+    options_.max_normal_angle_deg = 180.f;
+  }
+
+  IcpEvaluation Evaluate(const Eigen::Isometry3d& T) override {
+    const MeshCorrespondences c = mesh_.ShootNormals(cloud_, T, shooting_);
+    const float limit = AcceptedDistance(c);
+    std::vector<Eigen::Vector3f> points, normals;
+    std::vector<int32_t> target_index(cloud_.size(), -1);
+    for (size_t i = 0; i < c.triangle_index.size(); ++i) {
+      if (c.triangle_index[i] < 0 || !(std::abs(c.distance_m[i]) <= limit)) continue;
+      target_index[i] = int32_t(points.size());
+      points.push_back(c.points[i]);
+      normals.push_back(c.normals[i]);
+    }
+    PointCloud hits = MakePointCloud(std::move(points));
+    hits.normals = std::move(normals);
+    if (hits.empty()) {
+      // Nothing to reduce: every point costs the unpaired cost, as in the term.
+      term_.reset();
+      const double d = shooting_.max_distance_m;
+      IcpEvaluation none;
+      none.equations.candidates = int64_t(cloud_.size());
+      none.equations.cost = d * d * double(cloud_.size());
+      return none;
+    }
+    // The hits are never searched: the grid only holds them (cells large enough for any
+    // coordinate the source check allows).
+    auto grid = std::make_shared<PointGrid>(
+        context_, hits, PointGridOptions{std::max(shooting_.max_distance_m, 1.f)});
+    term_ = std::make_unique<IcpTerm>(context_, cloud_, std::move(grid));
+    return term_->EvaluatePairs(T, target_index, options_);
+  }
+
+  NormalEquations EvaluateFixed(const Eigen::Isometry3d& T) override {
+    return term_->EvaluateWithLastPairs(T).equations;
+  }
+
+  internal::IcpHostPairs HostPairs(const Eigen::Isometry3d& T) override {
+    internal::IcpHostPairs pairs;
+    if (!term_) return pairs;
+    const Correspondences c = term_->LastCorrespondences();
+    const PointCloud& hits = term_->target().target();
+    for (size_t i = 0; i < c.target_index.size(); ++i) {
+      const int32_t k = c.target_index[i];
+      if (k < 0) continue;
+      pairs.a.push_back(T * cloud_.points[i].cast<double>());
+      pairs.b.push_back(hits.points[size_t(k)].cast<double>());
+      pairs.normals.push_back(hits.normals[size_t(k)].cast<double>());
+    }
+    return pairs;
   }
 
  private:
-  const PointCloud& cloud_;
-  const MeshPairs& pairs_;
-  const Settings& s_;
+  // The |distance| limit: the ray length, lowered by trimming and the median rule.
+  float AcceptedDistance(const MeshCorrespondences& c) const {
+    float limit = shooting_.max_distance_m;
+    if (trim_fraction_ <= 0.f && median_factor_ <= 0.f) return limit;
+    std::vector<float> sorted;
+    for (size_t i = 0; i < c.triangle_index.size(); ++i) {
+      if (c.triangle_index[i] >= 0) sorted.push_back(std::abs(c.distance_m[i]));
+    }
+    if (sorted.empty()) return limit;
+    std::sort(sorted.begin(), sorted.end());
+    if (trim_fraction_ > 0.f) {
+      const size_t keep = size_t(std::floor(double(sorted.size()) * (1.0 - trim_fraction_)));
+      limit = keep == 0 ? -1.f : std::min(limit, sorted[keep - 1]);
+    }
+    if (median_factor_ > 0.f) limit = std::min(limit, median_factor_ * sorted[(sorted.size() - 1) / 2]);
+    return limit;
+  }
+
+  Context& context_;
+  const MeshRaycaster& mesh_;
+  const PointCloud cloud_;
+  const MeshShootingOptions shooting_;
+  const float trim_fraction_, median_factor_;
+  IcpTermOptions options_;
+  std::unique_ptr<IcpTerm> term_;  // the last Evaluate's pairs (null: none)
 };
-
-
-internal::LoopUpdate ComputeUpdate(const PointCloud& cloud, const MeshPairs& pairs, const Eigen::Isometry3d& T,
-                     const Settings& s, int ceres_iterations) {
-  if (s.method == RegistrationMethod::kPointToPlane) {
-    MeshPairsProblem problem(cloud, pairs, s);
-    const DenseSolverOptions solver = internal::IcpStepSolverOptions(ceres_iterations);
-    const DenseSolveResult r = SolveDenseAlignment(problem, T, solver);
-    if (r.failed) return {T, T.matrix(), r.message};
-    return {r.T_current_reference, r.T_current_reference.matrix(), ""};
-  }
-  std::vector<Eigen::Vector3d> a;
-  std::vector<double> weights;
-  for (size_t k = 0; k < pairs.source_index.size(); ++k) {
-    a.push_back(T * cloud.points[pairs.source_index[k]].cast<double>());
-    const Eigen::Vector3d d = a.back() - pairs.hit[k];
-    const double e2 = s.method == RegistrationMethod::kAffine ? std::pow(pairs.normal[k].dot(d), 2)
-                                                               : d.squaredNorm();
-    weights.push_back(IcpLossWeight(s.loss, s.loss_scale, float(e2)));
-  }
-  if (s.method == RegistrationMethod::kPointToPoint) {
-    const RigidFit fit = FitRigidPointToPoint(a, pairs.hit, &weights);
-    if (fit.degenerate) return {T, T.matrix(), "degenerate point-to-point pairs"};
-    const Eigen::Isometry3d next = fit.T * T;
-    return {next, next.matrix(), ""};
-  }
-  const AffineFit fit = FitAffinePointToPlane(a, pairs.hit, pairs.normal, &weights);
-  if (fit.degenerate) {
-    return {T, T.matrix(),
-            "affine point-to-plane system has rank " + std::to_string(fit.rank) + " < 12"};
-  }
-  Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
-  step.topLeftCorner<3, 3>() = fit.A;
-  step.topRightCorner<3, 1>() = fit.t;
-  return {fit.T_rigid * T, step * T.matrix(), ""};
-}
 
 }  // namespace
 
 RegistrationResult RegisterToMesh(Context& context, const PointCloud& source,
                                   const MeshRaycaster& target, const Eigen::Isometry3d& T_initial,
                                   const RegistrationOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
   internal::CheckRegistrationOptions(o);
   if (o.method == RegistrationMethod::kGicp) {
     ThrowInvalidArgument("RegisterToMesh: GICP needs target point covariances, which a mesh does not have "
@@ -174,18 +144,15 @@ RegistrationResult RegisterToMesh(Context& context, const PointCloud& source,
   CheckPointCloud(source, "source cloud", req);
   internal::CheckRigidPose(T_initial);
 
-  RegistrationResult result;
-  Eigen::Isometry3d T = T_initial;
-  Eigen::Matrix4d affine = T.matrix();
-  for (const RegistrationScale& scale : o.scales) {
+  const auto setup = [&](const RegistrationScale& scale, RegistrationScaleReport* report,
+                         std::string* skip) -> std::unique_ptr<internal::IcpPairProvider> {
     PointCloud cloud = scale.voxel_size_m > 0.f ? VoxelDownsample(context, source, scale.voxel_size_m)
                                                 : source;
-    RegistrationScaleReport report;
-    report.source_points = cloud.size();
-    report.target_points = target.triangles();
+    report->source_points = cloud.size();
+    report->target_points = target.triangles();
     if (cloud.size() < 3) {
-      internal::SkipScale(report, "fewer than 3 points after downsampling", &result);
-      continue;
+      *skip = "fewer than 3 points after downsampling";
+      return nullptr;
     }
     if (!cloud.has_normals()) {
       const float radius = o.normal_radius_m > 0.f     ? o.normal_radius_m
@@ -196,29 +163,9 @@ RegistrationResult RegisterToMesh(Context& context, const PointCloud& source,
                           internal::Neighbours(context, cloud, o.normal_neighbours, radius))
                           .normals;
     }
-    Settings s{o.method,
-               o.loss,
-               o.loss_scale > 0.f ? o.loss_scale : scale.max_distance_m / 3.f,
-               scale.max_distance_m,
-               o.trim_fraction,
-               o.median_factor,
-               {scale.max_distance_m, o.max_normal_angle_deg}};
-    MeshPairs pairs;
-    const auto evaluate = [&](const Eigen::Isometry3d& pose) {
-      pairs = Shoot(target, cloud, pose, s);
-      return internal::LoopEvaluation{int64_t(pairs.source_index.size()), pairs.fitness,
-                                      pairs.inlier_rmse};
-    };
-    const auto update = [&](const Eigen::Isometry3d& pose) {
-      return ComputeUpdate(cloud, pairs, pose, s, o.ceres_iterations);
-    };
-    internal::RunScaleIterations(scale, o, evaluate, update, &T, &affine, report, &result);
-    result.information = PointToPlane(cloud, pairs, T, s).H;
-  }
-  result.T_target_source = T;
-  result.affine = affine;
-  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return result;
+    return std::make_unique<RayPairs>(context, target, std::move(cloud), o, scale);
+  };
+  return internal::RunIcp(o, T_initial, setup);
 }
 
 }  // namespace vkslam

@@ -18,6 +18,7 @@
 #include "vkslam/engine/error.h"
 #include "vkslam/host/solvers/compressed_dense_cost_internal.h"
 #include "vkslam/host/solvers/se3_manifold_internal.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 
@@ -34,9 +35,6 @@ const char* DenseSolveFailureName(DenseSolveFailure failure) {
 }
 
 namespace {
-
-constexpr double kRigidTolerance = 1e-6;
-constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
 
 template <typename T>
 std::string Str(const T& value) {
@@ -84,21 +82,7 @@ void CheckOptions(const DenseSolverOptions& o) {
   }
 }
 
-void CheckInitialPose(const Eigen::Isometry3d& T) {
-  const Eigen::Matrix4d& m = T.matrix();
-  if (!m.allFinite()) ThrowInvalidArgument("T_initial is not finite:\n" + Str(m));
-  if (m.row(3) != Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)) {
-    ThrowInvalidArgument("T_initial's last row is " + Str(m.row(3)) + ", not 0 0 0 1");
-  }
-  const Eigen::Matrix3d R = T.linear();
-  const double orthonormality_error =
-      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orthonormality_error > kRigidTolerance || R.determinant() < 0.0) {
-    ThrowInvalidArgument("T_initial's rotation is not a rotation (max |R^T R - I| = " +
-            Str(orthonormality_error) + ", tolerance " + Str(kRigidTolerance) +
-            "; det R = " + Str(R.determinant()) + ")");
-  }
-}
+void CheckInitialPose(const Eigen::Isometry3d& T) { CheckRigidTransform(T.matrix(), "T_initial"); }
 
 // "H", "g" or "cost" when that part of `ne` is not finite, else empty.
 std::string NonFinitePart(const NormalEquations& ne) {
@@ -314,7 +298,7 @@ DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
   const Eigen::Isometry3d T_solution = IsometryFromPoseParameters(x.data());
   const Eigen::Isometry3d update = T_solution * T_initial.inverse();
   const double translation_m = update.translation().norm();
-  const double rotation_deg = Eigen::AngleAxisd(update.linear()).angle() * kDegreesPerRadian;
+  const double rotation_deg = RotationAngleDeg(update.linear());
   if (translation_m > options.max_translation_m || rotation_deg > options.max_rotation_deg) {
     return fail(DenseSolveFailure::kDiverged,
                 "update from T_initial: " + Str(translation_m) + " m, " + Str(rotation_deg) +

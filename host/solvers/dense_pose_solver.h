@@ -93,7 +93,7 @@ struct DenseSolveResult {
 };
 
 // Throws Error (kInvalidArgument) on bad options, problem.levels() < 1, or a T_initial that is
-// not finite or not rigid (|R^T R - I| > 1e-6 in any entry, det R < 0, last row not 0 0 0 1).
+// not rigid (CheckRigidTransform, kernels/core/rigid_transform.h).
 // An Error thrown by problem.Evaluate() propagates (after Ceres has returned). Single-threaded
 // and deterministic: the same normal equations give the same result.
 DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,

@@ -13,6 +13,7 @@
 
 #include "vkslam/engine/error.h"
 #include "vkslam/host/geometry/embree_triangles_internal.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 namespace {
@@ -55,23 +56,13 @@ void RequirePositive(const char* where, const char* name, double value) {
 }
 
 void RequireRotation(const char* where, const char* name, const Eigen::Matrix3d& r) {
-  const double off = (r.transpose() * r - Eigen::Matrix3d::Identity()).norm();
-  if (!r.allFinite() || !(off <= 1e-6) || !(r.determinant() > 0.0)) {
-    Fail(Error::Category::kInvalidArgument,
-         std::string(where) + ": " + name +
-             " must be a finite rotation matrix (orthonormal within 1e-6, det +1); "
-             "|R^T R - I| = " +
-             Str(off) + ", det = " + Str(r.determinant()));
-  }
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = r;
+  CheckRigidTransform(m, std::string(where) + ": " + name);
 }
 
 void RequireRigid(const char* where, const char* name, const Eigen::Isometry3d& T) {
-  if (!T.translation().allFinite()) {
-    Fail(Error::Category::kInvalidArgument, std::string(where) + ": " + name + " translation " +
-                                                Str(Eigen::Vector3d(T.translation())) +
-                                                " must be finite");
-  }
-  RequireRotation(where, (std::string(name) + " rotation").c_str(), T.linear());
+  CheckRigidTransform(T.matrix(), std::string(where) + ": " + name);
 }
 
 // Standard normal variate from two 32-bit draws (Box-Muller): std::normal_distribution's

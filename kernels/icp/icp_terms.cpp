@@ -6,8 +6,9 @@
 #include <string>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/icp/icp_terms_backends.h"
-#include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
+#include "vkslam/kernels/core/normal_equations_internal.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -89,11 +90,8 @@ float AcceptedDistance2(const std::vector<int32_t>& pairs, const std::vector<flo
 }
 
 shader::IcpPush MakePush(const Eigen::Isometry3d& T, const IcpTermOptions& o, size_t n) {
-  const Eigen::Matrix4f m = T.matrix().cast<float>();
   shader::IcpPush u{};
-  u.rotation_row0 = shader::vec4(m(0, 0), m(0, 1), m(0, 2), m(0, 3));
-  u.rotation_row1 = shader::vec4(m(1, 0), m(1, 1), m(1, 2), m(1, 3));
-  u.rotation_row2 = shader::vec4(m(2, 0), m(2, 1), m(2, 2), m(2, 3));
+  u.T_target_source = internal::PackSe3Rows(T);
   const int groups = int((n + internal::kIcpPointsPerGroup - 1) / internal::kIcpPointsPerGroup);
   u.counts = shader::ivec4(int(n), internal::kIcpPointsPerGroup, groups, 0);
   const bool normal_test = o.max_normal_angle_deg < 180.f;
@@ -271,7 +269,8 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
         }
         const bool warm = s.has_pairs && s.pairs_radius_m == options.search.max_distance_m;
         RecordNearestVulkan(stream, *s.target, *s.device_source_points, uint32_t(n), s.last_T,
-                            T_previous, options.search.max_distance_m, warm, *s.device_pairs,
+                            T_previous, options.search.max_distance_m, warm,
+                            options.device_nearest, *s.device_pairs,
                             *s.device_distance2, *s.device_others2, *s.device_queue);
         s.has_pairs = true;
       } else {
@@ -298,10 +297,8 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
       internal::RecordIcpReduceVulkan(stream, s, push, sums);
       stream.Submit();
     }
-    double values[32];
-    for (int k = 0; k < 32; ++k) values[k] = sums[k];
-    inlier_d2 = values[30];
-    e = internal::UnpackNormalSums(values);
+    inlier_d2 = sums[30];
+    e = internal::UnpackNormalSums(sums);
     if (!host_rule) found = size_t(-1);  // filled below from the counts when needed
   }
   s.last_push = push;
@@ -354,14 +351,59 @@ IcpEvaluation IcpTerm::EvaluateWithLastPairs(const Eigen::Isometry3d& T) {
     }
     internal::RecordIcpReduceVulkan(stream, s, push, sums);
     stream.Submit();
-    double values[32];
-    for (int k = 0; k < 32; ++k) values[k] = sums[k];
-    inlier_d2 = values[30];
-    e = internal::UnpackNormalSums(values);
+    inlier_d2 = sums[30];
+    e = internal::UnpackNormalSums(sums);
   }
   IcpEvaluation out = Finish(e, inlier_d2, n);
   out.found = size_t(e.count);
   out.accepted_distance_m = std::sqrt(original_limit);
+  return out;
+}
+
+IcpEvaluation IcpTerm::EvaluatePairs(const Eigen::Isometry3d& T,
+                                     const std::vector<int32_t>& target_index,
+                                     const IcpTermOptions& options) {
+  Storage& s = *storage_;
+  CheckOptions(options, s);
+  if (!T.matrix().allFinite()) ThrowInvalidArgument("IcpTerm::EvaluatePairs: T_target_source is not finite");
+  const size_t n = s.source_points.size();
+  if (target_index.size() != n) {
+    ThrowInvalidArgument("IcpTerm::EvaluatePairs: " + std::to_string(target_index.size()) +
+                         " target indices for " + std::to_string(n) + " source points");
+  }
+  const Eigen::Matrix4f T_f = T.matrix().cast<float>();
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t j = target_index[i];
+    if (j < -1 || j >= int64_t(s.target_points.size())) {
+      ThrowInvalidArgument("IcpTerm::EvaluatePairs: target_index[" + std::to_string(i) + "] = " +
+                           std::to_string(j) + " is not -1 or a target point index (< " +
+                           std::to_string(s.target_points.size()) + ")");
+    }
+    s.distance2[i] = j < 0 ? 0.f : (T_f * s.source_points[i] - s.target_points[size_t(j)]).squaredNorm();
+  }
+  s.pairs = target_index;
+  s.pairs_on_host = true;
+  s.has_pairs = false;  // not a nearest search's answers: no warm start from them
+  s.last_T = T_f;
+  shader::IcpPush push = MakePush(T, options, n);
+  push.limits.y = FLT_MAX;  // the caller accepted them
+  double inlier_d2 = 0.0;
+  NormalEquations e;
+  if (s.context->backend() == Backend::kCpu) {
+    e = internal::ReduceIcpCpu(s, push, s.context->cpu_threads(), &inlier_d2);
+  } else {
+    float sums[32];
+    engine::CommandStream stream(*s.context->vulkan());
+    stream.Upload(*s.device_pairs, s.pairs.data(), n * 4);
+    internal::RecordIcpReduceVulkan(stream, s, push, sums);
+    stream.Submit();
+    inlier_d2 = sums[30];
+    e = internal::UnpackNormalSums(sums);
+  }
+  s.last_push = push;
+  IcpEvaluation out = Finish(e, inlier_d2, n);
+  out.found = size_t(e.count);
+  out.accepted_distance_m = std::sqrt(push.limits.y);
   return out;
 }
 

@@ -70,6 +70,8 @@ struct IcpTermOptions {
   float median_factor = 0.f;          // 0 (off) or > 0
   float max_normal_angle_deg = 180.f; // (0, 180]; 180 turns the test off
   float unpaired_cost = -1.f;         // < 0: max_distance^2; else >= 0 (m^2 / loss units)
+  // Vulkan: what the kNearest search walks (kernels/search/spatial_grid.h).
+  DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
 };
 
 struct IcpEvaluation {
@@ -102,6 +104,16 @@ class IcpTerm {
   // no search, no distance test; the normal-angle test still applies). One submit on Vulkan.
   // For the inner solve of an ICP iteration. Throws kInvalidArgument before any Evaluate.
   IcpEvaluation EvaluateWithLastPairs(const Eigen::Isometry3d& T_target_source);
+
+  // The pairs a caller found (e.g. ray casts onto a mesh, the hits being the grid's points)
+  // reduced at T_target_source as if an Evaluate there had accepted them: target_index holds one
+  // target point index per source point (-1 = none); no search, distance test, trimming or
+  // median. The metric, loss, loss_scale, normal-angle test and unpaired cost of `options` apply
+  // (unpaired_cost < 0: search.max_distance_m^2). EvaluateWithLastPairs and LastCorrespondences
+  // then use these pairs. Throws kInvalidArgument on a size mismatch or an index out of range.
+  IcpEvaluation EvaluatePairs(const Eigen::Isometry3d& T_target_source,
+                              const std::vector<int32_t>& target_index,
+                              const IcpTermOptions& options);
 
   // The correspondences of the last Evaluate (one per source point, -1 = none), after every
   // rejection (rejected pairs are -1): for tests and tools. Downloads them on Vulkan.

@@ -70,14 +70,10 @@ void ExpectError(const std::function<void()>& call, Error::Category category,
 // Path of a file under tests/data.
 std::string DataPath(const std::string& relative);
 
-// Rotation angle (deg) and translation (m) of T_a^-1 T_b.
-struct PoseError {
-  double rotation_deg;
-  double translation_m;
-};
+// Rotation angle (deg) and translation (m) of T_a^-1 T_b (kernels/core/rigid_transform.h).
+using ::vkslam::PoseError;
 inline PoseError Compare(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  const Eigen::Isometry3d d = a.inverse() * b;
-  return {Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, d.translation().norm()};
+  return ComputePoseError(a, b);
 }
 
 // The four TUM depth frames bundled in tests/data.

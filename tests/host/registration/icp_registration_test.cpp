@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -220,6 +221,47 @@ TEST_P(IcpTermTest, TrimmingAndMedianRejectionDropTheFarthestPairs) {
   EXPECT_NEAR(double(median.equations.count), 0.5 * double(all.equations.count),
               0.02 * double(all.equations.count));
 }
+// Pairs given by the caller (the mesh registration's ray casts) go through the same reduction
+// as searched ones: the search's own pairs given back reproduce its normal equations bit for
+// bit, at the searched pose and held fixed at another.
+TEST_P(IcpTermTest, GivenPairsReduceAsTheSearchsOwn) {
+  const std::vector<Eigen::Vector3f> scene = SampleScene(3000, 5);
+  const Eigen::Isometry3d T_true = MakePose({1, 0, 2}, 3.0, {0.02, 0.01, -0.01});
+  const PointCloud source = Transformed(SampleScene(2500, 6), T_true.inverse());
+  auto grid = std::make_shared<PointGrid>(context(), MakePointCloud(scene), PointGridOptions{0.1f});
+  for (IcpLoss loss : {IcpLoss::kL2, IcpLoss::kCauchy}) {
+    IcpTermOptions o;
+    o.metric = IcpMetric::kPointToPoint;
+    o.loss = loss;
+    o.search.max_distance_m = 0.1f;
+    IcpTerm searched(context(), source, grid);
+    IcpTerm given(context(), source, grid);
+    const IcpEvaluation a = searched.Evaluate(Eigen::Isometry3d::Identity(), o);
+    const Correspondences pairs = searched.LastCorrespondences();
+    const IcpEvaluation b = given.EvaluatePairs(Eigen::Isometry3d::Identity(), pairs.target_index, o);
+    ASSERT_GT(a.equations.count, 1000);
+    EXPECT_EQ(a.equations.H, b.equations.H);
+    EXPECT_EQ(a.equations.g, b.equations.g);
+    EXPECT_EQ(a.equations.cost, b.equations.cost);
+    EXPECT_EQ(a.equations.count, b.equations.count);
+    EXPECT_EQ(a.inlier_rmse, b.inlier_rmse);
+    EXPECT_EQ(given.LastCorrespondences().target_index, pairs.target_index);
+    const IcpEvaluation a2 = searched.EvaluateWithLastPairs(T_true);
+    const IcpEvaluation b2 = given.EvaluateWithLastPairs(T_true);
+    EXPECT_EQ(a2.equations.H, b2.equations.H);
+    EXPECT_EQ(a2.equations.cost, b2.equations.cost);
+  }
+  IcpTerm term(context(), source, grid);
+  IcpTermOptions p2p;
+  p2p.metric = IcpMetric::kPointToPoint;
+  std::vector<int32_t> bad(source.size(), -1);
+  bad[3] = int32_t(scene.size());
+  testing::ExpectError([&] { term.EvaluatePairs(Eigen::Isometry3d::Identity(), bad, p2p); },
+                       Error::Category::kInvalidArgument, "target_index[3]");
+  bad.pop_back();
+  testing::ExpectError([&] { term.EvaluatePairs(Eigen::Isometry3d::Identity(), bad, p2p); },
+                       Error::Category::kInvalidArgument, "target indices for");
+}
 VKSLAM_INSTANTIATE_BACKENDS(IcpTermTest);
 
 // CPU and Vulkan normal equations of the same term (kIcpParityRelative), every metric and
@@ -324,7 +366,7 @@ TEST_P(IcpRealDataTest, StanfordBunny045To000From10DegreesAnd2Centimetres) {
     std::printf("[ bunny %s %s ] rotation error %.4f deg, translation error %.3f mm, %d "
                 "iterations, fitness %.3f, RMSE %.3f mm, %.0f ms\n", BackendName(GetParam()),
                 RegistrationMethodName(method), e.rotation_deg, e.translation_m * 1e3,
-                r.iterations, r.fitness, r.inlier_rmse * 1e3, r.seconds * 1e3);
+                r.iterations, r.fitness, r.inlier_rmse * 1e3, r.time_ms);
     EXPECT_LT(e.rotation_deg, 1.0) << RegistrationMethodName(method);
     EXPECT_LT(e.translation_m, 0.002) << RegistrationMethodName(method);
   }
@@ -349,12 +391,102 @@ TEST_P(IcpRealDataTest, VelodynePairPointToPlaneAgainstItsReference) {
   const PoseError e = Compare(T_ref, r.T_target_source);
   std::printf("[ velodyne %s p2l ] vs reference: %.4f deg, %.4f m, %d iterations, fitness "
               "%.3f, %.0f ms\n", BackendName(GetParam()), e.rotation_deg, e.translation_m,
-              r.iterations, r.fitness, r.seconds * 1e3);
+              r.iterations, r.fitness, r.time_ms);
   // fast_gicp's own acceptance for this pair: < 1 deg and < 5 cm from the reference.
   EXPECT_LT(e.rotation_deg, 1.0);
   EXPECT_LT(e.translation_m, 0.05);
 }
 VKSLAM_INSTANTIATE_BACKENDS(IcpRealDataTest);
+
+// The scales SuggestRegistrationScales adapts to the clouds (what `vkslam register` takes with no
+// scale flags), on every Stanford bunny pair there is: the bundled bun045 -> bun000 and, when
+// ../shared/data is here, the six ordered pairs of bun000 / bun045 / bun090 (the raw scans),
+// each started 10 deg / 2 cm from its truth (the Stanford registration poses). The bar, 1 deg /
+// 2 mm, is the project's bunny acceptance (issue 5, as above): 4 x the scanner's 0.5 mm
+// resolution; the truth itself leaves a 0.43 mm median nearest-neighbour distance (the shared
+// folder's README). Today's LiDAR-scale fixed defaults (voxels 0.5 / 0.25 m) leave a bunny scan
+// one voxel and fail every pair; the old CLI default (no voxel, 0.05 m) is off by 7 to 88 deg on
+// the four pairs with bun090.
+TEST_P(IcpRealDataTest, AdaptedScalesRegisterEveryBunnyPair) {
+  if (testing::kSanitizerBuild && GetParam() == Backend::kVulkan) {
+    GTEST_SKIP() << "seven real pairs on lavapipe under the sanitizers: release build only";
+  }
+  struct Pair {
+    std::string dir, source, target;
+  };
+  std::vector<Pair> pairs = {{testing::DataPath("stanford_bunny/"), "bun045", "bun000"}};
+  const char* env = std::getenv("VKSLAM_SHARED_DATA");
+  const std::string shared =
+      std::string(env != nullptr ? env : VKSLAM_SHARED_DATA_DIR) + "/stanford_bunny_scans/";
+  if (std::ifstream(shared + "bun_subset.conf").good()) {
+    for (const char* a : {"bun000", "bun045", "bun090"}) {
+      for (const char* b : {"bun000", "bun045", "bun090"}) {
+        if (std::string(a) != b) pairs.push_back({shared, a, b});
+      }
+    }
+  } else {
+    std::printf("[ bunny ] %s is not here: the bundled pair only\n", shared.c_str());
+  }
+  // 10 deg about a fixed oblique axis, 2 cm along a fixed direction, in the source frame.
+  const Eigen::Isometry3d offset = MakePose({1, 2, 3}, 10.0, Eigen::Vector3d(1, -2, 2) * 0.02 / 3);
+  for (const Pair& pair : pairs) {
+    SCOPED_TRACE(pair.dir + pair.source + " -> " + pair.target);
+    const PointCloud source = ReadPointCloud(pair.dir + pair.source + ".ply");
+    const PointCloud target = ReadPointCloud(pair.dir + pair.target + ".ply");
+    const std::string conf = pair.dir + "bun_subset.conf";
+    const Eigen::Isometry3d T_true = BunnyPose(conf, pair.target + ".ply").inverse() *
+                                     BunnyPose(conf, pair.source + ".ply");
+    const Eigen::Isometry3d T_init = T_true * offset;
+    const PoseError start = Compare(T_true, T_init);
+    ASSERT_NEAR(start.rotation_deg, 10.0, 1e-9);
+    ASSERT_NEAR(start.translation_m, 0.02, 1e-12);
+    RegistrationOptions o;
+    const SuggestedScales scales = SuggestRegistrationScales(source, target);
+    o.scales = scales.scales;
+    const RegistrationResult r = Register(context(), source, target, T_init, o);
+    const PoseError e = Compare(T_true, r.T_target_source);
+    std::printf("[ bunny %s %s -> %s ] spacing %.3f mm, extent %.0f mm, scales %.2f/%.2f mm "
+                "and %.2f/%.2f mm: %.4f deg, %.3f mm, %d iterations, %s, %.0f ms\n",
+                BackendName(GetParam()), pair.source.c_str(), pair.target.c_str(),
+                scales.spacing_m * 1e3, scales.extent_m * 1e3,
+                o.scales[0].voxel_size_m * 1e3, o.scales[0].max_distance_m * 1e3,
+                o.scales[1].voxel_size_m * 1e3, o.scales[1].max_distance_m * 1e3, e.rotation_deg,
+                e.translation_m * 1e3, r.iterations, RegistrationTerminationName(r.reason),
+                r.time_ms);
+    EXPECT_FALSE(r.failed) << r.termination;
+    EXPECT_LT(e.rotation_deg, 1.0);
+    EXPECT_LT(e.translation_m, 0.002);
+  }
+}
+
+// The suggestion follows the clouds' units: the same clouds in millimetres give the same
+// scales in millimetres (spacing and extent scale alike), and a finer sampling of the same
+// surface never gives a coarser voxel.
+TEST(SuggestRegistrationScalesTest, ScalesWithTheCloudsAndNamesBadInput) {
+  const std::vector<Eigen::Vector3f> scene = SampleScene(4000, 11);
+  const PointCloud metres = MakePointCloud(scene);
+  std::vector<Eigen::Vector3f> mm_points = scene;
+  for (auto& p : mm_points) p *= 1000.f;
+  const SuggestedScales a = SuggestRegistrationScales(metres, metres);
+  const SuggestedScales b = SuggestRegistrationScales(MakePointCloud(mm_points), metres);
+  ASSERT_EQ(a.scales.size(), 2u);
+  EXPECT_GT(a.spacing_m, 0.0);
+  EXPECT_GT(a.extent_m, 2.8);  // the 2 m room corner's box diagonal
+  EXPECT_LT(a.extent_m, 3.5);
+  const SuggestedScales mm = SuggestRegistrationScales(MakePointCloud(mm_points),
+                                                       MakePointCloud(mm_points));
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_NEAR(mm.scales[i].voxel_size_m, 1000.f * a.scales[i].voxel_size_m,
+                1e-3f * mm.scales[i].voxel_size_m);
+    EXPECT_NEAR(mm.scales[i].max_distance_m, 1000.f * a.scales[i].max_distance_m,
+                1e-3f * mm.scales[i].max_distance_m);
+  }
+  EXPECT_GE(b.scales[1].voxel_size_m, mm.scales[1].voxel_size_m * 0.999f);  // the larger wins
+  EXPECT_LT(a.scales[1].voxel_size_m, a.scales[0].voxel_size_m);  // coarsest first
+  EXPECT_GT(a.scales[0].max_distance_m, 3.f * a.scales[0].voxel_size_m);
+  testing::ExpectError([&] { SuggestRegistrationScales(PointCloud{}, metres); },
+                       Error::Category::kInvalidArgument, "source cloud: is empty");
+}
 
 class IcpBadInputTest : public BackendTest {};
 
@@ -388,12 +520,30 @@ TEST_P(IcpBadInputTest, NamesTheProblem) {
   EXPECT_LT(e.rotation_deg, 1e-4);
   EXPECT_LT(e.translation_m, 1e-6);
   EXPECT_NEAR(same.fitness, 1.0, 1e-12);
+  EXPECT_TRUE(same.converged);
+  EXPECT_TRUE(RegistrationConverged(same.reason)) << RegistrationTerminationName(same.reason);
+  EXPECT_EQ(same.scales.back().reason, same.reason);
+  EXPECT_GT(same.time_ms, 0.0);
   EXPECT_EQ(good.points, copy.points);  // nothing the caller passed is modified
   // Clouds too far apart for any pair: reported, not thrown.
   const PointCloud far = Transformed(good.points, MakePose({0, 0, 1}, 0, {10, 0, 0}));
   const RegistrationResult none = Register(context(), far, good, I);
   EXPECT_TRUE(none.failed);
   EXPECT_THAT(none.termination, ::testing::HasSubstr("too few pairs"));
+  EXPECT_EQ(none.reason, RegistrationTermination::kTooFewPairs);
+  // One iteration, then out of iterations: stopped, neither converged nor failed.
+  RegistrationOptions one;
+  one.scales = {{0.f, 0.2f, 1}};
+  const RegistrationResult capped = Register(context(), Transformed(good.points, MakePose({0, 0, 1}, 3, {0.02, 0, 0})), good, I, one);
+  EXPECT_EQ(capped.reason, RegistrationTermination::kMaxIterations) << capped.termination;
+  EXPECT_FALSE(capped.converged);
+  EXPECT_FALSE(capped.failed);
+  // A scale downsampled to fewer than 3 points is left out, as failed.
+  RegistrationOptions coarse;
+  coarse.scales = {{100.f, 0.2f, 5}};
+  const RegistrationResult skipped = Register(context(), good, copy, I, coarse);
+  EXPECT_EQ(skipped.reason, RegistrationTermination::kScaleSkipped) << skipped.termination;
+  EXPECT_TRUE(skipped.failed);
   EXPECT_TRUE(none.T_target_source.isApprox(I));
 }
 VKSLAM_INSTANTIATE_BACKENDS(IcpBadInputTest);

@@ -507,9 +507,9 @@ TEST_P(MeshRegistrationTest, TumFrameOntoTheOtherFramesDepthMesh) {
               "%.0f ms; onto the %zu-triangle mesh: %.3f deg / %.2f mm, %d it, fitness %.3f, "
               "%.0f ms\n", BackendName(GetParam()), start.rotation_deg,
               start.translation_m * 1e3, e_points.rotation_deg, e_points.translation_m * 1e3,
-              points.iterations, points.seconds * 1e3, mesh.triangles.size(),
+              points.iterations, points.time_ms, mesh.triangles.size(),
               e_mesh.rotation_deg, e_mesh.translation_m * 1e3, on_mesh.iterations,
-              on_mesh.fitness, on_mesh.seconds * 1e3);
+              on_mesh.fitness, on_mesh.time_ms);
   EXPECT_FALSE(on_mesh.failed) << on_mesh.termination;
   EXPECT_LT(e_mesh.rotation_deg, 0.5 * start.rotation_deg);
   EXPECT_LT(e_mesh.rotation_deg, e_points.rotation_deg + 0.1);

@@ -57,7 +57,7 @@ Points Apply(const Eigen::Isometry3d& T, const Points& points, double scale = 1.
 
 // Pose difference as the style guide compares poses: angle and translation of T_a^-1 T_b.
 double AngleBetween(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b) {
-  return Eigen::AngleAxisd(r_a.transpose() * r_b).angle();
+  return RotationAngleDeg(r_a.transpose() * r_b) * M_PI / 180.0;
 }
 double TranslationBetween(const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
   return (T_a.inverse() * T_b).translation().norm();

@@ -81,8 +81,8 @@ struct PoseError {
   double translation_m;
 };
 PoseError Difference(const Isometry3d& a, const Isometry3d& b) {
-  const Isometry3d d = a.inverse() * b;
-  return {Eigen::AngleAxisd(d.linear()).angle(), d.translation().norm()};
+  const ::vkslam::PoseError e = ComputePoseError(a, b);
+  return {e.rotation_deg * M_PI / 180.0, e.translation_m};
 }
 
 ceres::Vector Ambient(const Isometry3d& T) { return PoseParametersFromIsometry(T); }
@@ -686,13 +686,13 @@ TEST(DensePoseSolver, RejectsBadOptionsAndPoses) {
   };
   Isometry3d scaled = kTrue;
   scaled.linear() *= 1.00001;
-  expect_pose_rejected(scaled, "T_initial's rotation is not a rotation");
+  expect_pose_rejected(scaled, "T_initial is not a rigid transform: max |R^T R - I|");
   Isometry3d reflected = kTrue;
   reflected.linear().col(2) *= -1.0;
   expect_pose_rejected(reflected, "det R");
   Isometry3d not_finite = kTrue;
   not_finite.translation().x() = nan;
-  expect_pose_rejected(not_finite, "T_initial is not finite");
+  expect_pose_rejected(not_finite, "T_initial is not a rigid transform: not finite");
   Isometry3d projective = kTrue;
   projective.matrix()(3, 0) = 0.1;
   expect_pose_rejected(projective, "last row");

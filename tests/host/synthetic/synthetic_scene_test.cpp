@@ -458,13 +458,16 @@ TEST(SyntheticScene, BadInputThrowsNamingTheProblem) {
   ExpectInvalid([&] { Render(scene, T, {120.f, 120.f, NAN, 60.f}, SmallOptions()); }, "cx");
   Eigen::Isometry3d nan_pose = T;
   nan_pose.translation().y() = NAN;
-  ExpectInvalid([&] { Render(scene, nan_pose, k, SmallOptions()); }, "T_world_camera translation");
+  ExpectInvalid([&] { Render(scene, nan_pose, k, SmallOptions()); },
+                "T_world_camera is not a rigid transform: not finite");
   nan_pose = T;
   nan_pose.linear()(1, 2) = NAN;
-  ExpectInvalid([&] { Render(scene, nan_pose, k, SmallOptions()); }, "T_world_camera rotation");
+  ExpectInvalid([&] { Render(scene, nan_pose, k, SmallOptions()); },
+                "T_world_camera is not a rigid transform: not finite");
   Eigen::Isometry3d scaled = T;
   scaled.linear() *= 1.1;
-  ExpectInvalid([&] { Render(scene, scaled, k, SmallOptions()); }, "T_world_camera rotation");
+  ExpectInvalid([&] { Render(scene, scaled, k, SmallOptions()); },
+                "T_world_camera is not a rigid transform: max |R^T R - I|");
   ExpectInvalid([&] { Render(scene, T, k, with([](RenderOptions& o) { o.depth_scale = 0; })); },
                 "depth_scale");
   ExpectInvalid([&] { Render(scene, T, k, with([](RenderOptions& o) { o.max_depth_m = 0.05; })); },

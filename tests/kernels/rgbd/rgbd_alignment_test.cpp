@@ -150,7 +150,7 @@ TEST_P(RgbdAlignmentTest, RejectsBadInput) {
   Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
   scaled.linear() *= 2.0;
   ExpectError([&] { alignment.Evaluate(a, a, 0, scaled, {}); }, Error::Category::kInvalidArgument,
-              "not a rotation");
+              "not a rigid transform");
   Eigen::Isometry3d nan = Eigen::Isometry3d::Identity();
   nan.translation().x() = std::nan("");
   ExpectError([&] { alignment.Evaluate(a, a, 0, nan, {}); }, Error::Category::kInvalidArgument,
