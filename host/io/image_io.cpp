@@ -11,14 +11,17 @@
 #include <vector>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/host/io/atomic_file.h"
+#include "vkslam/host/io/read_file_internal.h"
 
 namespace vkslam {
 namespace {
 
 constexpr int kSignatureBytes = 8;
-// Refuse images whose decoded buffer would not fit comfortably in memory; libpng's own limit
-// (1e6 x 1e6) allows far more than Image<T> should hold.
-constexpr size_t kMaxPixels = size_t(1) << 28;
+// Deflate's largest expansion: a run codes 258 bytes in at least 2 bits, i.e. 1032:1 (zlib's
+// documented limit). Image data that would need more compressed bytes than the file holds is
+// refused before anything is allocated.
+constexpr uint64_t kMaxDeflateRatio = 1032;
 
 // libpng reports errors by longjmp. The functions that call setjmp (ReadHeader, PrepareRows,
 // ReadRows, WriteRows) touch only this plain struct through a pointer and call only libpng, so
@@ -27,7 +30,12 @@ constexpr size_t kMaxPixels = size_t(1) << 28;
 struct PngSession {
   png_structp png = nullptr;
   png_infop info = nullptr;
-  std::FILE* file = nullptr;
+  const uint8_t* data = nullptr;  // reading: the whole file
+  size_t size = 0;
+  size_t pos = 0;
+  bool past_end = false;          // reading: libpng asked for bytes beyond the end
+  std::FILE* file = nullptr;      // writing: owned by WriteFileAtomicallyC
+  int write_errno = 0;            // writing: errno of the first failed fwrite
   char message[256] = {};
 };
 
@@ -50,6 +58,30 @@ enum class PixelMode { kGrey16, kRgb8 };
 // Warnings (e.g. a bad ancillary-chunk CRC or an odd iCCP profile) do not affect the pixels.
 void OnPngWarning(png_structp, png_const_charp) {}
 
+void ReadFromMemory(png_structp png, png_bytep out, png_size_t count) {
+  auto* session = static_cast<PngSession*>(png_get_io_ptr(png));
+  if (count > session->size - session->pos) {
+    session->past_end = true;
+    png_error(png, "file ends inside the image data");
+  }
+  std::memcpy(out, session->data + session->pos, count);
+  session->pos += count;
+}
+
+void WriteToFile(png_structp png, png_bytep bytes, png_size_t count) {
+  auto* session = static_cast<PngSession*>(png_get_io_ptr(png));
+  errno = 0;
+  if (std::fwrite(bytes, 1, count, session->file) != count) {
+    session->write_errno = errno != 0 ? errno : EIO;
+    png_error(png, "write failed");
+  }
+}
+
+void FlushFile(png_structp png) {
+  auto* session = static_cast<PngSession*>(png_get_io_ptr(png));
+  std::fflush(session->file);  // a failure is seen by ferror in WriteFileAtomicallyC
+}
+
 class ScopedReadSession {
  public:
   ScopedReadSession() = default;
@@ -57,7 +89,6 @@ class ScopedReadSession {
   ScopedReadSession& operator=(const ScopedReadSession&) = delete;
   ~ScopedReadSession() {
     if (session_.png != nullptr) png_destroy_read_struct(&session_.png, &session_.info, nullptr);
-    if (session_.file != nullptr) std::fclose(session_.file);
   }
   PngSession* get() { return &session_; }
 
@@ -72,15 +103,8 @@ class ScopedWriteSession {
   ScopedWriteSession& operator=(const ScopedWriteSession&) = delete;
   ~ScopedWriteSession() {
     if (session_.png != nullptr) png_destroy_write_struct(&session_.png, &session_.info);
-    if (session_.file != nullptr) std::fclose(session_.file);
   }
   PngSession* get() { return &session_; }
-  // Closes the file, reporting whether buffered data reached it.
-  bool Close() {
-    std::FILE* file = session_.file;
-    session_.file = nullptr;
-    return std::fclose(file) == 0;
-  }
 
  private:
   PngSession session_;
@@ -88,7 +112,7 @@ class ScopedWriteSession {
 
 bool ReadHeader(PngSession* session, PngHeader* header) {
   if (setjmp(png_jmpbuf(session->png))) return false;
-  png_init_io(session->png, session->file);
+  png_set_read_fn(session->png, session, ReadFromMemory);
   png_set_sig_bytes(session->png, kSignatureBytes);
   png_read_info(session->png, session->info);
   png_get_IHDR(session->png, session->info, &header->width, &header->height,
@@ -128,7 +152,7 @@ bool ReadRows(PngSession* session, png_bytepp rows) {
 
 bool WriteRows(PngSession* session, const PngHeader* header, png_bytepp rows) {
   if (setjmp(png_jmpbuf(session->png))) return false;
-  png_init_io(session->png, session->file);
+  png_set_write_fn(session->png, session, WriteToFile, FlushFile);
   png_set_IHDR(session->png, session->info, header->width, header->height, header->bit_depth,
                header->color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                PNG_FILTER_TYPE_DEFAULT);
@@ -152,37 +176,61 @@ std::string FormatName(int bit_depth, int color_type) {
   return std::to_string(bit_depth) + "-bit " + colour;
 }
 
-// Decodes `path` into rows of `row_bytes` bytes. `what` ("depth PNG", "PNG") starts messages.
-std::vector<uint8_t> DecodePng(const std::string& path, PixelMode mode, const char* what,
+int ChannelsOf(int color_type) {
+  switch (color_type) {
+    case PNG_COLOR_TYPE_GRAY_ALPHA: return 2;
+    case PNG_COLOR_TYPE_RGB: return 3;
+    case PNG_COLOR_TYPE_RGB_ALPHA: return 4;
+    default: return 1;  // greyscale, palette
+  }
+}
+
+// The bytes of all IDAT chunks' data: a walk over the chunk lengths, stopping at IEND or at the
+// first chunk that runs past the end (libpng reports that one while decoding).
+uint64_t IdatBytes(const uint8_t* data, size_t size) {
+  uint64_t total = 0;
+  size_t pos = kSignatureBytes;
+  while (size >= 8 && pos <= size - 8) {
+    const uint64_t length = (uint64_t(data[pos]) << 24) | (uint64_t(data[pos + 1]) << 16) |
+                            (uint64_t(data[pos + 2]) << 8) | uint64_t(data[pos + 3]);
+    const uint8_t* type = data + pos + 4;
+    if (std::memcmp(type, "IEND", 4) == 0) break;
+    const uint64_t available = size - pos - 8;
+    if (std::memcmp(type, "IDAT", 4) == 0) total += std::min(length, available);
+    if (length + 4 > available) break;
+    pos += size_t(length) + 12;
+  }
+  return total;
+}
+
+// Decodes the PNG in [data, data + size) into rows of `row_bytes` bytes. `what` ("depth PNG",
+// "PNG") and `name` start messages.
+std::vector<uint8_t> DecodePng(const uint8_t* data, size_t size, const std::string& name,
+                               PixelMode mode, const char* what, const PngReadOptions& options,
                                int* width, int* height, png_size_t* row_bytes) {
+  const std::string subject = std::string(what) + " " + Quoted(name);
+  if (size < kSignatureBytes || png_sig_cmp(data, 0, kSignatureBytes) != 0) {
+    throw Error(Error::Category::kIo, subject + " is not a PNG file (" +
+                                          (size < kSignatureBytes
+                                               ? "shorter than the 8-byte signature"
+                                               : "no PNG signature") +
+                                          ")");
+  }
   ScopedReadSession scoped;
   PngSession* session = scoped.get();
-  session->file = std::fopen(path.c_str(), "rb");
-  if (session->file == nullptr) {
-    throw Error(Error::Category::kIo, std::string("cannot open ") + what + " " + Quoted(path) +
-                                          ": " + std::strerror(errno));
-  }
-  png_byte signature[kSignatureBytes];
-  const size_t got = std::fread(signature, 1, kSignatureBytes, session->file);
-  if (got != kSignatureBytes || png_sig_cmp(signature, 0, kSignatureBytes) != 0) {
-    throw Error(Error::Category::kIo,
-                std::string(what) + " " + Quoted(path) + " is not a PNG file (" +
-                    (got != kSignatureBytes ? "shorter than the 8-byte signature"
-                                            : "no PNG signature") +
-                    ")");
-  }
+  session->data = data;
+  session->size = size;
+  session->pos = kSignatureBytes;
   session->png = png_create_read_struct(PNG_LIBPNG_VER_STRING, session, OnPngError, OnPngWarning);
   if (session->png != nullptr) session->info = png_create_info_struct(session->png);
   if (session->png == nullptr || session->info == nullptr) {
-    throw Error(Error::Category::kIo, std::string("cannot decode ") + what + " " + Quoted(path) +
-                                          ": libpng could not allocate its state");
+    throw Error(Error::Category::kIo,
+                "cannot decode " + subject + ": libpng could not allocate its state");
   }
   auto decode_failure = [&]() {
-    const bool truncated = std::feof(session->file) != 0;
-    return Error(Error::Category::kIo,
-                 std::string(what) + " " + Quoted(path) +
-                     (truncated ? " is truncated" : " is corrupt") + " (libpng: " +
-                     session->message + ")");
+    return Error(Error::Category::kIo, subject +
+                                           (session->past_end ? " is truncated" : " is corrupt") +
+                                           " (libpng: " + session->message + ")");
   };
 
   PngHeader header;
@@ -190,15 +238,31 @@ std::vector<uint8_t> DecodePng(const std::string& path, PixelMode mode, const ch
   if (mode == PixelMode::kGrey16 &&
       (header.bit_depth != 16 || header.color_type != PNG_COLOR_TYPE_GRAY)) {
     throw Error(Error::Category::kInvalidArgument,
-                std::string(what) + " " + Quoted(path) + " is " +
-                    FormatName(header.bit_depth, header.color_type) +
+                subject + " is " + FormatName(header.bit_depth, header.color_type) +
                     "; expected 16-bit greyscale");
   }
-  if (size_t(header.width) * size_t(header.height) > kMaxPixels) {
+  const uint64_t pixels_declared = uint64_t(header.width) * uint64_t(header.height);
+  if (pixels_declared > options.max_pixels) {
     throw Error(Error::Category::kUnsupported,
-                std::string(what) + " " + Quoted(path) + " is " + std::to_string(header.width) +
-                    "x" + std::to_string(header.height) + " pixels; at most " +
-                    std::to_string(kMaxPixels) + " pixels are supported");
+                subject + " is " + std::to_string(header.width) + "x" +
+                    std::to_string(header.height) + " pixels; at most " +
+                    std::to_string(options.max_pixels) +
+                    " pixels are accepted (PngReadOptions::max_pixels)");
+  }
+  // The samples the header declares need at least this many compressed bytes; checked before
+  // the image buffer is allocated, so a small file cannot make the reader reserve gigabytes.
+  const uint64_t sample_bytes =
+      (pixels_declared * uint64_t(ChannelsOf(header.color_type) * header.bit_depth) + 7) / 8;
+  const uint64_t idat_bytes = IdatBytes(data, size);
+  if (sample_bytes > idat_bytes * kMaxDeflateRatio) {
+    throw Error(Error::Category::kIo,
+                subject + " is truncated or corrupt: its header declares " +
+                    std::to_string(header.width) + "x" + std::to_string(header.height) + " " +
+                    FormatName(header.bit_depth, header.color_type) + " (" +
+                    std::to_string(sample_bytes) + " bytes of samples), but its " +
+                    std::to_string(idat_bytes) +
+                    " bytes of image data (IDAT) decompress to at most " +
+                    std::to_string(idat_bytes * kMaxDeflateRatio) + " bytes");
   }
 
   int channels = 0;
@@ -211,11 +275,10 @@ std::vector<uint8_t> DecodePng(const std::string& path, PixelMode mode, const ch
   if (channels != want_channels || bit_depth != want_depth ||
       *row_bytes != size_t(header.width) * size_t(want_channels * want_depth / 8)) {
     throw Error(Error::Category::kUnsupported,
-                std::string(what) + " " + Quoted(path) + " (" +
-                    FormatName(header.bit_depth, header.color_type) + ") decodes to " +
-                    std::to_string(channels) + " channel(s) of " + std::to_string(bit_depth) +
-                    " bits; expected " + std::to_string(want_channels) + " of " +
-                    std::to_string(want_depth));
+                subject + " (" + FormatName(header.bit_depth, header.color_type) +
+                    ") decodes to " + std::to_string(channels) + " channel(s) of " +
+                    std::to_string(bit_depth) + " bits; expected " +
+                    std::to_string(want_channels) + " of " + std::to_string(want_depth));
   }
 
   std::vector<uint8_t> pixels(*row_bytes * header.height);
@@ -248,35 +311,29 @@ void EncodePng(const std::string& path, int width, int height, int bit_depth, in
   std::vector<png_bytep> rows(row_count);
   for (size_t v = 0; v < row_count; ++v) rows[v] = pixels->data() + v * row_bytes;
 
-  ScopedWriteSession scoped;
-  PngSession* session = scoped.get();
-  session->file = std::fopen(path.c_str(), "wb");
-  if (session->file == nullptr) {
-    throw Error(Error::Category::kIo, "cannot open PNG " + Quoted(path) +
-                                          " for writing: " + std::strerror(errno));
-  }
-  session->png = png_create_write_struct(PNG_LIBPNG_VER_STRING, session, OnPngError, OnPngWarning);
-  if (session->png != nullptr) session->info = png_create_info_struct(session->png);
-  bool ok = session->png != nullptr && session->info != nullptr;
-  if (!ok) std::snprintf(session->message, sizeof(session->message), "out of memory");
-  PngHeader header;
-  header.width = png_uint_32(width);
-  header.height = png_uint_32(height);
-  header.bit_depth = bit_depth;
-  header.color_type = color_type;
-  ok = ok && WriteRows(session, &header, rows.data());
-  if (!ok) {
-    scoped.Close();
-    throw Error(Error::Category::kIo,
-                "cannot write PNG " + Quoted(path) + " (libpng: " + session->message + ")");
-  }
-  errno = 0;
-  if (!scoped.Close()) {
-    const int close_errno = errno;
-    throw Error(Error::Category::kIo, "cannot write PNG " + Quoted(path) + ": " +
-                                          (close_errno != 0 ? std::strerror(close_errno)
-                                                            : "close failed"));
-  }
+  WriteFileAtomicallyC(path, [&](std::FILE* file) {
+    ScopedWriteSession scoped;
+    PngSession* session = scoped.get();
+    session->file = file;
+    session->png =
+        png_create_write_struct(PNG_LIBPNG_VER_STRING, session, OnPngError, OnPngWarning);
+    if (session->png != nullptr) session->info = png_create_info_struct(session->png);
+    bool ok = session->png != nullptr && session->info != nullptr;
+    if (!ok) std::snprintf(session->message, sizeof(session->message), "out of memory");
+    PngHeader header;
+    header.width = png_uint_32(width);
+    header.height = png_uint_32(height);
+    header.bit_depth = bit_depth;
+    header.color_type = color_type;
+    ok = ok && WriteRows(session, &header, rows.data());
+    if (!ok) {
+      // The system's reason when the bytes did not reach the file, else libpng's.
+      throw Error(Error::Category::kIo,
+                  "cannot write PNG " + Quoted(path) + ": " +
+                      (session->write_errno != 0 ? std::string(std::strerror(session->write_errno))
+                                                 : "libpng: " + std::string(session->message)));
+    }
+  });
 }
 
 uint8_t ColourChannel(float n) {
@@ -288,12 +345,13 @@ uint8_t ColourChannel(float n) {
 
 }  // namespace
 
-DepthImageU16 ReadDepthPng(const std::string& path) {
+DepthImageU16 DecodeDepthPng(const uint8_t* data, size_t size,
+                             const std::string& name_for_messages, const PngReadOptions& options) {
   int width = 0;
   int height = 0;
   png_size_t row_bytes = 0;
-  const std::vector<uint8_t> pixels =
-      DecodePng(path, PixelMode::kGrey16, "depth PNG", &width, &height, &row_bytes);
+  const std::vector<uint8_t> pixels = DecodePng(data, size, name_for_messages, PixelMode::kGrey16,
+                                                "depth PNG", options, &width, &height, &row_bytes);
   DepthImageU16 depth(width, height);
   for (int v = 0; v < height; ++v) {
     const uint8_t* row = pixels.data() + size_t(v) * row_bytes;
@@ -304,12 +362,13 @@ DepthImageU16 ReadDepthPng(const std::string& path) {
   return depth;
 }
 
-RgbImage ReadRgbPng(const std::string& path) {
+RgbImage DecodeRgbPng(const uint8_t* data, size_t size, const std::string& name_for_messages,
+                      const PngReadOptions& options) {
   int width = 0;
   int height = 0;
   png_size_t row_bytes = 0;
-  const std::vector<uint8_t> pixels =
-      DecodePng(path, PixelMode::kRgb8, "PNG", &width, &height, &row_bytes);
+  const std::vector<uint8_t> pixels = DecodePng(data, size, name_for_messages, PixelMode::kRgb8,
+                                                "PNG", options, &width, &height, &row_bytes);
   RgbImage image(width, height);
   for (int v = 0; v < height; ++v) {
     const uint8_t* row = pixels.data() + size_t(v) * row_bytes;
@@ -318,6 +377,16 @@ RgbImage ReadRgbPng(const std::string& path) {
     }
   }
   return image;
+}
+
+DepthImageU16 ReadDepthPng(const std::string& path, const PngReadOptions& options) {
+  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "depth PNG");
+  return DecodeDepthPng(bytes.data(), bytes.size(), path, options);
+}
+
+RgbImage ReadRgbPng(const std::string& path, const PngReadOptions& options) {
+  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "PNG");
+  return DecodeRgbPng(bytes.data(), bytes.size(), path, options);
 }
 
 void WriteRgbPng(const std::string& path, const RgbImage& image) {

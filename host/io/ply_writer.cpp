@@ -1,44 +1,16 @@
 #include "vkslam/host/io/ply_writer.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <cstdint>
-#include <cstdio>
-#include <cstring>
 #include <string>
 #include <vector>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/host/io/atomic_file.h"
+#include "vkslam/host/io/ply_io_internal.h"
+#include "vkslam/kernels/core/point_cloud.h"
 
 namespace vkslam {
-namespace {
-
-constexpr int kFloatsPerVertex = 7;
-
-void AppendLittleEndian(float value, std::vector<uint8_t>* bytes) {
-  uint32_t bits = 0;
-  std::memcpy(&bits, &value, sizeof(bits));
-  for (int shift = 0; shift < 32; shift += 8) bytes->push_back(uint8_t(bits >> shift));
-}
-
-std::string Header(size_t vertex_count) {
-  return "ply\n"
-         "format binary_little_endian 1.0\n"
-         "comment vkslam normals: camera frame (x right, y down, z forward), metres\n"
-         "element vertex " +
-         std::to_string(vertex_count) +
-         "\n"
-         "property float x\n"
-         "property float y\n"
-         "property float z\n"
-         "property float nx\n"
-         "property float ny\n"
-         "property float nz\n"
-         "property float curvature\n"
-         "end_header\n";
-}
-
-}  // namespace
 
 void WritePlyWithNormals(const std::string& path, const NormalMap& normals) {
   const size_t pixel_count =
@@ -54,36 +26,30 @@ void WritePlyWithNormals(const std::string& path, const NormalMap& normals) {
                     std::to_string(normals.valid.size()));
   }
 
+  // The valid pixels as an oriented cloud (curvature in the intensity slot), encoded by
+  // EncodePly's encoder; the values are not checked, exactly as the map holds them.
   const size_t vertex_count =
       size_t(std::count(normals.valid.begin(), normals.valid.end(), uint8_t(1)));
-  const std::string header = Header(vertex_count);
-  std::vector<uint8_t> bytes(header.begin(), header.end());
-  bytes.reserve(header.size() + vertex_count * kFloatsPerVertex * sizeof(float));
+  PointCloud cloud;
+  cloud.points.reserve(vertex_count);
+  cloud.normals.reserve(vertex_count);
+  cloud.intensities.reserve(vertex_count);
   for (size_t i = 0; i < pixel_count; ++i) {
     if (normals.valid[i] != 1) continue;
-    const Eigen::Vector4f& p = normals.points[i];
-    const Eigen::Vector4f& n = normals.normals[i];
-    for (const float value : {p.x(), p.y(), p.z(), n.x(), n.y(), n.z(), n.w()}) {
-      AppendLittleEndian(value, &bytes);
-    }
+    cloud.points.push_back(normals.points[i].head<3>());
+    cloud.normals.push_back(normals.normals[i].head<3>());
+    cloud.intensities.push_back(normals.normals[i].w());
   }
-
-  std::FILE* file = std::fopen(path.c_str(), "wb");
-  if (file == nullptr) {
-    throw Error(Error::Category::kIo,
-                "cannot open PLY '" + path + "' for writing: " + std::strerror(errno));
-  }
-  errno = 0;
-  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), file) == bytes.size();
-  const int write_errno = errno;
-  errno = 0;
-  const bool closed = std::fclose(file) == 0;
-  const int close_errno = errno;
-  if (!written || !closed) {
-    const int why = write_errno != 0 ? write_errno : close_errno;
-    throw Error(Error::Category::kIo, "cannot write PLY '" + path + "': " +
-                                          (why != 0 ? std::strerror(why) : "short write"));
-  }
+  cloud.width = int(vertex_count);
+  cloud.height = 1;
+  io_internal::PlyVertexLayout layout;
+  layout.normals = true;  // all seven properties even when no pixel is valid
+  layout.scalar = true;
+  layout.scalar_name = "curvature";
+  layout.comment = "vkslam normals: camera frame (x right, y down, z forward), metres";
+  const std::vector<uint8_t> bytes =
+      io_internal::EncodePlyVertices(cloud, PlyEncoding::kBinaryLittleEndian, layout);
+  WriteFileAtomically(path, bytes.data(), bytes.size());
 }
 
 }  // namespace vkslam

@@ -18,8 +18,8 @@ namespace vkslam {
 // Floats are written little-endian whatever the host's byte order.
 //
 // Throws vkslam::Error: kInvalidArgument when points, normals or valid does not hold
-// width * height entries; kIo naming the path when the file cannot be created or written
-// completely (a partial file is left in place, never deleted).
+// width * height entries; kIo naming the path, the step and the errno text when the file cannot
+// be written (host/io/atomic_file.h: the old file at `path` is kept, no temporary remains).
 void WritePlyWithNormals(const std::string& path, const NormalMap& normals);
 
 }  // namespace vkslam

@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -18,9 +19,11 @@
 #include <initializer_list>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/host/io/ply_writer.h"
 
 namespace vkslam {
 namespace {
@@ -681,6 +684,83 @@ TEST(PointCloudIoRealDataTest, PclTestClouds) {
   const Error table = ErrorOf([&] { ReadPcd(folder + "/table_scene_mug_stereo_textured.pcd"); });
   EXPECT_EQ(table.category(), Error::Category::kUnsupported);
   EXPECT_THAT(table.what(), HasSubstr("binary_compressed"));
+}
+
+
+TEST(PointCloudIoFileTest, ADirectoryIsNamedAsOneByEveryReader) {
+  const std::string folder = TempPath("folder_cloud.xyz");
+  mkdir(folder.c_str(), 0700);
+  const std::vector<std::pair<const char*, std::function<PointCloud(const std::string&)>>>
+      readers = {{"PLY file", ReadPly},         {"PCD file", ReadPcd},
+                 {"KITTI bin file", ReadKittiBin}, {"XYZ file", ReadXyz},
+                 {"XYZ file", ReadPointCloud}};
+  for (const auto& [what, read] : readers) {
+    const Error error = ErrorOf([&] { read(folder); });
+    EXPECT_EQ(error.category(), Error::Category::kIo);
+    EXPECT_THAT(error.what(), HasSubstr(std::string(what) + " '" + folder + "' is a directory"));
+  }
+  rmdir(folder.c_str());
+}
+
+TEST(PointCloudIoXyzTest, AColumnHeaderFirstLineIsSkipped) {
+  const PointCloud cloud = ParseString(ParseXyz, "x y z\n1 2 3\n4 5 6\n");
+  ASSERT_EQ(cloud.size(), 2u);
+  EXPECT_EQ(cloud.points[0], Eigen::Vector3f(1.f, 2.f, 3.f));
+  // After blank and comment lines, with commas, and with six columns.
+  const PointCloud six = ParseString(ParseXyz, "# exported\n\nX,Y,Z,Nx,Ny,Nz\n1,2,3,0,0,1\n");
+  ASSERT_EQ(six.size(), 1u);
+  EXPECT_TRUE(six.has_normals());
+  // Only one header line, and only one without any number.
+  const Error second = ErrorOf([] { ParseString(ParseXyz, "x y z\nx y z\n1 2 3\n"); });
+  EXPECT_THAT(second.what(), HasSubstr("line 2: column 1: expected a number, found 'x'"));
+  const Error mixed = ErrorOf([] { ParseString(ParseXyz, "1 y 3\n4 5 6\n"); });
+  EXPECT_THAT(mixed.what(), HasSubstr("line 1: column 2: expected a number, found 'y'"));
+  const Error only_header = ErrorOf([] { ParseString(ParseXyz, "x y\n1 2\n"); });
+  EXPECT_THAT(only_header.what(), HasSubstr("line 2: 2 columns; expected at least 3"));
+  EXPECT_EQ(ParseString(ParseXyz, "x y z\n").size(), 0u);
+}
+
+TEST(PointCloudIoPlyTest, NormalMapWriterSharesEncodePlysLayout) {
+  // WritePlyWithNormals = EncodePly's encoder with "curvature" for "intensity" and its own
+  // comment: the bytes after the header are those of the equivalent cloud.
+  NormalMap map;
+  map.width = 3;
+  map.height = 2;
+  for (int i = 0; i < 6; ++i) {
+    map.points.emplace_back(0.1f * float(i), -0.2f * float(i), 1.f + float(i), 1.f);
+    map.normals.emplace_back(0.f, 0.6f, -0.8f, 0.01f * float(i));
+    map.valid.push_back(i % 2 == 0 ? 1 : 0);
+  }
+  const std::string path = TempPath("normals.ply");
+  WritePlyWithNormals(path, map);
+  PointCloud cloud;
+  for (int i = 0; i < 6; i += 2) {
+    cloud.points.push_back(map.points[size_t(i)].head<3>());
+    cloud.normals.push_back(map.normals[size_t(i)].head<3>());
+    cloud.intensities.push_back(map.normals[size_t(i)].w());
+  }
+  cloud.width = 3;
+  cloud.height = 1;
+  const std::vector<uint8_t> expected = EncodePly(cloud);
+  const std::vector<uint8_t> written = FileBytes(path);
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\n"
+      "comment vkslam normals: camera frame (x right, y down, z forward), metres\n"
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "property float nx\nproperty float ny\nproperty float nz\nproperty float curvature\n"
+      "end_header\n";
+  ASSERT_EQ(written.size(), header.size() + 3 * 7 * sizeof(float));
+  EXPECT_EQ(std::string(written.begin(), written.begin() + long(header.size())), header);
+  const size_t body = 3 * 7 * sizeof(float);
+  EXPECT_TRUE(std::equal(written.end() - long(body), written.end(), expected.end() - long(body)));
+  // No valid pixel: still all seven properties, zero vertices.
+  std::fill(map.valid.begin(), map.valid.end(), 0);
+  WritePlyWithNormals(path, map);
+  const std::vector<uint8_t> empty = FileBytes(path);
+  std::string zero = header;
+  zero.replace(zero.find("vertex 3"), 8, "vertex 0");
+  EXPECT_EQ(std::string(empty.begin(), empty.end()), zero);
+  std::remove(path.c_str());
 }
 
 }  // namespace
