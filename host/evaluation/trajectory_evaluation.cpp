@@ -8,6 +8,8 @@
 #include <Eigen/Geometry>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/host/solvers/closed_form_registration.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 namespace {
@@ -34,24 +36,25 @@ size_t Nearest(const std::vector<double>& stamps, double t) {
   return t - stamps[after - 1] <= stamps[after] - t ? after - 1 : after;
 }
 
-// The ground-truth pose for time t, by the options' rule; false if there is none.
+// The ground-truth pose for time t, by the options' rule, and in *index the ground-truth pose it
+// came from (interpolation: the one at or after t); false if there is none.
 bool GroundTruthAt(const Trajectory& ground_truth, const std::vector<double>& stamps, double t,
-                   const TrajectoryEvaluationOptions& o, Eigen::Isometry3d* pose) {
+                   const TrajectoryEvaluationOptions& o, Eigen::Isometry3d* pose, size_t* index) {
   if (ground_truth.empty()) return false;
   if (o.match == GroundTruthMatch::kInterpolated) {
+    *index = size_t(std::lower_bound(stamps.begin(), stamps.end(), t) - stamps.begin());
     return InterpolatePose(ground_truth, t, o.max_time_difference_s, pose);
   }
   const size_t k = Nearest(stamps, t);
   if (std::abs(stamps[k] - t) > o.max_time_difference_s) return false;
   *pose = ground_truth[k].T_world_camera;
+  *index = k;
   return true;
 }
 
-// The rotation angle of r: acos((trace - 1) / 2) as the paper writes it, computed as atan2 of
-// (2 sin, 2 cos) so that small angles keep their precision.
-double AngleDeg(const Eigen::Matrix3d& r) {
-  const Eigen::Vector3d axis(r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1));
-  return std::atan2(axis.norm(), r.trace() - 1.0) * 180.0 / M_PI;
+size_t CountDistinct(std::vector<size_t> indices) {
+  std::sort(indices.begin(), indices.end());
+  return size_t(std::unique(indices.begin(), indices.end()) - indices.begin());
 }
 
 }  // namespace
@@ -80,18 +83,22 @@ AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Traject
   // Matched positions, in estimate order.
   std::vector<double> times;
   std::vector<Eigen::Vector3d> est, gt;
+  std::vector<size_t> gt_indices;
   if (options.match == GroundTruthMatch::kNearest) {
     for (const auto& [g, e] : AssociateTimestamps(Stamps(ground_truth), Stamps(estimate),
                                                   options.max_time_difference_s)) {
       times.push_back(estimate[e].timestamp_s);
       est.push_back(estimate[e].T_world_camera.translation());
       gt.push_back(ground_truth[g].T_world_camera.translation());
+      gt_indices.push_back(g);
     }
   } else {
     const std::vector<double> stamps = Stamps(ground_truth);
     for (const StampedPose& e : estimate) {
       Eigen::Isometry3d pose;
-      if (!GroundTruthAt(ground_truth, stamps, e.timestamp_s, options, &pose)) continue;
+      size_t g = 0;
+      if (!GroundTruthAt(ground_truth, stamps, e.timestamp_s, options, &pose, &g)) continue;
+      gt_indices.push_back(g);
       times.push_back(e.timestamp_s);
       est.push_back(e.T_world_camera.translation());
       gt.push_back(pose.translation());
@@ -102,10 +109,8 @@ AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Traject
             " estimated poses have a ground-truth pose within " +
             std::to_string(options.max_time_difference_s) + " s; at least 3 are needed");
   }
-  Eigen::Matrix3Xd src(3, est.size()), dst(3, gt.size());
-  for (size_t k = 0; k < est.size(); ++k) src.col(Eigen::Index(k)) = est[k], dst.col(Eigen::Index(k)) = gt[k];
   AbsoluteTrajectoryError out;
-  out.T_gt_est.matrix() = Eigen::umeyama(src, dst, false);
+  out.T_gt_est = FitRigidPointToPoint(est, gt).T;  // Horn / Umeyama, as the TUM tools align
   std::vector<double> errors;
   for (size_t k = 0; k < est.size(); ++k) {
     const Eigen::Vector3d aligned = out.T_gt_est * est[k];
@@ -113,6 +118,7 @@ AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Traject
     out.pairs.push_back({times[k], aligned, gt[k], errors.back()});
   }
   out.translation_m = Summarise(errors);
+  out.distinct_ground_truth_poses = CountDistinct(gt_indices);
   return out;
 }
 
@@ -129,19 +135,23 @@ RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& e
   const std::vector<double>& axis = unit == DeltaUnit::kSeconds ? est_stamps : index;
   RelativePoseError out;
   std::vector<double> translations, rotations;
+  std::vector<size_t> gt_indices;
   for (size_t i = 0; i < estimate.size(); ++i) {
     const size_t j = Nearest(axis, axis[i] + delta);
     if (j == estimate.size() - 1 || j <= i) continue;  // past the end (the TUM tool's rule)
     Eigen::Isometry3d gt_i, gt_j;
-    if (!GroundTruthAt(ground_truth, gt_stamps, est_stamps[i], options, &gt_i) ||
-        !GroundTruthAt(ground_truth, gt_stamps, est_stamps[j], options, &gt_j)) {
+    size_t g_i = 0, g_j = 0;
+    if (!GroundTruthAt(ground_truth, gt_stamps, est_stamps[i], options, &gt_i, &g_i) ||
+        !GroundTruthAt(ground_truth, gt_stamps, est_stamps[j], options, &gt_j, &g_j)) {
       continue;
     }
+    gt_indices.push_back(g_i);
+    gt_indices.push_back(g_j);
     const Eigen::Isometry3d est_motion = estimate[i].T_world_camera.inverse() * estimate[j].T_world_camera;
     const Eigen::Isometry3d gt_motion = gt_i.inverse() * gt_j;
-    const Eigen::Isometry3d e = gt_motion.inverse() * est_motion;  // the paper's eq. (1)
-    translations.push_back(e.translation().norm());
-    rotations.push_back(AngleDeg(e.rotation()));
+    const PoseError e = ComputePoseError(gt_motion, est_motion);  // the paper's eq. (1)
+    translations.push_back(e.translation_m);
+    rotations.push_back(e.rotation_deg);
     out.pairs.push_back({est_stamps[i], est_stamps[j] - est_stamps[i], translations.back(),
                          rotations.back()});
   }
@@ -153,6 +163,7 @@ RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& e
   }
   out.translation_m = Summarise(translations);
   out.rotation_deg = Summarise(rotations);
+  out.distinct_ground_truth_poses = CountDistinct(gt_indices);
   return out;
 }
 

@@ -45,6 +45,10 @@ struct AbsoluteTrajectoryError {
     double error_m;
   };
   std::vector<Pair> pairs;
+  // How many different ground-truth poses the pairs were matched to (for interpolation: the
+  // pose after the estimate's timestamp). Nearest matching is one to one, so it equals
+  // pairs.size() there; far fewer means a degenerate association (e.g. a huge max difference).
+  size_t distinct_ground_truth_poses = 0;
 };
 AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Trajectory& estimate,
                                    const TrajectoryEvaluationOptions& options = {});
@@ -65,6 +69,9 @@ struct RelativePoseError {
     double translation_m, rotation_deg;
   };
   std::vector<Pair> pairs;
+  // How many different ground-truth poses the pairs' two ends were matched to (as in
+  // AbsoluteTrajectoryError); fewer than the pairs means several ends share one pose.
+  size_t distinct_ground_truth_poses = 0;
 };
 RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& estimate,
                              double delta = 1.0, DeltaUnit unit = DeltaUnit::kSeconds,

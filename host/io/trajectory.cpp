@@ -5,12 +5,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <tuple>
+#include <vector>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/host/io/atomic_file.h"
+#include "vkslam/host/io/read_file_internal.h"
 
 namespace vkslam {
 namespace {
@@ -22,12 +24,10 @@ namespace {
 
 }  // namespace
 
-Trajectory ReadTumTrajectory(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) {
-    throw Error(Error::Category::kIo, "cannot open TUM trajectory '" + path + "': " +
-                                          std::strerror(errno));
-  }
+Trajectory ParseTumTrajectory(const uint8_t* data, size_t size,
+                              const std::string& name_for_messages) {
+  const std::string& path = name_for_messages;
+  std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
   Trajectory out;
   std::string text;
   for (int line = 1; std::getline(in, text); ++line) {
@@ -43,7 +43,7 @@ Trajectory ReadTumTrajectory(const std::string& path) {
     while (fields >> token) {
       char* end = nullptr;
       const double x = std::strtod(token.c_str(), &end);  // also reads nan and inf
-      numbers = numbers && *end == '\0' && n < 8;
+      numbers = numbers && end == token.c_str() + token.size() && n < 8;
       if (n < 8) v[n] = x;
       ++n;
     }
@@ -68,21 +68,22 @@ Trajectory ReadTumTrajectory(const std::string& path) {
   return out;
 }
 
+Trajectory ReadTumTrajectory(const std::string& path) {
+  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "TUM trajectory");
+  return ParseTumTrajectory(bytes.data(), bytes.size(), path);
+}
+
 void WriteTumTrajectory(const std::string& path, const Trajectory& trajectory) {
-  std::ofstream out(path);
-  if (!out) {
-    throw Error(Error::Category::kIo, "cannot write TUM trajectory '" + path + "': " +
-                                          std::strerror(errno));
-  }
-  out << "# timestamp tx ty tz qx qy qz qw (T_world_camera)\n";
-  for (const StampedPose& p : trajectory) {
-    const Eigen::Quaterniond q(p.T_world_camera.rotation());
-    const Eigen::Vector3d t = p.T_world_camera.translation();
-    out << std::fixed << std::setprecision(6) << p.timestamp_s << std::defaultfloat
-        << std::setprecision(9) << ' ' << t.x() << ' ' << t.y() << ' ' << t.z() << ' ' << q.x()
-        << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
-  }
-  if (!out) throw Error(Error::Category::kIo, "cannot write TUM trajectory '" + path + "'");
+  WriteFileAtomically(path, [&](std::ostream& out) {
+    out << "# timestamp tx ty tz qx qy qz qw (T_world_camera)\n";
+    for (const StampedPose& p : trajectory) {
+      const Eigen::Quaterniond q(p.T_world_camera.rotation());
+      const Eigen::Vector3d t = p.T_world_camera.translation();
+      out << std::fixed << std::setprecision(6) << p.timestamp_s << std::defaultfloat
+          << std::setprecision(9) << ' ' << t.x() << ' ' << t.y() << ' ' << t.z() << ' '
+          << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+    }
+  });
 }
 
 std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<double>& a,

@@ -7,6 +7,8 @@
 // and line; unreadable files are kIo errors.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -21,13 +23,21 @@ struct StampedPose {
 };
 using Trajectory = std::vector<StampedPose>;
 
-// Reads a TUM trajectory file. Quaternions are normalised (files round them to 4 decimals); a
-// zero or non-finite quaternion, a non-finite value or a line without 8 numbers is an error.
-// Poses come back in file order; timestamps must increase strictly.
+// Parses a TUM trajectory file's bytes (need not be 0-terminated); `name_for_messages` names the
+// input in errors, e.g. the file's path. Quaternions are normalised (files round them to 4
+// decimals); a zero or non-finite quaternion, a non-finite value or a line without 8 numbers is
+// an error. Poses come back in file order; timestamps must increase strictly. A file with no
+// pose lines gives an empty trajectory (callers that need poses say so).
+Trajectory ParseTumTrajectory(const uint8_t* data, size_t size,
+                              const std::string& name_for_messages);
+
+// Reads and parses the TUM trajectory file at `path` (ParseTumTrajectory); a directory is a
+// kInvalidArgument error, an unreadable file kIo.
 Trajectory ReadTumTrajectory(const std::string& path);
 
 // Writes `trajectory` in the TUM format (timestamps with microseconds, 9 significant digits
-// elsewhere), with a comment header. kIo if the file cannot be written.
+// elsewhere), with a comment header, atomically (atomic_file.h): on any failure, kIo with the
+// system's reason, and the file that was at `path` is left as it was.
 void WriteTumTrajectory(const std::string& path, const Trajectory& trajectory);
 
 // The TUM benchmark's association of two timestamp lists (its associate.py): every pair

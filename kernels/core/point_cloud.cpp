@@ -27,6 +27,28 @@ bool Finite(const Eigen::Vector3f& v) { return v.allFinite(); }
 
 }  // namespace
 
+size_t RemoveNonFinitePoints(PointCloud* cloud) {
+  const size_t n = cloud->size();
+  size_t kept = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!Finite(cloud->points[i])) continue;
+    // Attribute arrays of another size are left for CheckPointCloud to report.
+    cloud->points[kept] = cloud->points[i];
+    if (cloud->normals.size() == n) cloud->normals[kept] = cloud->normals[i];
+    if (cloud->colours.size() == n) cloud->colours[kept] = cloud->colours[i];
+    if (cloud->intensities.size() == n) cloud->intensities[kept] = cloud->intensities[i];
+    ++kept;
+  }
+  if (kept == n) return 0;
+  cloud->points.resize(kept);
+  if (cloud->normals.size() == n) cloud->normals.resize(kept);
+  if (cloud->colours.size() == n) cloud->colours.resize(kept);
+  if (cloud->intensities.size() == n) cloud->intensities.resize(kept);
+  cloud->width = int(kept);
+  cloud->height = 1;
+  return n - kept;
+}
+
 PointCloud MakePointCloud(std::vector<Eigen::Vector3f> points) {
   PointCloud cloud;
   cloud.points = std::move(points);

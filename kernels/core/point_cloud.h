@@ -59,6 +59,11 @@ struct PointCloudRequirements {
 void CheckPointCloud(const PointCloud& cloud, const std::string& what,
                      const PointCloudRequirements& requirements = {});
 
+// Removes the points with a non-finite coordinate (an organized cloud's missing points) and
+// their attributes, keeping the order of the others; returns how many were removed. The result
+// is unorganized (height 1, width = size) when any point was removed, else left as it was.
+size_t RemoveNonFinitePoints(PointCloud* cloud);
+
 // What a compatible-point search compares between two points: the cloud's intensities, or for a
 // cloud with colours and no intensities their luminance 0.299 r + 0.587 g + 0.114 b (ITU-R
 // BT.601), or nothing (empty).

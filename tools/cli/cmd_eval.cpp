@@ -1,5 +1,6 @@
 // `vkslam eval ate|rpe`: trajectory accuracy as the TUM RGB-D benchmark defines it
 // (host/evaluation/trajectory_evaluation.h), printed as a table, optionally as JSON and a PNG plot.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -7,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "json_file.h"
 #include "trajectory_plot.h"
@@ -38,11 +40,38 @@ TrajectoryEvaluationOptions OptionsOf(const EvalArgs& args) {
   return o;
 }
 
+// The association behind a result, printed, and refused when degenerate: fewer distinct
+// ground-truth poses than half the pairs means many estimates share one ground-truth pose
+// (e.g. --max-dt far larger than the trajectories' offset).
+void CheckAssociation(size_t pairs, size_t distinct, const EvalArgs& args) {
+  std::printf("pairs %zu  distinct ground-truth poses %zu\n", pairs, distinct);
+  if (2 * distinct < pairs) {
+    ThrowInvalidArgument("degenerate association: the " + std::to_string(pairs) +
+                         " pairs use only " + std::to_string(distinct) +
+                         " distinct ground-truth poses (fewer than half); do the timestamps of "
+                         "--gt and --est overlap? --max-dt = " +
+                         std::to_string(args.max_time_difference_s) + " s");
+  }
+}
+
+Trajectory ReadNonEmptyTrajectory(const std::string& path, const std::string& flag) {
+  const Trajectory trajectory = ReadTumTrajectory(path);
+  if (trajectory.empty()) ThrowInvalidArgument(flag + " '" + path + "' is empty (no poses)");
+  return trajectory;
+}
+
 }  // namespace
 
 int RunEvalCommand(const EvalArgs& args) {
-  const Trajectory gt = ReadTumTrajectory(args.ground_truth_path);
-  const Trajectory est = ReadTumTrajectory(args.estimate_path);
+  RequireFlag(std::isfinite(args.max_time_difference_s) && args.max_time_difference_s > 0.0,
+              "--max-dt", args.max_time_difference_s, "must be finite and > 0 (seconds)");
+  RequireFlag(std::isfinite(args.delta) && args.delta > 0.0, "--delta", args.delta,
+              "must be finite and > 0");
+  OutputFiles outputs({args.ground_truth_path, args.estimate_path});
+  outputs.Add(args.json_path, "--json");
+  outputs.Add(args.plot_path, "--plot");
+  const Trajectory gt = ReadNonEmptyTrajectory(args.ground_truth_path, "--gt");
+  const Trajectory est = ReadNonEmptyTrajectory(args.estimate_path, "--est");
   const TrajectoryEvaluationOptions options = OptionsOf(args);
   std::fprintf(stderr, "vkslam eval %s: %zu ground-truth poses, %zu estimated; ground truth %s\n",
                args.metric.c_str(), gt.size(), est.size(),
@@ -58,6 +87,7 @@ int RunEvalCommand(const EvalArgs& args) {
   double rmse = 0.0;
   if (args.metric == "ate") {
     const AbsoluteTrajectoryError ate = ComputeAte(gt, est, options);
+    CheckAssociation(ate.pairs.size(), ate.distinct_ground_truth_poses, args);
     PrintStats("ATE translation", "m", ate.translation_m);
     json["translation_m"] = StatsJson(ate.translation_m);
     Json alignment = Json::array();
@@ -74,10 +104,12 @@ int RunEvalCommand(const EvalArgs& args) {
       errors.push_back(p.error_m);
     }
     json["pairs"] = pairs;
+    json["distinct_ground_truth_poses"] = ate.distinct_ground_truth_poses;
     rmse = ate.translation_m.rmse;
   } else {
     const DeltaUnit unit = args.delta_unit == "s" ? DeltaUnit::kSeconds : DeltaUnit::kFrames;
     const RelativePoseError rpe = ComputeRpe(gt, est, args.delta, unit, options);
+    CheckAssociation(rpe.pairs.size(), rpe.distinct_ground_truth_poses, args);
     char per[64];
     if (args.delta == 1.0) {
       std::snprintf(per, sizeof(per), "per %s", unit == DeltaUnit::kSeconds ? "s" : "frame");
@@ -98,6 +130,7 @@ int RunEvalCommand(const EvalArgs& args) {
       errors.push_back(p.translation_m);
     }
     json["pairs"] = pairs;
+    json["distinct_ground_truth_poses"] = rpe.distinct_ground_truth_poses;
     for (const StampedPose& p : gt) plot_gt.push_back(p.T_world_camera.translation());
     for (const StampedPose& p : est) plot_est.push_back(p.T_world_camera.translation());
     rmse = rpe.translation_m.rmse;
@@ -108,6 +141,7 @@ int RunEvalCommand(const EvalArgs& args) {
     std::fprintf(stderr, "wrote %s (left: top view, ground truth green, estimate red; right: %s error over time)\n",
                  args.plot_path.c_str(), args.metric == "ate" ? "ATE" : "RPE translation");
   }
+  outputs.Commit();
   return 0;
 }
 

@@ -1,10 +1,12 @@
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
 #include <vector>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "vkslam/engine/context.h"
 #include "vkslam/engine/error.h"
@@ -47,16 +49,26 @@ int RunNormalsCommand(const NormalsArgs& args) {
     throw Error(Error::Category::kInvalidArgument,
                 "--repeat must be >= 1; got " + std::to_string(args.repeat));
   }
+  RequireFlag(std::isfinite(args.depth_scale) && args.depth_scale > 0.f, "--depth-scale",
+              args.depth_scale, "must be finite and > 0 (depth units per metre)");
+  RequireFlag(args.max_jump > 0.f && args.max_jump < 1.f, "--max-jump", args.max_jump,
+              "must be in (0, 1)");
   NormalOptions options;
   options.method = ParseMethod(args.method);
+  if (options.method == NormalMethod::kCovariance) {
+    RequireFlag(args.window == 3 || args.window == 5 || args.window == 7, "--window", args.window,
+                "must be 3, 5 or 7");
+  }
   options.window = args.window;
   options.max_depth_jump_ratio = args.max_jump;
   options.depth_scale = args.depth_scale;
-  const PinholeIntrinsics intrinsics = args.intrinsics.empty()
-                                           ? TumFreiburg1Intrinsics()
-                                           : PinholeIntrinsics::Parse(args.intrinsics);
-  intrinsics.Validate();
+  const PinholeIntrinsics intrinsics =
+      ParseIntrinsicsFlag(args.intrinsics, TumFreiburg1Intrinsics());
   const Backend requested = ParseBackend(args.backend);
+  CheckInputIsNotDirectory(args.depth_path, "--depth");
+  OutputFiles outputs({args.depth_path});
+  outputs.Add(args.out_path, "--out");
+  outputs.Add(args.ply_path, "--ply");
 
   const DepthImageU16 depth = ReadDepthPng(args.depth_path);
   const size_t pixel_count = depth.data.size();
@@ -108,6 +120,7 @@ int RunNormalsCommand(const NormalsArgs& args) {
     WritePlyWithNormals(args.ply_path, normals);
     std::fprintf(stderr, "wrote %s (%zu vertices)\n", args.ply_path.c_str(), valid_count);
   }
+  outputs.Commit();
   return 0;
 }
 

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "json_file.h"
 #include "vkslam/engine/error.h"
@@ -39,18 +40,68 @@ double SecondsSince(std::chrono::steady_clock::time_point t) {
 
 bool FileExists(const std::string& path) { return std::ifstream(path).good(); }
 
+// The reason in a library error, without the function name it starts with ("ComputeAte: ").
+std::string Reason(const Error& e) {
+  const std::string what = MessageOf(e);
+  const size_t colon = what.find(": ");
+  const bool prefixed = colon != std::string::npos && what.compare(0, 7, "Compute") == 0;
+  return prefixed ? what.substr(colon + 2) : what;
+}
+
+// Runs `metric`; a metric the data cannot give (too few matched poses: kInvalidArgument from
+// host/evaluation) is printed as "<name> unavailable (<reason>)" and is not an error.
+template <typename Metric>
+void TryMetric(const char* name, Json* summary, const Metric& metric) {
+  try {
+    metric();
+  } catch (const Error& e) {
+    if (e.category() != Error::Category::kInvalidArgument) throw;
+    std::printf("  %s unavailable (%s)", name, Reason(e).c_str());
+    (*summary)["unavailable"][name] = Reason(e);
+  }
+}
+
 }  // namespace
 
 int RunOdometryCommand(const OdometryArgs& args) {
+  RequireFlag(args.max_frames >= 0, "--max-frames", args.max_frames, "must be >= 0 (0: all)");
+  RequireFlag(std::isfinite(args.depth_scale) && args.depth_scale > 0.f, "--depth-scale",
+              args.depth_scale, "must be finite and > 0 (depth units per metre)");
+  RequireFlag(args.levels >= 1 && args.levels <= 12, "--levels", args.levels,
+              "must be in [1, 12]");
+  const PinholeIntrinsics k = ParseIntrinsicsFlag(args.intrinsics, TumFreiburg1Intrinsics());
   const std::vector<TumFrame> frames = ReadTumRgbdFolder(args.folder, args.associations_path);
   if (frames.empty()) {
     throw Error(Error::Category::kInvalidArgument, "no associated frames in '" + args.folder + "'");
   }
   const size_t count = args.max_frames > 0 ? std::min(frames.size(), size_t(args.max_frames))
                                            : frames.size();
+  const std::string gt_path = args.folder + "/groundtruth.txt";
+  std::vector<std::string> inputs = {args.folder + "/rgb.txt", args.folder + "/depth.txt",
+                                     args.associations_path, gt_path};
+  for (const TumFrame& f : frames) {
+    inputs.push_back(f.rgb_path);
+    inputs.push_back(f.depth_path);
+  }
+  OutputFiles outputs(inputs);
+  outputs.Add(args.out_path, "--out");
+  outputs.Add(args.json_path, "--json");
+  // The optional ground truth is read before the run: a bad one is a warning, not a failure.
+  Trajectory gt;
+  if (FileExists(gt_path)) {
+    try {
+      gt = ReadTumTrajectory(gt_path);
+      if (gt.empty()) {
+        std::fprintf(stderr, "vkslam odometry: warning: '%s' is empty (no poses)",
+                     gt_path.c_str());
+      }
+    } catch (const Error& e) {
+      gt.clear();
+      std::fprintf(stderr, "vkslam odometry: warning: %s", MessageOf(e).c_str());
+    }
+    if (gt.empty()) std::fprintf(stderr, "; no evaluation against ground truth\n");
+  }
   Context context(ParseBackend(args.backend));
-  const PinholeIntrinsics k =
-      args.intrinsics.empty() ? TumFreiburg1Intrinsics() : PinholeIntrinsics::Parse(args.intrinsics);
   RgbdOdometryOptions options;
   options.alignment.terms = ParseAlignmentTerms(args.mode);
   options.frame.depth_scale = args.depth_scale;
@@ -67,10 +118,19 @@ int RunOdometryCommand(const OdometryArgs& args) {
   const auto start = std::chrono::steady_clock::now();
   for (size_t i = 0; i < count; ++i) {
     const auto frame_start = std::chrono::steady_clock::now();
-    const RgbImage rgb = ReadRgbPng(frames[i].rgb_path);
-    const DepthImageU16 depth = ReadDepthPng(frames[i].depth_path);
-    const double decoded = SecondsSince(frame_start) * 1e3;
-    const OdometryFrameResult r = odometry.Track(rgb, depth, frames[i].rgb_timestamp_s);
+    double decoded = 0.0;
+    OdometryFrameResult r;
+    try {
+      const RgbImage rgb = ReadRgbPng(frames[i].rgb_path);
+      const DepthImageU16 depth = ReadDepthPng(frames[i].depth_path);
+      decoded = SecondsSince(frame_start) * 1e3;
+      r = odometry.Track(rgb, depth, frames[i].rgb_timestamp_s);
+    } catch (const Error& e) {
+      throw Error(e.category(), "frame " + std::to_string(i) + " (colour '" +
+                                    frames[i].rgb_path + "', depth '" + frames[i].depth_path +
+                                    "', t = " + std::to_string(frames[i].rgb_timestamp_s) +
+                                    "): " + e.what());
+    }
     decode_ms.push_back(decoded);
     frame_ms.push_back(r.frame_ms);
     solve_ms.push_back(r.solve_ms);
@@ -114,51 +174,53 @@ int RunOdometryCommand(const OdometryArgs& args) {
                {"frames", count}, {"refused", failures}, {"keyframes", keyframes},
                {"median_ms", {{"decode", Median(decode_ms)}, {"frame", Median(frame_ms)},
                               {"solve", Median(solve_ms)}, {"total", Median(total_ms)}}}};
-  const std::string gt_path = args.folder + "/groundtruth.txt";
-  if (FileExists(gt_path) && count > 1) {
-    const Trajectory gt = ReadTumTrajectory(gt_path);
+  if (!gt.empty() && count > 1) {
     TrajectoryEvaluationOptions eval;
     eval.match = GroundTruthMatch::kInterpolated;
+    const Trajectory& est = odometry.trajectory();
     std::printf("against %s (interpolated at the colour timestamps):", gt_path.c_str());
-    if (count >= 3) {  // a rigid alignment needs three poses
-      const AbsoluteTrajectoryError ate = ComputeAte(gt, odometry.trajectory(), eval);
+    TryMetric("ATE", &summary, [&] {
+      const AbsoluteTrajectoryError ate = ComputeAte(gt, est, eval);
       std::printf(" ATE rmse %.4f m", ate.translation_m.rmse);
       summary["ate_rmse_m"] = ate.translation_m.rmse;
-    }
-    const double span = odometry.trajectory().back().timestamp_s - odometry.trajectory().front().timestamp_s;
-    if (span > 1.0) {
-      const RelativePoseError rpe = ComputeRpe(gt, odometry.trajectory(), 1.0, DeltaUnit::kSeconds, eval);
-      std::printf("  RPE rmse %.4f m/s  %.3f deg/s", rpe.translation_m.rmse, rpe.rotation_deg.rmse);
+    });
+    TryMetric("RPE over 1 s", &summary, [&] {
+      const RelativePoseError rpe = ComputeRpe(gt, est, 1.0, DeltaUnit::kSeconds, eval);
+      std::printf("  RPE rmse %.4f m/s  %.3f deg/s", rpe.translation_m.rmse,
+                  rpe.rotation_deg.rmse);
       summary["rpe_translation_m_per_s"] = rpe.translation_m.rmse;
       summary["rpe_rotation_deg_per_s"] = rpe.rotation_deg.rmse;
-    }
+    });
     if (count >= 3) {
-      const RelativePoseError per_frame_rpe =
-          ComputeRpe(gt, odometry.trajectory(), 1.0, DeltaUnit::kFrames, eval);
-      std::printf("  RPE per frame %.4f m  %.3f deg\n", per_frame_rpe.translation_m.rmse,
-                  per_frame_rpe.rotation_deg.rmse);
-      summary["rpe_per_frame_m"] = per_frame_rpe.translation_m.rmse;
-      summary["rpe_per_frame_deg"] = per_frame_rpe.rotation_deg.rmse;
+      TryMetric("RPE per frame", &summary, [&] {
+        const RelativePoseError per_frame_rpe =
+            ComputeRpe(gt, est, 1.0, DeltaUnit::kFrames, eval);
+        std::printf("  RPE per frame %.4f m  %.3f deg", per_frame_rpe.translation_m.rmse,
+                    per_frame_rpe.rotation_deg.rmse);
+        summary["rpe_per_frame_m"] = per_frame_rpe.translation_m.rmse;
+        summary["rpe_per_frame_deg"] = per_frame_rpe.rotation_deg.rmse;
+      });
     } else {  // one pair: the error of its relative motion (the TUM RPE leaves the last pose out)
-      const Trajectory& est = odometry.trajectory();
       Eigen::Isometry3d gt0, gt1;
       if (InterpolatePose(gt, est[0].timestamp_s, 0.1, &gt0) &&
           InterpolatePose(gt, est[1].timestamp_s, 0.1, &gt1)) {
         const Eigen::Isometry3d error = (gt0.inverse() * gt1).inverse() *
                                         (est[0].T_world_camera.inverse() * est[1].T_world_camera);
         const double deg = Eigen::AngleAxisd(error.rotation()).angle() * 180.0 / M_PI;
-        std::printf(" relative motion error %.4f m  %.3f deg\n", error.translation().norm(), deg);
+        std::printf(" relative motion error %.4f m  %.3f deg", error.translation().norm(), deg);
         summary["pair_error_m"] = error.translation().norm();
         summary["pair_error_deg"] = deg;
       } else {
-        std::printf(" no ground truth around the frames\n");
+        std::printf(" no ground truth around the frames");
       }
     }
+    std::printf("\n");
   }
   if (!args.json_path.empty()) {
     summary["per_frame"] = per_frame;
     WriteJsonFile(args.json_path, summary);
   }
+  outputs.Commit();
   return 0;
 }
 

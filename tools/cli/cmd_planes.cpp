@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "json_file.h"
 #include "label_overlay.h"
@@ -46,16 +47,19 @@ Json PlaneToJson(const Plane& p) {
 }  // namespace
 
 int RunPlanesCommand(const PlanesArgs& args) {
-  if (!std::isfinite(args.depth_scale) || args.depth_scale <= 0.f) {
-    throw Error(Error::Category::kInvalidArgument,
-                "--depth-scale must be finite and > 0 (units per metre); got " +
-                    std::to_string(args.depth_scale));
-  }
-  const PinholeIntrinsics intrinsics = args.intrinsics.empty()
-                                           ? TumFreiburg1Intrinsics()
-                                           : PinholeIntrinsics::Parse(args.intrinsics);
-  intrinsics.Validate();
+  RequireFlag(std::isfinite(args.depth_scale) && args.depth_scale > 0.f, "--depth-scale",
+              args.depth_scale, "must be finite and > 0 (depth units per metre)");
+  RequireFlag(args.min_plane_pixels >= 3, "--min-plane-pixels", args.min_plane_pixels,
+              "must be >= 3");
+  const PinholeIntrinsics intrinsics =
+      ParseIntrinsicsFlag(args.intrinsics, TumFreiburg1Intrinsics());
   const Backend requested = ParseBackend(args.backend);
+  CheckInputIsNotDirectory(args.depth_path, "--depth");
+  if (!args.rgb_path.empty()) CheckInputIsNotDirectory(args.rgb_path, "--rgb");
+  OutputFiles outputs({args.depth_path, args.rgb_path});
+  outputs.Add(args.labels_path, "--labels");
+  outputs.Add(args.overlay_path, "--overlay");
+  outputs.Add(args.json_path, "--json");
   PlaneExtractionOptions options;
   options.normals.depth_scale = args.depth_scale;
   options.min_plane_pixels = args.min_plane_pixels;
@@ -156,6 +160,7 @@ int RunPlanesCommand(const PlanesArgs& args) {
     WriteJsonFile(args.json_path, json);
     std::fprintf(stderr, "wrote %s\n", args.json_path.c_str());
   }
+  outputs.Commit();
   return 0;
 }
 

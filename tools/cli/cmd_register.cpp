@@ -2,7 +2,6 @@
 // two point-cloud files, with the result matrix, optional aligned cloud and JSON report.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iomanip>
 #include <memory>
 #include <sstream>
@@ -11,40 +10,22 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "json_file.h"
 #include "vkslam/engine/error.h"
 #include "vkslam/host/registration/icp_registration.h"
 #include "vkslam/host/registration/mesh_registration.h"
+#include "vkslam/host/io/atomic_file.h"
+#include "vkslam/host/io/matrix_io.h"
 #include "vkslam/host/io/point_cloud_io.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 namespace tools {
 namespace {
 
 using Json = nlohmann::ordered_json;
-
-// A 4x4 row-major matrix: 16 numbers separated by white space (lines as the user likes).
-Eigen::Matrix4d ReadMatrix(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(Error::Category::kIo, "cannot open matrix file '" + path + "'");
-  Eigen::Matrix4d m;
-  for (int i = 0; i < 16; ++i) {
-    double v;
-    if (!(in >> v)) {
-      throw Error(Error::Category::kInvalidArgument,
-                  "matrix file '" + path + "': expected 16 numbers (4x4 row-major), read " +
-                      std::to_string(i));
-    }
-    m(i / 4, i % 4) = v;
-  }
-  std::string extra;
-  if (in >> extra) {
-    throw Error(Error::Category::kInvalidArgument,
-                "matrix file '" + path + "': more than 16 numbers ('" + extra + "')");
-  }
-  return m;
-}
 
 std::string MatrixText(const Eigen::Matrix4d& m) {
   std::ostringstream s;
@@ -54,6 +35,16 @@ std::string MatrixText(const Eigen::Matrix4d& m) {
     s << "\n";
   }
   return s.str();
+}
+
+// Largest credible inlier RMSE, as a fraction of the target's bounding-box diagonal.
+constexpr double kMaxRmseOfExtent = 0.05;
+
+double TargetExtent(const PointCloud& cloud) {
+  if (cloud.empty()) return 0.0;
+  Eigen::Vector3f lo = cloud.points[0], hi = cloud.points[0];
+  for (const Eigen::Vector3f& p : cloud.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return double((hi - lo).norm());
 }
 
 IcpLoss ParseLoss(const std::string& text) {
@@ -73,15 +64,8 @@ CorrespondenceMode ParseMode(const std::string& text) {
 
 // A rigid transform from a matrix the user gave: the rotation block must be orthonormal.
 Eigen::Isometry3d RigidFromMatrix(const Eigen::Matrix4d& m, const std::string& what) {
+  CheckRigidTransform(m, what);
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if (!m.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() >
-                            1e-5 ||
-      R.determinant() <= 0 || (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() >
-                                  1e-9) {
-    throw Error(Error::Category::kInvalidArgument,
-                what + " is not a rigid transform (rotation block orthonormal within 1e-5, "
-                       "det +1, last row 0 0 0 1)");
-  }
   // Re-orthonormalise what was written with 6-9 digits.
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
@@ -89,10 +73,59 @@ Eigen::Isometry3d RigidFromMatrix(const Eigen::Matrix4d& m, const std::string& w
   return T;
 }
 
+// Flag values, checked with the flags' names before any work (the library would name its fields).
+void CheckRegisterFlags(const RegisterArgs& a) {
+  RequireFlag(std::isfinite(a.loss_scale) && a.loss_scale >= 0.f, "--loss-scale", a.loss_scale,
+              "must be finite and >= 0 (0: auto)");
+  RequireFlag(a.trim >= 0.f && a.trim < 1.f, "--trim", a.trim, "must be in [0, 1)");
+  RequireFlag(std::isfinite(a.median_factor) && a.median_factor >= 0.f, "--median-factor",
+              a.median_factor, "must be finite and >= 0 (0: off)");
+  RequireFlag(a.max_normal_angle > 0.f && a.max_normal_angle <= 180.f, "--max-normal-angle",
+              a.max_normal_angle, "must be in (0, 180] degrees");
+  RequireFlag(a.max_intensity_difference >= 0.f, "--max-intensity-difference",
+              a.max_intensity_difference, "must be >= 0 (inf: off)");
+  RequireFlag(a.max_iterations >= 1, "--max-iterations", a.max_iterations, "must be >= 1");
+  RequireFlag(std::isfinite(a.min_fitness) && a.min_fitness >= 0.f && a.min_fitness <= 1.f,
+              "--min-fitness", a.min_fitness, "must be in [0, 1]");
+  for (float v : a.voxels) {
+    RequireFlag(std::isfinite(v) && v >= 0.f, "--voxel", v, "must be finite and >= 0 (0: keep)");
+  }
+  for (float d : a.distances) {
+    RequireFlag(std::isfinite(d), "--max-distance", d, "must be finite");
+    RequireFlag(d > 0.f, "--max-distance", d, "must be > 0 (metres)");
+  }
+}
+
+// Reads a cloud and drops its non-finite points (an organized cloud's missing ones), with a note.
+PointCloud ReadFinitePointCloud(const std::string& path) {
+  CheckInputIsNotDirectory(path, "point cloud");
+  PointCloud cloud = ReadPointCloud(path);
+  const size_t dropped = RemoveNonFinitePoints(&cloud);
+  if (dropped > 0) {
+    std::fprintf(stderr, "dropped %zu non-finite points of %s\n", dropped, path.c_str());
+  }
+  return cloud;
+}
+
 }  // namespace
 
 int RunRegisterCommand(const RegisterArgs& a) {
-  const PointCloud source = ReadPointCloud(a.source_path);
+  CheckRegisterFlags(a);
+  OutputFiles outputs({a.source_path, a.target_path, a.init_path, a.reference_path});
+  outputs.Add(a.out_path, "--out");
+  outputs.Add(a.aligned_path, "--aligned");
+  outputs.Add(a.json_path, "--json");
+  Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();
+  if (!a.init_path.empty()) {
+    CheckInputIsNotDirectory(a.init_path, "--init");
+    T_init = RigidFromMatrix(ReadMatrix4(a.init_path), "--init " + a.init_path);
+  }
+  Eigen::Isometry3d T_reference = Eigen::Isometry3d::Identity();
+  if (!a.reference_path.empty()) {
+    CheckInputIsNotDirectory(a.reference_path, "--reference");
+    T_reference = RigidFromMatrix(ReadMatrix4(a.reference_path), "--reference " + a.reference_path);
+  }
+  const PointCloud source = ReadFinitePointCloud(a.source_path);
   PointCloud target;
   std::unique_ptr<MeshRaycaster> mesh;
   if (a.target_mesh) {
@@ -102,12 +135,10 @@ int RunRegisterCommand(const RegisterArgs& a) {
                  a.source_path.c_str(), source.size(), a.target_path.c_str(),
                  target_mesh.vertices.size(), target_mesh.triangles.size());
   } else {
-    target = ReadPointCloud(a.target_path);
+    target = ReadFinitePointCloud(a.target_path);
     std::fprintf(stderr, "source %s: %zu points; target %s: %zu points\n", a.source_path.c_str(),
                  source.size(), a.target_path.c_str(), target.size());
   }
-  Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();
-  if (!a.init_path.empty()) T_init = RigidFromMatrix(ReadMatrix(a.init_path), "--init " + a.init_path);
 
   RegistrationOptions o;
   o.method = ParseRegistrationMethod(a.method);
@@ -127,7 +158,22 @@ int RunRegisterCommand(const RegisterArgs& a) {
   o.max_normal_angle_deg = a.max_normal_angle;
   o.max_intensity_difference = a.max_intensity_difference;
   o.scales.clear();
-  const size_t scales = std::max<size_t>({size_t(1), a.voxels.size(), a.distances.size()});
+  if (a.voxels.empty() && a.distances.empty()) {
+    // No scales given: adapted to the clouds' spacing and extent (a mesh target: the source's).
+    const SuggestedScales suggested = SuggestRegistrationScales(source, mesh ? source : target);
+    o.scales = suggested.scales;
+    std::fprintf(stderr, "scales adapted to the clouds (median spacing %.4g m, extent %.4g m):",
+                 suggested.spacing_m, suggested.extent_m);
+    for (RegistrationScale& s : o.scales) {
+      s.max_iterations = a.max_iterations;
+      std::fprintf(stderr, " voxel %.4g m / max distance %.4g m;", s.voxel_size_m,
+                   s.max_distance_m);
+    }
+    std::fprintf(stderr, " --voxel / --max-distance override\n");
+  }
+  const size_t scales = o.scales.empty() ? std::max<size_t>({size_t(1), a.voxels.size(),
+                                                             a.distances.size()})
+                                         : 0;
   if ((!a.voxels.empty() && a.voxels.size() != scales) ||
       (!a.distances.empty() && a.distances.size() != scales)) {
     throw Error(Error::Category::kInvalidArgument,
@@ -159,23 +205,37 @@ int RunRegisterCommand(const RegisterArgs& a) {
   std::printf("method %s  backend %s\n", RegistrationMethodName(o.method),
               BackendName(context.backend()));
   std::printf("fitness %.6f  inlier RMSE %.6f m  iterations %d  time %.1f ms  %s\n", r.fitness,
-              r.inlier_rmse, r.iterations, r.seconds * 1e3,
+              r.inlier_rmse, r.iterations, r.time_ms,
               (r.converged ? std::string("converged") : std::string(r.failed ? "FAILED: " : "stopped: ") + r.termination).c_str());
   std::printf("T_target_source\n%s", MatrixText(T).c_str());
   if (!a.reference_path.empty()) {
-    const Eigen::Isometry3d ref =
-        RigidFromMatrix(ReadMatrix(a.reference_path), "--reference " + a.reference_path);
-    const Eigen::Isometry3d d = ref.inverse() * r.T_target_source;
-    std::printf("error vs reference: rotation %.4f deg  translation %.5f m\n",
-                Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, d.translation().norm());
+    const PoseError e = ComputePoseError(T_reference, r.T_target_source);
+    std::printf("error vs reference: rotation %.4f deg  translation %.5f m\n", e.rotation_deg,
+                e.translation_m);
   }
 
-  {
-    std::ofstream out(a.out_path);
-    if (!out) throw Error(Error::Category::kIo, "cannot write '" + a.out_path + "'");
-    out << MatrixText(T);
-    if (!out) throw Error(Error::Category::kIo, "writing '" + a.out_path + "' failed");
+  if (r.failed) {  // nothing credible to write: existing files are kept
+    std::fprintf(stderr, "registration failed: no output written\n");
+    return 2;
   }
+  // A converged run can still be wrong (stuck at a partial overlap, or pairs over a huge
+  // --max-distance): a low fitness or an inlier RMSE that is a large part of the target's size
+  // is reported, and exit status 3 says so; the outputs are written.
+  const double extent = TargetExtent(mesh ? source : target);
+  std::string doubt;
+  if (r.fitness < a.min_fitness) {
+    doubt = "fitness " + std::to_string(r.fitness) + " below --min-fitness " +
+            std::to_string(a.min_fitness);
+  } else if (r.inlier_rmse > kMaxRmseOfExtent * extent) {
+    doubt = "inlier RMSE " + std::to_string(r.inlier_rmse) + " m above " +
+            std::to_string(kMaxRmseOfExtent) + " x the target's extent (" +
+            std::to_string(extent) + " m)";
+  }
+  if (!doubt.empty()) {
+    std::fprintf(stderr, "vkslam register: warning: %s, but %s: the result is not credible "
+                 "(exit status 3)\n", r.converged ? "converged" : "stopped", doubt.c_str());
+  }
+  WriteFileAtomically(a.out_path, [&](std::ostream& out) { out << MatrixText(T); });
   if (!a.aligned_path.empty()) {
     PointCloud aligned = source;
     for (Eigen::Vector3f& p : aligned.points) p = (r.T_target_source * p.cast<double>()).cast<float>();
@@ -199,7 +259,7 @@ int RunRegisterCommand(const RegisterArgs& a) {
     j["iterations"] = r.iterations;
     j["converged"] = r.converged;
     j["termination"] = r.termination;
-    j["time_ms"] = r.seconds * 1e3;
+    j["time_ms"] = r.time_ms;
     Json scales_json = Json::array();
     for (size_t i = 0; i < r.scales.size(); ++i) {
       const RegistrationScaleReport& s = r.scales[i];
@@ -213,9 +273,12 @@ int RunRegisterCommand(const RegisterArgs& a) {
                              {"termination", s.termination}});
     }
     j["scales"] = scales_json;
+    j["credible"] = doubt.empty();
+    if (!doubt.empty()) j["doubt"] = doubt;
     WriteJsonFile(a.json_path, j);
   }
-  return r.failed ? 2 : 0;
+  outputs.Commit();
+  return doubt.empty() ? 0 : 3;
 }
 
 }  // namespace tools

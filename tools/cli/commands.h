@@ -88,6 +88,9 @@ int RunOdometryCommand(const OdometryArgs& args);
 // `vkslam register SOURCE TARGET --method p2p|p2l|gicp|affine --out T.txt`: ICP registration
 // (host/registration/icp_registration.h) of two point-cloud files (PLY, PCD, KITTI .bin, XYZ). T.txt and
 // --init hold the 4x4 row-major T_target_source (maps source points into the target frame).
+// Exit status: 0 result written; 1 error (nothing written); 2 registration failed (nothing written,
+// existing files kept); 3 a result that is not credible (fitness below --min-fitness, or inlier
+// RMSE above 5% of the target's extent; outputs written, with a warning).
 struct RegisterArgs {
   std::string source_path, target_path;
   std::string method = "p2l";
@@ -107,6 +110,8 @@ struct RegisterArgs {
   float median_factor = 0.f;
   float max_normal_angle = 180.f;
   float max_intensity_difference = INFINITY;
+  // Below this fitness a converged result is reported as not credible (exit status 3).
+  float min_fitness = 0.5f;
   // TARGET is a PLY mesh: pairs are Embree ray casts along the source normals.
   bool target_mesh = false;
 };

@@ -8,8 +8,9 @@
 namespace vkslam {
 namespace tools {
 
-// Writes `json` (indented) to `path`; throws a kIo vkslam::Error naming the path and `option`
-// (the command-line option that asked for the file) when it cannot be written.
+// Writes `json` (indented) to `path` atomically (atomic_file.h); throws a kIo vkslam::Error
+// naming the path, the system's reason and `option` (the command-line option that asked for the
+// file) when it cannot be written.
 void WriteJsonFile(const std::string& path, const nlohmann::ordered_json& json,
                    const std::string& option = "--json");
 

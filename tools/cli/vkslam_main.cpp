@@ -80,7 +80,7 @@ CLI::App* AddPlanesCommand(CLI::App* app, PlanesArgs* args) {
                       "default: a grey rendering of the depth)");
   command
       ->add_option("--min-plane-pixels", args->min_plane_pixels,
-                   "Drop planes with fewer pixels (PlaneExtractionOptions::min_plane_pixels)")
+                   "Drop planes with fewer pixels (>= 3)")
       ->capture_default_str();
   command->add_option("--labels", args->labels_path,
                       "16-bit PNG of the label image (0 = no plane, k = planes[k-1])");
@@ -93,6 +93,9 @@ CLI::App* AddPlanesCommand(CLI::App* app, PlanesArgs* args) {
 CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args) {
   CLI::App* command = app->add_subcommand(
       "eval", "Trajectory accuracy against ground truth (TUM RGB-D benchmark definitions)");
+  command->footer(
+      "Prints how many pairs and distinct ground-truth poses were used; an association where "
+      "the pairs use fewer distinct ground-truth poses than half their number is refused.");
   command->add_option("metric", args->metric, "ate (absolute trajectory error) or rpe (relative pose error)")
       ->required()
       ->check(CLI::IsMember({"ate", "rpe"}));
@@ -119,6 +122,11 @@ CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args) {
 CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
   CLI::App* command = app->add_subcommand(
       "odometry", "Dense RGB-D odometry over a TUM RGB-D folder (rgb.txt, depth.txt)");
+  command->footer(
+      "With a groundtruth.txt in the folder, ATE and RPE are printed; the file is read before "
+      "the run, and a bad or empty one gives a warning and no evaluation. A metric the data "
+      "cannot give (too few matched poses) is printed as unavailable, with the reason; neither "
+      "changes the exit status (0).");
   command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
   command->add_option("--out", args->out_path, "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera)")
       ->required();
@@ -133,7 +141,7 @@ CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
   command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
   command->add_option("--depth-scale", args->depth_scale, "depth units per metre")->capture_default_str();
   command->add_option("--levels", args->levels, "pyramid levels")->capture_default_str();
-  command->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all)")
+  command->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all; >= 0)")
       ->capture_default_str();
   command->add_option("--json", args->json_path, "per-frame statistics as JSON");
   command->add_flag("--bilateral", args->bilateral, "bilateral-filter the depth first");
@@ -143,6 +151,11 @@ CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
 CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
   CLI::App* c = app->add_subcommand(
       "register", "Align SOURCE to TARGET by ICP (point clouds: .ply .pcd .bin (KITTI) .xyz)");
+  c->footer(
+      "Non-finite points (missing points of organized clouds) are dropped, with a note.\n"
+      "Exit status: 0 result written; 1 error (nothing written); 2 registration failed (nothing "
+      "written, existing files kept); 3 not credible: fitness below --min-fitness, or inlier "
+      "RMSE above 5% of the target's extent (outputs written, with a warning).");
   c->add_option("source", a->source_path, "cloud to move")->required();
   c->add_option("target", a->target_path, "cloud to align to")->required();
   c->add_option("--method", a->method, "p2p, p2l, gicp or affine")
@@ -160,7 +173,8 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
       ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
   c->add_option("--voxel", a->voxels,
                 "voxel size per scale in metres, coarsest first (e.g. --voxel 0.04 0.02); "
-                "0 keeps the cloud; default: one scale, no voxel grid");
+                "0 keeps the cloud; default (with no --max-distance either): two scales adapted to the "
+                "clouds' spacing and extent (SuggestRegistrationScales), printed");
   c->add_option("--max-distance", a->distances,
                 "largest correspondence distance per scale (m); default 3 x voxel, or 0.05");
   c->add_option("--max-iterations", a->max_iterations, "ICP iterations per scale")
@@ -178,6 +192,10 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
   c->add_option("--max-intensity-difference", a->max_intensity_difference,
                 "--correspondence compatible: largest intensity (or colour luminance, [0, 1]) "
                 "difference of a pair");
+  c->add_option("--min-fitness", a->min_fitness,
+                "below this fitness (fraction of source points paired) the result is reported "
+                "as not credible, exit status 3")
+      ->capture_default_str();
   c->add_flag("--mesh", a->target_mesh,
               "TARGET is a PLY mesh (element face): pairs are Embree ray casts along the source "
               "normals (normal shooting onto the surface); methods p2l, p2p, affine");

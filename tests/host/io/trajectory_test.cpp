@@ -107,6 +107,32 @@ TEST(Trajectory, TumFilesRoundTripAndBadLinesAreNamed) {
                 "/nonexistent/dir/out.txt");
 }
 
+TEST(Trajectory, ParsesBytesAndNamesTheInput) {
+  const std::string text = "# c\n1 0 0 0 0 0 0 1\n2 1 2 3 0 0 0 2\n";
+  const Trajectory t =
+      ParseTumTrajectory(reinterpret_cast<const uint8_t*>(text.data()), text.size(), "mem");
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[1].T_world_camera.translation(), Eigen::Vector3d(1, 2, 3));
+  EXPECT_TRUE(t[1].T_world_camera.linear().isIdentity(1e-12));  // quaternion normalised
+  // Only `size` bytes are read: the cut second line is malformed.
+  ExpectError([&] { ParseTumTrajectory(reinterpret_cast<const uint8_t*>(text.data()),
+                                       text.size() - 5, "mem"); },
+              Error::Category::kInvalidArgument, "TUM trajectory 'mem' line 3: expected 8");
+  const std::string nul("1 0 0 0 0 0 0 1\0x\n", 18);
+  ExpectError([&] { ParseTumTrajectory(reinterpret_cast<const uint8_t*>(nul.data()), nul.size(),
+                                       "mem"); },
+              Error::Category::kInvalidArgument, "line 1");
+  EXPECT_TRUE(ParseTumTrajectory(nullptr, 0, "empty").empty());
+  ExpectError([&] { ReadTumTrajectory(::testing::TempDir()); }, Error::Category::kIo,
+              "is a directory");
+}
+
+TEST(Trajectory, WriteErrorsGiveTheReason) {
+  const Trajectory poses = Straight(10.0, 10.0, 1.0, 0.5);
+  ExpectError([&] { WriteTumTrajectory("/dev/full", poses); }, Error::Category::kIo,
+              "No space left on device");
+}
+
 TEST(Trajectory, InterpolationIsLinearAndSlerpWithinTheGap) {
   const Trajectory t = {{0.0, Pose(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0))},
                         {1.0, Pose(Eigen::Vector3d(0, 0, 0.8), Eigen::Vector3d(2, 0, 0))}};
