@@ -17,21 +17,26 @@ if(NOT OpenMP_CXX_FOUND)
                       "(Debian: libgomp1); with Clang install libomp-dev")
 endif()
 
-add_executable(vkslam_bench
-  bench_main.cpp
-  bench_common.cpp
-  machine_limits.cpp
-  registration_bench.cpp
-)
+find_package(CLI11 CONFIG QUIET)
+if(NOT CLI11_FOUND)
+  message(FATAL_ERROR "vkslam-bench needs CLI11 2.x: install the Debian package libcli11-dev")
+endif()
+
+# One file per section (bench.h); the peers (peers/) are added below behind VKSLAM_BENCH_PEERS.
+file(GLOB VKSLAM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(vkslam_bench ${VKSLAM_BENCH_SOURCES})
 set_target_properties(vkslam_bench PROPERTIES OUTPUT_NAME vkslam-bench)
 target_compile_features(vkslam_bench PRIVATE cxx_std_17)
 target_compile_definitions(vkslam_bench PRIVATE
   VKSLAM_BENCH_DEFAULT_DEPTH="${CMAKE_CURRENT_SOURCE_DIR}/../tests/data/tum_fr1_xyz/depth/1305031102.262886.png"
   VKSLAM_BENCH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../tests/data"
   # Outside the repository: the shared data next to it (../shared/data).
-  VKSLAM_BENCH_ODOMETRY_FOLDER="${CMAKE_CURRENT_SOURCE_DIR}/../../shared/data/tum_fr1_rpy_seg_a")
+  VKSLAM_BENCH_ODOMETRY_FOLDER="${CMAKE_CURRENT_SOURCE_DIR}/../../shared/data/tum_fr1_rpy_seg_a"
+  # The default JSON results folder (--json overrides): in the source tree, to be committed.
+  VKSLAM_BENCH_RESULTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/results")
 target_link_libraries(vkslam_bench PRIVATE
   vkslam::vkslam
+  CLI11::CLI11
   nlohmann_json::nlohmann_json
   OpenMP::OpenMP_CXX
 )

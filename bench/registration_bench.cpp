@@ -2,27 +2,18 @@
 #include "registration_bench.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "bench_common.h"
-#include "vkslam/engine/context.h"
+#include "registration_common.h"
 #include "vkslam/engine/error.h"
-#include "vkslam/engine/vulkan/vulkan_device.h"
-#include "vkslam/host/registration/icp_registration.h"
-#include "vkslam/host/io/image_io.h"
-#include "vkslam/host/io/point_cloud_io.h"
-#include "vkslam/host/io/trajectory.h"
-#include "vkslam/kernels/core/camera.h"
-#include "vkslam/kernels/search/correspondences.h"
-#include "vkslam/kernels/points/point_normals.h"
 #include "vkslam/kernels/search/spatial_grid.h"
-#include "vkslam/kernels/points/voxel_downsample.h"
+#include "vkslam/host/io/point_cloud_io.h"
+#include "vkslam/host/registration/icp_registration.h"
 #ifdef VKSLAM_BENCH_HAVE_PEERS
 #include "peers/peers_registration.h"
 #endif
@@ -32,124 +23,6 @@ namespace bench {
 namespace {
 
 using json = nlohmann::json;
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-struct BenchPair {
-  std::string name;
-  PointCloud source, target;  // target with normals (vkslam's k-NN PCA)
-  Eigen::Isometry3d T_init = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d T_truth = Eigen::Isometry3d::Identity();
-  std::string truth;  // where T_truth comes from
-  float max_distance_m = 0.05f;
-  int max_iterations = 30;
-  double normals_ms = 0;  // vkslam's normal estimation on the target, CPU backend
-};
-
-struct PoseError {
-  double rotation_deg = 0, translation_m = 0;
-};
-PoseError Compare(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  const Eigen::Isometry3d d = a.inverse() * b;
-  return {Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, d.translation().norm()};
-}
-
-Eigen::Isometry3d Perturbed(const Eigen::Isometry3d& T, double deg, const Eigen::Vector3d& t) {
-  Eigen::Isometry3d P = Eigen::Isometry3d::Identity();
-  P.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d(1, 1, 0).normalized())
-                   .toRotationMatrix();
-  P.translation() = t;
-  return P * T;
-}
-
-PointCloud Unproject(const DepthImageU16& depth, const PinholeIntrinsics& k, float scale) {
-  std::vector<Eigen::Vector3f> points;
-  for (int v = 0; v < depth.height; ++v) {
-    for (int u = 0; u < depth.width; ++u) {
-      const uint16_t d = depth.data[size_t(v) * size_t(depth.width) + size_t(u)];
-      if (d == 0) continue;
-      const float z = float(d) / scale;
-      points.emplace_back((float(u) - k.cx) * z / k.fx, (float(v) - k.cy) * z / k.fy, z);
-    }
-  }
-  return MakePointCloud(std::move(points));
-}
-
-void AttachNormals(Context& cpu, PointCloud* cloud, int k, float radius_m, double* ms) {
-  const auto start = Clock::now();
-  PointGrid grid(cpu, *cloud, PointGridOptions{radius_m});
-  KNearest knn = FindKNearest(cpu, grid, cloud->points, k, radius_m);
-  NeighbourLists lists;
-  lists.k = knn.k;
-  lists.indices = std::move(knn.indices);
-  cloud->normals = EstimatePointNormals(cpu, cloud->points, lists).normals;
-  *ms = MsSince(start);
-}
-
-Eigen::Isometry3d ReadMatrix(const std::string& path) {
-  std::ifstream in(path);
-  Eigen::Matrix4d m;
-  for (int i = 0; i < 16; ++i) in >> m(i / 4, i % 4);
-  if (!in) throw Error(Error::Category::kIo, "cannot read 4x4 matrix '" + path + "'");
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(m.topLeftCorner<3, 3>())).normalized()
-                   .toRotationMatrix();
-  T.translation() = m.topRightCorner<3, 1>();
-  return T;
-}
-
-BenchPair TumPair(Context& cpu, const std::string& data) {
-  BenchPair p;
-  p.name = "tum-fr1xyz-1cm";
-  const std::string dir = data + "/tum_fr1_xyz/";
-  const double t_target = 1305031102.160407, t_source = 1305031102.262886;
-  const PinholeIntrinsics k = TumFreiburg1Intrinsics();
-  p.target = VoxelDownsample(cpu, Unproject(ReadDepthPng(dir + "depth/1305031102.160407.png"), k, 5000.f), 0.01f);
-  p.source = VoxelDownsample(cpu, Unproject(ReadDepthPng(dir + "depth/1305031102.262886.png"), k, 5000.f), 0.01f);
-  const Trajectory gt = ReadTumTrajectory(dir + "groundtruth.txt");
-  Eigen::Isometry3d T_wt, T_ws;
-  if (!InterpolatePose(gt, t_target, 0.05, &T_wt) || !InterpolatePose(gt, t_source, 0.05, &T_ws)) {
-    throw Error(Error::Category::kInvalidArgument, "TUM pair: no ground truth at the depth stamps");
-  }
-  p.T_truth = T_wt.inverse() * T_ws;
-  p.truth = "TUM mocap ground truth at the depth timestamps";
-  p.max_distance_m = 0.05f;
-  AttachNormals(cpu, &p.target, 20, 0.03f, &p.normals_ms);
-  return p;
-}
-
-BenchPair BunnyPair(Context& cpu, const std::string& data) {
-  BenchPair p;
-  p.name = "bunny-045-000";
-  const std::string dir = data + "/stanford_bunny/";
-  p.target = ReadPointCloud(dir + "bun000.ply");
-  p.source = ReadPointCloud(dir + "bun045.ply");
-  p.T_truth = ReadMatrix(dir + "bun045_to_bun000_truth.txt");
-  p.T_init = Perturbed(p.T_truth, 10.0, Eigen::Vector3d(0.02, 0, 0));
-  p.truth = "bun.conf poses; start: truth perturbed by 10 deg and 2 cm";
-  p.max_distance_m = 0.02f;
-  p.max_iterations = 50;
-  AttachNormals(cpu, &p.target, 20, 0.003f, &p.normals_ms);
-  return p;
-}
-
-BenchPair VelodynePair(Context& cpu, const std::string& data) {
-  BenchPair p;
-  p.name = "velodyne-0.25m";
-  const std::string dir = data + "/velodyne_pair/";
-  p.target = VoxelDownsample(cpu, ReadPointCloud(dir + "251370668.pcd"), 0.25f);
-  p.source = VoxelDownsample(cpu, ReadPointCloud(dir + "251371071.pcd"), 0.25f);
-  p.target.intensities.clear();
-  p.source.intensities.clear();
-  p.T_truth = ReadMatrix(dir + "relative.txt");
-  p.truth = "fast_gicp's reference (a registration result)";
-  p.max_distance_m = 1.0f;
-  AttachNormals(cpu, &p.target, 20, 1.0f, &p.normals_ms);
-  return p;
-}
 
 struct Row {
   std::string pair, impl, method, device;
@@ -173,10 +46,8 @@ json RowJson(const Row& r) {
 }
 
 Row RunOurs(Context& context, const std::string& impl, const BenchPair& p,
-            RegistrationMethod method, int runs) {
-  RegistrationOptions o;
-  o.method = method;
-  o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
+            RegistrationMethod method, int runs, DeviceNearestStructure device_nearest) {
+  const RegistrationOptions o = PairOptions(p, method, 0.f, device_nearest);
   std::vector<double> ms, submits, device_ms;
   RegistrationResult r;
   for (int run = 0; run <= runs; ++run) {  // run 0: warm-up (pipelines, first touch)
@@ -208,29 +79,6 @@ Row RunOurs(Context& context, const std::string& impl, const BenchPair& p,
 }
 
 #ifdef VKSLAM_BENCH_HAVE_PEERS
-std::vector<float> Flat(const std::vector<Eigen::Vector3f>& v) {
-  std::vector<float> out;
-  out.reserve(3 * v.size());
-  for (const auto& p : v) out.insert(out.end(), {p.x(), p.y(), p.z()});
-  return out;
-}
-
-PeerMatrix4 ToPeer(const Eigen::Isometry3d& T) {
-  PeerMatrix4 m{};
-  for (int i = 0; i < 16; ++i) m[size_t(i)] = T.matrix()(i / 4, i % 4);
-  return m;
-}
-
-Eigen::Isometry3d FromPeer(const PeerMatrix4& m) {
-  Eigen::Matrix4d e;
-  for (int i = 0; i < 16; ++i) e(i / 4, i % 4) = m[size_t(i)];
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(Eigen::Matrix3d(e.topLeftCorner<3, 3>())).normalized()
-                   .toRotationMatrix();
-  T.translation() = e.topRightCorner<3, 1>();
-  return T;
-}
-
 // A pair as the peers take it: flat float arrays (the target with vkslam's normals), and the
 // pair's distance and iteration cap on one thread.
 struct PeerPair {
@@ -284,9 +132,9 @@ json InterleavedPointToPlane(const BenchPair& p, int rounds) {
   ContextOptions all;
   all.quiet = true;
   Context cpu_all(Backend::kCpu, all);
-  RegistrationOptions o;
-  o.method = RegistrationMethod::kPointToPlane;
-  o.scales = {{0.f, p.max_distance_m, p.max_iterations}};
+  // CPU only: the device structure does not apply.
+  const RegistrationOptions o =
+      PairOptions(p, RegistrationMethod::kPointToPlane, 0.f, DeviceNearestStructure::kAuto);
   const PeerPair peer(p);
   PeerRegistrationOptions po = peer.options;
   po.warmup = 0;
@@ -353,75 +201,6 @@ void PrintRows(const std::vector<Row>& rows) {
   }
 }
 
-// One-nearest-neighbour queries within a radius: build and query times of each implementation.
-json NearestNeighbourSection(const BenchPair& p, const std::vector<std::unique_ptr<Context>>& ours,
-                             const std::vector<std::string>& names, int runs) {
-  json out = json::array();
-  std::printf("\nnearest neighbour, %s: %zu queries into %zu points, radius %.3f m\n",
-              p.name.c_str(), p.source.size(), p.target.size(), p.max_distance_m);
-  std::printf("%-22s %4s %10s %10s %14s %8s\n", "impl", "thr", "build ms", "query ms", "queries/s",
-              "found");
-  CorrespondenceOptions c;
-  c.max_distance_m = p.max_distance_m;
-  // A grid builds its search structure (the CPU's tree, the device's cells) on its first
-  // search: a one-point search after the grid counts it in the build time, as the peers' tree
-  // builds are.
-  const PointCloud one_point = MakePointCloud({p.source.points.front()});
-  std::vector<int32_t> reference;
-  for (size_t i = 0; i < ours.size(); ++i) {
-    Context& context = *ours[i];
-    std::vector<double> build, query;
-    Correspondences result;
-    for (int run = 0; run <= runs; ++run) {
-      auto start = Clock::now();
-      PointGrid grid(context, p.target, PointGridOptions{p.max_distance_m});
-      FindCorrespondences(context, grid, one_point, Eigen::Matrix4f::Identity(), c);
-      const double b = MsSince(start);
-      start = Clock::now();
-      result = FindCorrespondences(context, grid, p.source, Eigen::Matrix4f::Identity(), c);
-      const double q = MsSince(start);
-      if (run > 0) {
-        build.push_back(b);
-        query.push_back(q);
-      }
-    }
-    int found = 0;
-    for (int32_t j : result.target_index) found += j >= 0;
-    if (reference.empty()) reference = result.target_index;
-    const double qms = Summarize(query).median;
-    const int threads = context.backend() == Backend::kCpu ? context.cpu_threads() : 0;
-    std::printf("%-22s %4d %10.2f %10.2f %14.0f %8d\n", names[i].c_str(), threads,
-                Summarize(build).median, qms, double(p.source.size()) / (qms * 1e-3), found);
-    out.push_back({{"impl", names[i]}, {"threads", threads}, {"build_ms", Summarize(build).median},
-                   {"query_ms", qms}, {"queries_per_s", double(p.source.size()) / (qms * 1e-3)},
-                   {"found", found}});
-  }
-#ifdef VKSLAM_BENCH_HAVE_PEERS
-  const std::vector<float> s = Flat(p.source.points), t = Flat(p.target.points);
-  PeerCloud source{s.data(), p.source.size(), nullptr};
-  PeerCloud target{t.data(), p.target.size(), nullptr};
-  for (int peer = 0; peer < 2; ++peer) {
-    for (PeerLoop loop : {PeerLoop::kSerial, PeerLoop::kOpenMp}) {
-      const NearestNeighbourResult r =
-          peer == 0 ? RunPclNearestNeighbours(target, source, p.max_distance_m, loop, 0, 1, runs)
-                    : RunOpen3dNearestNeighbours(target, source, p.max_distance_m, loop, 0, 1, runs);
-      size_t same = 0;
-      for (size_t i = 0; i < reference.size() && i < r.index.size(); ++i) same += reference[i] == r.index[i];
-      const std::string name = std::string(peer == 0 ? "pcl-kdtreeflann" : "open3d-kdtreeflann") +
-                               (loop == PeerLoop::kSerial ? "" : "-omp");
-      std::printf("%-22s %4d %10.2f %10.2f %14.0f %8d  (same index as vkslam: %.4f)\n",
-                  name.c_str(), r.threads, r.median_build_ms, r.median_query_ms, r.queries_per_s,
-                  r.found, reference.empty() ? 0.0 : double(same) / double(reference.size()));
-      out.push_back({{"impl", name}, {"threads", r.threads}, {"build_ms", r.median_build_ms},
-                     {"query_ms", r.median_query_ms}, {"queries_per_s", r.queries_per_s},
-                     {"found", r.found},
-                     {"same_index_fraction", reference.empty() ? 0.0 : double(same) / double(reference.size())}});
-    }
-  }
-#endif
-  return out;
-}
-
 // The whole per-pair job of LiDAR odometry, as small_gicp's benchmark times it: both raw scans
 // voxel-downsampled (0.25 m), k-NN normals / covariances, then the registration, all inside
 // Register() on one thread. Issue 5 quotes small_gicp's single-thread figure (about 59 ms per
@@ -476,25 +255,20 @@ json RawScanPipeline(const std::string& data, int runs) {
 
 json RunRegistrationBench(const RegistrationBenchOptions& options) {
   json out;
-  ContextOptions quiet;
-  quiet.quiet = true;
   std::vector<std::unique_ptr<Context>> contexts;
   std::vector<std::string> names;
   for (const std::string& b : options.backends) {
     try {
       if (b == "cpu") {
-        contexts.push_back(std::make_unique<Context>(Backend::kCpu, quiet));
+        contexts.push_back(RegistrationContext(Backend::kCpu, 0));
         names.push_back("vkslam-cpu");
-        ContextOptions one = quiet;
-        one.cpu_threads = 1;
-        contexts.push_back(std::make_unique<Context>(Backend::kCpu, one));
+        contexts.push_back(RegistrationContext(Backend::kCpu, 1));
         names.push_back("vkslam-cpu-1t");
       } else if (b == "vulkan") {
-        ContextOptions device = quiet;
-        device.device_nearest = options.device_nearest;
-        contexts.push_back(std::make_unique<Context>(Backend::kVulkan, device));
+        contexts.push_back(RegistrationContext(Backend::kVulkan, 0));
         names.push_back("vkslam-vulkan");
-        const char* walks = contexts.back()->vulkan()->nearest_on_tree() ? "tree" : "grid";
+        const char* walks =
+            NearestSearchWalksTree(*contexts.back(), options.device_nearest) ? "tree" : "grid";
         std::printf("vkslam-vulkan on %s: ICP's nearest search walks the %s\n",
                     contexts.back()->device_name().c_str(), walks);
         out["vulkan_nearest_structure"] = walks;
@@ -503,9 +277,9 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
       std::printf("SKIP registration on %s: %s\n", b.c_str(), e.what());
     }
   }
-  ContextOptions one = quiet;
-  one.cpu_threads = 1;
-  Context cpu(Backend::kCpu, one);
+  const std::unique_ptr<Context> cpu_one =
+      RegistrationContext(Backend::kCpu, 1);
+  Context& cpu = *cpu_one;
   std::vector<BenchPair> pairs;
   pairs.push_back(TumPair(cpu, options.test_data));
   if (!options.quick) {
@@ -527,7 +301,8 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
     for (size_t i = 0; i < contexts.size(); ++i) {
       for (RegistrationMethod m : {RegistrationMethod::kPointToPoint,
                                    RegistrationMethod::kPointToPlane, RegistrationMethod::kGicp}) {
-        rows.push_back(RunOurs(*contexts[i], names[i], p, m, options.runs));
+        rows.push_back(
+            RunOurs(*contexts[i], names[i], p, m, options.runs, options.device_nearest));
       }
     }
 #ifdef VKSLAM_BENCH_HAVE_PEERS
@@ -581,6 +356,34 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
   }
   out["ratios"] = ratios;
   if (!options.quick) out["raw_scan_pipeline"] = RawScanPipeline(options.test_data, options.runs);
+  {
+    // Raw clouds to pose by stage: CPU on 1 and 2 threads (the --busy comparison), vulkan too
+    // when asked for.
+    std::vector<std::unique_ptr<Context>> stage_contexts;
+    std::vector<std::string> stage_names;
+    for (const std::string& b : options.backends) {
+      try {
+        if (b == "cpu") {
+          stage_contexts.push_back(RegistrationContext(Backend::kCpu, 1));
+          stage_names.push_back("vkslam-cpu-1t");
+          stage_contexts.push_back(RegistrationContext(Backend::kCpu, 2));
+          stage_names.push_back("vkslam-cpu-2t");
+        } else if (b == "vulkan") {
+          stage_contexts.push_back(RegistrationContext(Backend::kVulkan, 0));
+          stage_names.push_back("vkslam-vulkan");
+        }
+      } catch (const Error& e) {
+        std::printf("SKIP registration stages on %s: %s\n", b.c_str(), e.what());
+      }
+    }
+    std::vector<BenchPair> raw_pairs = {RawTumPair(options.test_data)};
+    if (!options.quick) {
+      raw_pairs.push_back(RawBunnyPair(options.test_data));
+      raw_pairs.push_back(RawVelodynePair(options.test_data));
+    }
+    out["stages"] = RegistrationStages(raw_pairs, stage_contexts, stage_names, options.runs,
+                                       options.device_nearest);
+  }
 #ifdef VKSLAM_BENCH_HAVE_PEERS
   if (options.peers) {
     const int rounds = std::max(options.runs, 7);
@@ -596,3 +399,4 @@ json RunRegistrationBench(const RegistrationBenchOptions& options) {
 
 }  // namespace bench
 }  // namespace vkslam
+

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vkslam/engine/context.h"
+#include "vkslam/kernels/search/spatial_grid.h"
 
 namespace vkslam {
 namespace bench {
@@ -29,7 +30,8 @@ struct RegistrationBenchOptions {
   int runs = 3;                  // timed runs per implementation (median reported)
   bool peers = true;             // when built with peers
   bool quick = false;            // TUM pair only
-  // What the vulkan rows' ICP nearest search walks (ContextOptions::device_nearest).
+  // What the vulkan rows' ICP nearest search walks (RegistrationOptions::device_nearest; set in
+  // registration_common.cpp PairOptions only).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
 };
 
