@@ -14,7 +14,7 @@ if ! command -v "$cxx" >/dev/null; then
 fi
 # (Code generation, not only -fsyntax-only: target attributes are checked there.)
 export CHECK_ARM_FLAGS="-std=c++17 -fopenmp -O0 -c -o /dev/null -I$build/include/engine -I$build/include/shaders -I$build/include/kernels \
-  -I$build/include/host \
+  -I$build/include/host -I$build/include/shader_id \
   -idirafter /usr/include/eigen3 -idirafter /usr/include"
 status=0
 find engine kernels host -name '*.cpp' |
