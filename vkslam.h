@@ -7,6 +7,7 @@
 #include "vkslam/host/solvers/dense_pose_solver.h"
 #include "vkslam/host/registration/icp_registration.h"
 #include "vkslam/host/io/image_io.h"
+#include "vkslam/host/io/matrix_io.h"
 #include "vkslam/host/geometry/mesh_raycaster.h"
 #include "vkslam/host/registration/mesh_registration.h"
 #include "vkslam/host/planes/plane_extraction.h"

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "vkslam/engine/cpu/thread_budget_internal.h"
 #include "vkslam/engine/error.h"
 #include "vkslam/engine/vulkan/vulkan_device.h"
 
@@ -52,6 +53,9 @@ Context::Context(Backend requested, const ContextOptions& options) {
                     " must be >= 0");
   }
   cpu_threads_ = options.cpu_threads > 0 ? options.cpu_threads : omp_get_max_threads();
+  if (options.cpu_threads == 0 && cpu_threads_ > 1) {
+    thread_budget_ = std::make_unique<engine::ThreadBudget>(cpu_threads_);
+  }
 
   if (requested != Backend::kCpu) {
     // Left to auto, a CPU Vulkan device (lavapipe) is passed over: it runs the same shaders
@@ -82,6 +86,10 @@ Context::Context(Backend requested, const ContextOptions& options) {
     device_name_ = "cpu (OpenMP, " + std::to_string(cpu_threads_) + " threads)";
   }
   if (!options.quiet) std::cerr << "vkslam: " << selection_reason_ << "\n";
+}
+
+int Context::cpu_threads() const {
+  return thread_budget_ != nullptr ? thread_budget_->Threads() : cpu_threads_;
 }
 
 Context::~Context() = default;

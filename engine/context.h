@@ -32,8 +32,10 @@
 // CPU threads under contention: libgomp reads OMP_WAIT_POLICY once, when it is loaded, and by
 // default spins a waiting thread for milliseconds; with another process busy on a core, two
 // threads then ran 2-3x slower than one (bunny and TUM point-to-plane registration, 2 cores).
-// Run with OMP_WAIT_POLICY=passive (measured: no slower than one thread under contention), or
-// ContextOptions::cpu_threads = 1, where the cores are shared.
+// With ContextOptions::cpu_threads = 0 (the default) the CPU backend therefore measures, at most
+// every 100 ms, how many cores other processes keep busy and leaves them out (cpu_threads()
+// may change between calls; results do not: every kernel gives the same bits for any thread
+// count). A fixed cpu_threads is used as given; OMP_WAIT_POLICY=passive also avoids the spin.
 //
 // A Context is not thread-safe: use one per thread. It is movable, not copyable.
 #pragma once
@@ -65,7 +67,8 @@ struct ContextOptions {
   int device_index = -1;
   // Do not print the one-line backend choice to stderr.
   bool quiet = false;
-  // OpenMP threads for the CPU backend; 0 keeps the OpenMP default.
+  // OpenMP threads for the CPU backend; 0: up to the OpenMP default (omp_get_max_threads), fewer
+  // while other processes keep cores busy (see "CPU threads under contention" above).
   int cpu_threads = 0;
   // Keep every storage buffer out of host-visible memory and move data through staging
   // buffers, as on a discrete GPU, even where memory is unified (tests use it to exercise
@@ -92,6 +95,7 @@ std::vector<DeviceInfo> ListVulkanDevices(std::string* why = nullptr);
 
 namespace engine {
 class VulkanDevice;  // internal: only engine/ and kernels/ see its definition
+class ThreadBudget;  // internal: engine/cpu/thread_budget_internal.h
 }
 
 class Context {
@@ -109,7 +113,9 @@ class Context {
   const std::string& device_name() const { return device_name_; }
   // Why this backend was chosen (the line the context logs, without "vkslam: ").
   const std::string& selection_reason() const { return selection_reason_; }
-  int cpu_threads() const { return cpu_threads_; }
+  // OpenMP threads the CPU backend's next call uses: ContextOptions::cpu_threads when set, else
+  // the OpenMP default less the cores other processes keep busy.
+  int cpu_threads() const;
 
   // Device time in milliseconds of the last submit, from Vulkan timestamp queries; negative on
   // the CPU backend or where the device has no timestamps.
@@ -134,7 +140,8 @@ class Context {
   Backend backend_ = Backend::kCpu;
   std::string device_name_;
   std::string selection_reason_;
-  int cpu_threads_ = 1;
+  int cpu_threads_ = 1;  // the most the CPU backend uses
+  std::unique_ptr<engine::ThreadBudget> thread_budget_;  // null when cpu_threads was given
   std::unique_ptr<engine::VulkanDevice> vulkan_;
 };
 

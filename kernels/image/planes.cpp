@@ -347,22 +347,27 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
     std::vector<MomentRowSlot> slots;
     bool bad_label = false;
     AccumulateMomentRowsVulkan(*context.vulkan(), normals, labels, count, &slots, &bad_label);
-    if (bad_label) ThrowInvalidArgument(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
+    if (bad_label)
+      ThrowInvalidArgument(std::string(stage) +
+                           ": a label exceeds count = " + std::to_string(count));
     for (const MomentRowSlot& r : slots) AddRowSlot(r, &out[size_t(r.label)]);
     return out;
   }
   const int w = normals.width, h = normals.height;
-  // Per-thread partial moments, summed in thread order (double sums: the order matters in the
-  // last bits, so it is fixed). Above 64k labels one thread does it, to bound the memory.
-  const int threads = count <= 65536 ? context.cpu_threads() : 1;
-  std::vector<std::vector<SegmentMoments>> partial(size_t(threads),
+  // Partial moments over fixed row bands, summed in band order (double sums: the order matters
+  // in the last bits, so it depends on the label count only, never on the thread count). Many
+  // labels take fewer bands, to bound the memory.
+  const int bands = std::min(count <= 4096 ? kMomentBands : count <= 65536 ? 2 : 1, std::max(1, h));
+  std::vector<std::vector<SegmentMoments>> partial(size_t(bands),
                                                    std::vector<SegmentMoments>(size_t(count) + 1));
   bool bad_label = false;
-#pragma omp parallel num_threads(threads) reduction(|| : bad_label)
-  {
-    std::vector<SegmentMoments>& mine = partial[size_t(omp_get_thread_num())];
-#pragma omp for schedule(static)
-    for (int v = 0; v < h; ++v) {
+#pragma omp parallel for num_threads(context.cpu_threads()) schedule(static, 1) \
+    reduction(||                                                                \
+              : bad_label)
+  for (int b = 0; b < bands; ++b) {
+    std::vector<SegmentMoments>& mine = partial[size_t(b)];
+    const RowRange band = StaticRows(h, b, bands);
+    for (int v = band.begin; v < band.end; ++v) {
       RowMoments row(&mine, v);
       for (int u = 0; u < w; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
@@ -376,7 +381,8 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
       }
     }
   }
-  if (bad_label) ThrowInvalidArgument(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
+  if (bad_label)
+    ThrowInvalidArgument(std::string(stage) + ": a label exceeds count = " + std::to_string(count));
   for (const auto& part : partial) {
     for (size_t k = 0; k < out.size(); ++k) out[k].Add(part[k]);
   }

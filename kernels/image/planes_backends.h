@@ -40,6 +40,10 @@ void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,
 struct RowRange {
   int begin, end;
 };
+// Segment moments are summed in double over this many fixed row bands, then band by band: the
+// same bits for any thread count (the CPU backend may change its count between calls) and on
+// any machine. Two threads take alternate bands.
+constexpr int kMomentBands = 16;
 inline RowRange StaticRows(int h, int t, int n) {
   const int q = h / n, r = h % n;
   const int begin = t < r ? t * (q + 1) : t * q + r;

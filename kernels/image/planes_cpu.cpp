@@ -638,16 +638,20 @@ void RunRefine(const NormalMap& full, const NormalMap& coarse,
   }
   out->width = w, out->height = h;
   out->data.resize(size_t(w) * size_t(h));  // RefineRow writes every pixel
-  if (moments != nullptr) {
-    moments->assign(size_t(threads), std::vector<SegmentMoments>(planes.size() + 1));
-  }
   const RefineRows job{full, coarse, planes, p, candidates, candidate_count, facing_all,
                        distance_only, stride, out};
+  if (moments != nullptr) {
+    // Fixed bands (kMomentBands), so the double sums do not depend on the thread count.
+    const int bands = std::min(kMomentBands, std::max(1, h));
+    moments->assign(size_t(bands), std::vector<SegmentMoments>(planes.size() + 1));
+#pragma omp parallel for num_threads(threads) schedule(static, 1)
+    for (int b = 0; b < bands; ++b) rows(job, StaticRows(h, b, bands), &(*moments)[size_t(b)]);
+    return;
+  }
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num();
-    rows(job, StaticRows(h, t, omp_get_num_threads()),
-         moments != nullptr ? &(*moments)[size_t(t)] : nullptr);
+    rows(job, StaticRows(h, t, omp_get_num_threads()), nullptr);
   }
 }
 
