@@ -105,4 +105,5 @@ if(VKSLAM_BENCH_PEERS)
   target_compile_definitions(vkslam_bench PRIVATE VKSLAM_BENCH_HAVE_PEERS=1)
 endif()
 
-install(TARGETS vkslam_bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Not installed: the bench reads its default data (tests/data, ../shared/data) from the source
+# tree it was built in, so it runs from the build tree (build/bench/vkslam-bench).

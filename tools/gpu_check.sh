@@ -20,7 +20,7 @@ archive=$pack_dir/vkslam-gpu.tar.xz
 
 pack() {
   source tools/install_deps.sh
-  vkslam_install_deps
+  vkslam_install_deps --test  # GoogleTest and the validation layer are test packages
   local build=build/gpu-pack
   cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DVKSLAM_BUILD_BENCH=ON \
     -DVKSLAM_BENCH_PEERS=OFF -DVKSLAM_BUILD_TOOLS=OFF -DVKSLAM_BUILD_TESTS=ON
