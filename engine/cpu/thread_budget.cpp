@@ -25,16 +25,6 @@ ThreadBudget::ThreadBudget(int max_threads)
     last_.wall_ms = -1;
     return;
   }
-  // Until a first interval has passed, the tasks runnable right now (the "running/total" field
-  // of /proc/loadavg, this thread included) stand for the other load: a short call, such as
-  // one registration from the command line, is over before CPU times could say anything.
-  std::FILE* load = std::fopen("/proc/loadavg", "r");
-  if (load == nullptr) return;
-  int running = 0;
-  if (std::fscanf(load, "%*f %*f %*f %d/", &running) == 1) {
-    threads_ = ThreadsBesideOtherLoad(max_threads_, cores_, double(running - 1));
-  }
-  std::fclose(load);
 }
 
 bool ThreadBudget::Take(Sample* sample) {

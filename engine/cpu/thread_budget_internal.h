@@ -26,9 +26,10 @@ class ThreadBudget {
   explicit ThreadBudget(int max_threads);
 
   // Re-measured at most every kSamplePeriodMs from /proc/stat (all processes' CPU time) and
-  // /proc/self/stat (this process's): other processes' share is the difference. Before the
-  // first interval it follows the tasks runnable when the budget was made (/proc/loadavg);
-  // where /proc cannot be read it is max_threads.
+  // /proc/self/stat (this process's): other processes' share is the difference. Until a first
+  // interval has passed, or where /proc cannot be read, it is max_threads. (The runnable-task
+  // count of /proc/loadavg as a first guess counted this process's own spinning OpenMP threads
+  // as other load and made plane extraction 1.6x slower.)
   int Threads();
 
   static constexpr int64_t kSamplePeriodMs = 100;
