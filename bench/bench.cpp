@@ -176,13 +176,13 @@ std::unique_ptr<Context> Bench::SectionContext(const ImplSpec& spec, const std::
   try {
     context = std::make_unique<Context>(spec.backend, context_options);
   } catch (const std::exception& e) {
-    Skip(spec.impl + " " + section, std::string("Context(") + BackendName(spec.backend) +
-                                        ") threw: " + e.what());
+    Skip(spec.impl + " " + section,
+         std::string("Context(") + EnumName(spec.backend) + ") threw: " + e.what());
     return nullptr;
   }
   if (context->backend() != spec.backend) {
-    Skip(spec.impl + " " + section, std::string("asked for ") + BackendName(spec.backend) +
-                                        ", got " + BackendName(context->backend()));
+    Skip(spec.impl + " " + section, std::string("asked for ") + EnumName(spec.backend) + ", got " +
+                                        EnumName(context->backend()));
     return nullptr;
   }
   return context;

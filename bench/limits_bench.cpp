@@ -97,11 +97,11 @@ void Bench::MeasureVulkanLoadFloor() {
       const LoadFloorStats stats = MeasureLoadFloor(context, pattern, kBandwidthRuns);
       invocations = stats.invocations;
       loads = stats.loads;
-      floor[LoadPatternName(pattern)] = {{"ns_per_load", stats.NsPerLoad()},
-                                         {"device_ms", stats.device_ms}};
+      floor[EnumName(pattern)] = {{"ns_per_load", stats.NsPerLoad()},
+                                  {"device_ms", stats.device_ms}};
       char part[64];
-      std::snprintf(part, sizeof(part), "%s%s %.3f", line.empty() ? "" : " / ",
-                    LoadPatternName(pattern), stats.NsPerLoad());
+      std::snprintf(part, sizeof(part), "%s%s %.3f", line.empty() ? "" : " / ", EnumName(pattern),
+                    stats.NsPerLoad());
       line += part;
     }
     floor["invocations"] = invocations;

@@ -133,12 +133,12 @@ void Bench::MeasureKernels(const ImplSpec& spec) {
   try {
     context = std::make_unique<Context>(spec.backend, context_options);
   } catch (const std::exception& e) {
-    Skip(spec.impl, std::string("Context(") + BackendName(spec.backend) + ") threw: " + e.what());
+    Skip(spec.impl, std::string("Context(") + EnumName(spec.backend) + ") threw: " + e.what());
     return;
   }
   if (context->backend() != spec.backend) {
-    Skip(spec.impl, std::string("asked for ") + BackendName(spec.backend) + ", got " +
-                        BackendName(context->backend()));
+    Skip(spec.impl, std::string("asked for ") + EnumName(spec.backend) + ", got " +
+                        EnumName(context->backend()));
     return;
   }
   const bool is_vulkan = spec.backend == Backend::kVulkan;

@@ -32,14 +32,14 @@ std::string FormatOrDash(const char* format, double value) {
 
 json OdometryOptionsJson(const RgbdOdometryOptions& o) {
   auto weighting = [](const RobustWeighting& w) -> json {
-    return {{"loss", RobustLossName(w.loss)},
+    return {{"loss", EnumName(w.loss)},
             {"sigma", w.sigma},
             {"huber_k", w.huber_k},
             {"student_t_dof", w.student_t_dof},
             {"estimate_scale", w.estimate_scale}};
   };
   const RgbdAlignmentOptions& a = o.alignment;
-  return {{"terms", AlignmentTermsName(a.terms)},
+  return {{"terms", EnumName(a.terms)},
           {"levels", o.frame.levels},
           {"depth_scale", o.frame.depth_scale},
           {"min_depth_m", o.frame.min_depth_m},
@@ -229,7 +229,7 @@ void Bench::MeasureVkslamOdometry(const ImplSpec& spec, const std::vector<Alignm
     options.frame.depth_scale = kTumDepthScale;
     OdometryRow row;
     row.impl = spec.impl;
-    row.mode = AlignmentTermsName(terms);
+    row.mode = EnumName(terms);
     row.device = context->device_name();
     row.threads = is_vulkan ? LavapipeThreads(context->device_name()) : context->cpu_threads();
     row.frames = frames;
@@ -259,7 +259,7 @@ void Bench::MeasureVkslamOdometry(const ImplSpec& spec, const std::vector<Alignm
         per_frame.push_back({{"frame", i},
                              {"timestamp_s", r.timestamp_s},
                              {"tracked", r.tracked},
-                             {"failure", DenseSolveFailureName(r.solve.failure)},
+                             {"failure", EnumName(r.solve.failure)},
                              {"new_keyframe", r.new_keyframe},
                              {"iterations", r.solve.iterations},
                              {"evaluations", r.solve.evaluations},

@@ -67,7 +67,7 @@ Row RunOurs(Context& context, const std::string& impl, const BenchPair& p,
   }
   row.pair = p.name;
   row.impl = impl;
-  row.method = RegistrationMethodName(method);
+  row.method = EnumName(method);
   row.device = context.device_name();
   row.threads = context.backend() == Backend::kCpu ? context.cpu_threads() : 0;
   row.median_ms = Summarize(ms).median;
@@ -239,13 +239,17 @@ json RawScanPipeline(const std::string& data, int runs) {
     const double median = Summarize(ms).median;
     const PoseError e = Compare(truth, r.T_target_source);
     const double per_100k = median * 1e5 / input_points;
-    std::printf("%-6s %10.2f %6d %9.3f %9.1f %14.2f %20.3f\n", RegistrationMethodName(m), median,
-                r.iterations, e.rotation_deg, 1e3 * e.translation_m, per_100k,
-                median / kSmallGicpKittiMs);
-    out.push_back({{"method", RegistrationMethodName(m)}, {"threads", 1}, {"median_ms", median},
-                   {"iterations", r.iterations}, {"rotation_error_deg", e.rotation_deg},
-                   {"translation_error_m", e.translation_m}, {"ms_per_100k_points", per_100k},
-                   {"source_points", source.size()}, {"target_points", target.size()},
+    std::printf("%-6s %10.2f %6d %9.3f %9.1f %14.2f %20.3f\n", EnumName(m), median, r.iterations,
+                e.rotation_deg, 1e3 * e.translation_m, per_100k, median / kSmallGicpKittiMs);
+    out.push_back({{"method", EnumName(m)},
+                   {"threads", 1},
+                   {"median_ms", median},
+                   {"iterations", r.iterations},
+                   {"rotation_error_deg", e.rotation_deg},
+                   {"translation_error_m", e.translation_m},
+                   {"ms_per_100k_points", per_100k},
+                   {"source_points", source.size()},
+                   {"target_points", target.size()},
                    {"ratio_to_small_gicp_kitti_59ms", median / kSmallGicpKittiMs}});
   }
   return out;

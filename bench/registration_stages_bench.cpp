@@ -129,14 +129,14 @@ json RegistrationStages(const std::vector<BenchPair>& raw_pairs,
         const PoseError e = Compare(raw.T_truth, whole.T_target_source);
         const auto m = [](const std::vector<double>& v) { return Summarize(v).median; };
         std::printf("%-16s %-14s %3d %-5s %8zu %8.2f %8.2f %10.2f %9.2f %9.2f %6d %8.2f %9.3f\n",
-                    raw.name.c_str(), names[c].c_str(), threads, RegistrationMethodName(method),
+                    raw.name.c_str(), names[c].c_str(), threads, EnumName(method),
                     raw.source.size(), m(t.downsample), m(t.features), m(t.search), m(t.iterations),
                     m(t.sum), whole.iterations, m(t.total), 1e3 * e.translation_m);
         rows.push_back({{"pair", raw.name},
                         {"impl", names[c]},
                         {"device", context.device_name()},
                         {"threads", threads},
-                        {"method", RegistrationMethodName(method)},
+                        {"method", EnumName(method)},
                         {"raw_source_points", raw.source.size()},
                         {"raw_target_points", raw.target.size()},
                         {"voxel_size_m", raw.voxel_size_m},

@@ -9,34 +9,24 @@
 
 #include "vkslam/engine/cpu/thread_budget_internal.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/engine/vulkan/vulkan_device.h"
 
 namespace vkslam {
-
-const char* BackendName(Backend backend) {
-  switch (backend) {
-    case Backend::kCpu: return "cpu";
-    case Backend::kVulkan: return "vulkan";
-    case Backend::kAuto: return "auto";
-  }
-  return "unknown";
-}
-
-Backend ParseBackend(const std::string& text) {
-  std::string t = text;
-  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (t == "cpu") return Backend::kCpu;
-  if (t == "vulkan") return Backend::kVulkan;
-  if (t == "auto") return Backend::kAuto;
-  throw Error(Error::Category::kInvalidArgument,
-              "backend '" + text + "' is not one of cpu, vulkan, auto");
-}
 
 Backend BackendFromEnvironment(std::string* origin) {
   const char* env = std::getenv("VKSLAM_BACKEND");
   if (env == nullptr || env[0] == '\0') return Backend::kAuto;
   if (origin != nullptr) *origin = "VKSLAM_BACKEND";
-  return ParseBackend(env);
+  return ParseEnum<Backend>(env);
+}
+
+std::string ContextOptions::Validate() const {
+  return FieldCheck("ContextOptions")
+      .Rule(cpu_threads >= 0, "cpu_threads", std::to_string(cpu_threads), "must be >= 0")
+      .Rule(device_index >= -1, "device_index", std::to_string(device_index),
+            "must be -1 (choose by type) or a device index")
+      .problem();
 }
 
 std::vector<DeviceInfo> ListVulkanDevices(std::string* why) {
@@ -47,11 +37,7 @@ std::vector<DeviceInfo> ListVulkanDevices(std::string* why) {
 Context::Context(Backend requested, const ContextOptions& options) {
   std::string origin = "requested";
   if (requested == Backend::kAuto) requested = BackendFromEnvironment(&origin);
-  if (options.cpu_threads < 0) {
-    throw Error(Error::Category::kInvalidArgument,
-                "ContextOptions::cpu_threads = " + std::to_string(options.cpu_threads) +
-                    " must be >= 0");
-  }
+  ThrowIfInvalid(options.Validate());
   cpu_threads_ = options.cpu_threads > 0 ? options.cpu_threads : omp_get_max_threads();
   if (options.cpu_threads == 0 && cpu_threads_ > 1) {
     thread_budget_ = std::make_unique<engine::ThreadBudget>(cpu_threads_);

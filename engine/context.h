@@ -45,15 +45,20 @@
 #include <string>
 #include <vector>
 
+#include "vkslam/engine/enum_names.h"
+
 namespace vkslam {
 
 enum class Backend { kCpu, kVulkan, kAuto };
+template <>
+struct EnumNames<Backend> {
+  static constexpr const char* kWhat = "backend";
+  static constexpr NamedValue<Backend> kTable[] = {
+      {Backend::kCpu, "cpu"}, {Backend::kVulkan, "vulkan"}, {Backend::kAuto, "auto"}};
+};
 
-const char* BackendName(Backend backend);
-// Parses "cpu", "vulkan" or "auto" (case-insensitive); throws Error (kInvalidArgument) otherwise.
-Backend ParseBackend(const std::string& text);
 // The backend VKSLAM_BACKEND asks for, kAuto when unset; *origin (optional) is set to
-// "VKSLAM_BACKEND" when it is set. Throws like ParseBackend on a bad value.
+// "VKSLAM_BACKEND" when it is set. Throws like ParseEnum on a bad value.
 Backend BackendFromEnvironment(std::string* origin = nullptr);
 
 struct ContextOptions {
@@ -74,6 +79,10 @@ struct ContextOptions {
   // buffers, as on a discrete GPU, even where memory is unified (tests use it to exercise
   // that path on lavapipe).
   bool force_staging_buffers = false;
+
+  // Empty when every field is in range, else the first broken rule naming the field. That
+  // device_index names an existing device is checked when the Vulkan device is opened.
+  std::string Validate() const;
 };
 
 // One Vulkan physical device as seen by the loader.

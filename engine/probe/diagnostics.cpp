@@ -93,15 +93,6 @@ StreamWriteStats MeasureStreamWrite(Context& context, int width, int height, int
   return stats;
 }
 
-const char* LoadPatternName(LoadPattern pattern) {
-  switch (pattern) {
-    case LoadPattern::kUniform: return "uniform";
-    case LoadPattern::kContiguous: return "contiguous";
-    case LoadPattern::kScattered: return "scattered";
-  }
-  return "?";
-}
-
 double LoadFloorStats::NsPerLoad() const {
   if (device_ms.empty() || invocations < 1 || loads < 1) return 0.0;
   std::vector<double> sorted = device_ms;

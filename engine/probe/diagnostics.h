@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "vkslam/engine/context.h"
+#include "vkslam/engine/enum_names.h"
 
 namespace vkslam {
 
@@ -45,7 +46,13 @@ StreamWriteStats MeasureStreamWrite(Context& context, int width, int height, int
 // subgroup, or at scattered ones. No search can read its data for less than this per read on
 // this device. One dispatch per submit after `warmup` untimed ones.
 enum class LoadPattern { kUniform = 0, kContiguous = 1, kScattered = 2 };
-const char* LoadPatternName(LoadPattern pattern);
+template <>
+struct EnumNames<LoadPattern> {
+  static constexpr const char* kWhat = "load pattern";
+  static constexpr NamedValue<LoadPattern> kTable[] = {{LoadPattern::kUniform, "uniform"},
+                                                       {LoadPattern::kContiguous, "contiguous"},
+                                                       {LoadPattern::kScattered, "scattered"}};
+};
 
 struct LoadFloorStats {
   LoadPattern pattern = LoadPattern::kUniform;

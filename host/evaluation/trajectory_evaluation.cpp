@@ -1,25 +1,27 @@
 // ATE and RPE as the TUM RGB-D benchmark's tools compute them (trajectory_evaluation.h).
 #include "vkslam/host/evaluation/trajectory_evaluation.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
-#include <Eigen/Geometry>
-
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/solvers/closed_form_registration.h"
 #include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
-namespace {
 
-void CheckOptions(const TrajectoryEvaluationOptions& o, const char* what) {
-  if (!(o.max_time_difference_s > 0.0) || !std::isfinite(o.max_time_difference_s)) {
-    ThrowInvalidArgument(std::string(what) + ": max_time_difference_s = " +
-            std::to_string(o.max_time_difference_s) + " must be finite and > 0");
-  }
+std::string TrajectoryEvaluationOptions::Validate() const {
+  return FieldCheck("TrajectoryEvaluationOptions")
+      .Rule(EnumName(match) != std::string("?"), "match", double(int(match)),
+            "is not a GroundTruthMatch value")
+      .Positive("max_time_difference_s", max_time_difference_s)
+      .problem();
 }
+
+namespace {
 
 std::vector<double> Stamps(const Trajectory& trajectory) {
   std::vector<double> out;
@@ -79,7 +81,7 @@ ErrorStatistics Summarise(std::vector<double> errors) {
 
 AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Trajectory& estimate,
                                    const TrajectoryEvaluationOptions& options) {
-  CheckOptions(options, "ComputeAte");
+  ThrowIfInvalid(options.Validate());
   // Matched positions, in estimate order.
   std::vector<double> times;
   std::vector<Eigen::Vector3d> est, gt;
@@ -125,7 +127,7 @@ AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Traject
 RelativePoseError ComputeRpe(const Trajectory& ground_truth, const Trajectory& estimate,
                              double delta, DeltaUnit unit,
                              const TrajectoryEvaluationOptions& options) {
-  CheckOptions(options, "ComputeRpe");
+  ThrowIfInvalid(options.Validate());
   if (!(delta > 0.0) || !std::isfinite(delta)) {
     ThrowInvalidArgument("ComputeRpe: delta = " + std::to_string(delta) + " must be finite and > 0");
   }

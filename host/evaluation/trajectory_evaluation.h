@@ -10,10 +10,11 @@
 // option is out of range; the message says how many matched.
 #pragma once
 
+#include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
-
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/host/io/trajectory.h"
 
 namespace vkslam {
@@ -26,10 +27,19 @@ struct ErrorStatistics {
 ErrorStatistics Summarise(std::vector<double> errors);
 
 enum class GroundTruthMatch { kNearest, kInterpolated };
+template <>
+struct EnumNames<GroundTruthMatch> {
+  static constexpr const char* kWhat = "ground-truth match";
+  static constexpr NamedValue<GroundTruthMatch> kTable[] = {
+      {GroundTruthMatch::kNearest, "nearest"}, {GroundTruthMatch::kInterpolated, "interpolated"}};
+};
 
 struct TrajectoryEvaluationOptions {
   GroundTruthMatch match = GroundTruthMatch::kNearest;
   double max_time_difference_s = 0.02;  // > 0
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 struct AbsoluteTrajectoryError {
@@ -54,6 +64,12 @@ AbsoluteTrajectoryError ComputeAte(const Trajectory& ground_truth, const Traject
                                    const TrajectoryEvaluationOptions& options = {});
 
 enum class DeltaUnit { kSeconds, kFrames };
+template <>
+struct EnumNames<DeltaUnit> {
+  static constexpr const char* kWhat = "delta unit";
+  static constexpr NamedValue<DeltaUnit> kTable[] = {{DeltaUnit::kSeconds, "seconds"},
+                                                     {DeltaUnit::kFrames, "frames"}};
+};
 
 struct RelativePoseError {
   // Over each pair of estimate poses (i, j) with j the pose nearest to t_i + delta (or i +

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/geometry/embree_triangles_internal.h"
 
 namespace vkslam {
@@ -53,6 +54,13 @@ Eigen::Vector3f MeshRaycaster::TriangleNormal(size_t triangle) const {
   return length > 0.f ? Eigen::Vector3f(n / length) : Eigen::Vector3f::Zero();
 }
 
+std::string MeshShootingOptions::Validate() const {
+  return FieldCheck("MeshShootingOptions")
+      .Positive("max_distance_m", max_distance_m)
+      .InClosed("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
+      .problem();
+}
+
 MeshCorrespondences MeshRaycaster::ShootNormals(const PointCloud& source,
                                                 const Eigen::Isometry3d& T,
                                                 const MeshShootingOptions& options) const {
@@ -63,14 +71,7 @@ MeshCorrespondences MeshRaycaster::ShootNormals(const PointCloud& source,
   req.max_abs_coordinate = INFINITY;
   CheckPointCloud(source, "source cloud", req);
   if (!T.matrix().allFinite()) ThrowInvalidArgument("ShootNormals: T_target_source is not finite");
-  if (!(options.max_distance_m > 0.f) || !std::isfinite(options.max_distance_m)) {
-    ThrowInvalidArgument("MeshShootingOptions::max_distance_m = " + std::to_string(options.max_distance_m) +
-            " must be finite and > 0");
-  }
-  if (!(options.max_normal_angle_deg >= 0.f && options.max_normal_angle_deg <= 180.f)) {
-    ThrowInvalidArgument("MeshShootingOptions::max_normal_angle_deg = " +
-            std::to_string(options.max_normal_angle_deg) + " must be in [0, 180]");
-  }
+  ThrowIfInvalid(options.Validate());
   const size_t n = source.size();
   MeshCorrespondences out;
   out.triangle_index.assign(n, -1);

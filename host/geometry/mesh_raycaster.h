@@ -27,12 +27,12 @@
 // Threads: ShootNormals may run concurrently on one raycaster (the scene is read-only).
 #pragma once
 
-#include <cstdint>
-#include <memory>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
 
 #include "vkslam/host/geometry/triangle_mesh.h"
 #include "vkslam/kernels/core/point_cloud.h"
@@ -46,6 +46,9 @@ class EmbreeTriangles;
 struct MeshShootingOptions {
   float max_distance_m = 0.05f;        // ray length each way, metres
   float max_normal_angle_deg = 180.f;  // 180: no angle test
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 struct MeshCorrespondences {

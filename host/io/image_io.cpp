@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/io/atomic_file.h"
 #include "vkslam/host/io/read_file_internal.h"
 
@@ -208,6 +209,7 @@ uint64_t IdatBytes(const uint8_t* data, size_t size) {
 std::vector<uint8_t> DecodePng(const uint8_t* data, size_t size, const std::string& name,
                                PixelMode mode, const char* what, const PngReadOptions& options,
                                int* width, int* height, png_size_t* row_bytes) {
+  ThrowIfInvalid(options.Validate());
   const std::string subject = std::string(what) + " " + Quoted(name);
   if (size < kSignatureBytes || png_sig_cmp(data, 0, kSignatureBytes) != 0) {
     throw Error(Error::Category::kIo, subject + " is not a PNG file (" +
@@ -344,6 +346,8 @@ uint8_t ColourChannel(float n) {
 }
 
 }  // namespace
+
+std::string PngReadOptions::Validate() const { return {}; }
 
 DepthImageU16 DecodeDepthPng(const uint8_t* data, size_t size,
                              const std::string& name_for_messages, const PngReadOptions& options) {

@@ -38,6 +38,10 @@ struct PngReadOptions {
   // 64 Mi pixels (8192 x 8192): a 128 MiB depth image, beyond any depth sensor; the kernels'
   // working set is several times the image. Raise it for bigger images.
   uint64_t max_pixels = uint64_t(1) << 26;
+
+  // Empty when every field is in range, else the first broken rule naming the field. Every
+  // value is in range (0 refuses every PNG, as kUnsupported).
+  std::string Validate() const;
 };
 
 // Reads a 16-bit single-channel (greyscale, no alpha) PNG such as a TUM RGB-D or Kinect depth

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/host/geometry/triangle_mesh.h"
 #include "vkslam/kernels/core/point_cloud.h"
 
@@ -44,6 +45,14 @@ TriangleMesh ReadPlyMesh(const std::string& path);
 TriangleMesh ParsePlyMesh(const uint8_t* data, size_t size, const std::string& name_for_messages);
 
 enum class PlyEncoding { kAscii, kBinaryLittleEndian, kBinaryBigEndian };
+template <>
+struct EnumNames<PlyEncoding> {
+  static constexpr const char* kWhat = "PLY encoding";
+  static constexpr NamedValue<PlyEncoding> kTable[] = {
+      {PlyEncoding::kAscii, "ascii"},
+      {PlyEncoding::kBinaryLittleEndian, "binary-little-endian"},
+      {PlyEncoding::kBinaryBigEndian, "binary-big-endian"}};
+};
 
 // The bytes of `cloud` as a PLY file: one element vertex with, in this order,
 //   float x y z; float nx ny nz (if normals); uchar red green blue (if colours:

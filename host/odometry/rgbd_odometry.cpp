@@ -5,16 +5,14 @@
 #include <cmath>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 namespace {
 
 double Milliseconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
-}
-
-double RotationDeg(const Eigen::Isometry3d& T) {
-  return Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
 }
 
 // One pair of frames as the solver's problem: each evaluation is one DenseRgbdAlignment call.
@@ -98,11 +96,24 @@ void CheckOverlap(const RgbdTermEquations& terms, const RgbdOdometryOptions& opt
 
 }  // namespace
 
+std::string RgbdOdometryOptions::Validate() const {
+  return FieldCheck("RgbdOdometryOptions")
+      .Nested("frame", frame.Validate())
+      .Nested("alignment", alignment.Validate())
+      .Nested("solver", solver.Validate())
+      .Rule(keyframe_max_translation_m > 0.0, "keyframe_max_translation_m",
+            keyframe_max_translation_m, "must be > 0")
+      .Rule(keyframe_max_rotation_deg > 0.0, "keyframe_max_rotation_deg", keyframe_max_rotation_deg,
+            "must be > 0")
+      .InClosed("keyframe_min_inlier_ratio", keyframe_min_inlier_ratio, 0.0, 1.0)
+      .problem();
+}
+
 DenseSolveResult AlignRgbdFrames(DenseRgbdAlignment& alignment, const RgbdFrame& reference,
                                  const RgbdFrame& current, const Eigen::Isometry3d& T_initial,
                                  const RgbdAlignmentOptions& alignment_options,
                                  const DenseSolverOptions& solver_options) {
-  CheckAlignmentOptions(alignment_options);
+  ThrowIfInvalid(alignment_options.Validate());
   RgbdPairProblem problem(alignment, reference, current, alignment_options);
   return SolveDenseAlignment(problem, T_initial, solver_options);
 }
@@ -111,14 +122,7 @@ RgbdOdometry::RgbdOdometry(Context& context, const PinholeIntrinsics& intrinsics
                            const RgbdOdometryOptions& options)
     : context_(context), intrinsics_(intrinsics), options_(options), alignment_(context) {
   intrinsics.Validate();
-  CheckAlignmentOptions(options.alignment);
-  if (!(options.keyframe_max_translation_m > 0.0) || !(options.keyframe_max_rotation_deg > 0.0) ||
-      !(options.keyframe_min_inlier_ratio >= 0.0 && options.keyframe_min_inlier_ratio <= 1.0)) {
-    ThrowInvalidArgument("RgbdOdometryOptions: keyframe thresholds must be translation > 0 (" +
-            std::to_string(options.keyframe_max_translation_m) + "), rotation > 0 (" +
-            std::to_string(options.keyframe_max_rotation_deg) + ") and inlier ratio in [0, 1] (" +
-            std::to_string(options.keyframe_min_inlier_ratio) + ")");
-  }
+  ThrowIfInvalid(options.Validate());
 }
 
 RgbdOdometry::~RgbdOdometry() = default;
@@ -180,7 +184,7 @@ OdometryFrameResult RgbdOdometry::Track(const RgbImage& rgb, const DepthImageU16
     result.T_world_camera = T_world_keyframe_ * result.T_frame_keyframe.inverse();
     result.new_keyframe =
         result.T_frame_keyframe.translation().norm() > options_.keyframe_max_translation_m ||
-        RotationDeg(result.T_frame_keyframe) > options_.keyframe_max_rotation_deg ||
+        RotationAngleDeg(result.T_frame_keyframe.rotation()) > options_.keyframe_max_rotation_deg ||
         result.solve.inlier_ratio < options_.keyframe_min_inlier_ratio;
   } else {
     result.T_world_camera = T_world_predicted;

@@ -20,10 +20,11 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "vkslam/engine/context.h"
-#include "vkslam/host/solvers/dense_pose_solver.h"
 #include "vkslam/host/io/trajectory.h"
+#include "vkslam/host/solvers/dense_pose_solver.h"
 #include "vkslam/kernels/rgbd/rgbd_alignment.h"
 #include "vkslam/kernels/rgbd/rgbd_frame.h"
 
@@ -53,6 +54,10 @@ struct RgbdOdometryOptions {
   // (intensity in [0, 1]); geometric and hybrid: associated / valid reference points.
   double max_photometric_sigma = 0.1;
   double min_geometric_inlier_ratio = 0.1;
+
+  // Empty when every field is in range, else the first broken rule naming the field (frame,
+  // alignment and solver as "frame.field", ...).
+  std::string Validate() const;
 };
 
 struct OdometryFrameResult {

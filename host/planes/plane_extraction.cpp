@@ -3,17 +3,17 @@
 // and offset-peak searches in plane_modes.cpp, the plane fits and merging in plane_fitting.cpp.
 #include "vkslam/host/planes/plane_extraction.h"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
-#include <sstream>
 #include <utility>
 #include <vector>
 
-#include <omp.h>
-
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/planes/plane_fitting_internal.h"
 #include "vkslam/kernels/image/pyramid.h"
 
@@ -30,69 +30,6 @@ using internal::Relabel;
 
 // Step 7 picks each full-resolution pixel's plane among those of the 3x3 coarse cells around it.
 constexpr int kRefineRadius = 1;
-
-void CheckOptions(const PlaneExtractionOptions& o) {
-  std::ostringstream s;
-  auto angle = [&](float deg, const char* name, bool zero_ok) {
-    if (!(deg <= 90.f && (zero_ok ? deg >= 0.f : deg > 0.f))) {
-      s << "PlaneExtractionOptions::" << name << " = " << deg << " must be in "
-        << (zero_ok ? "[0, 90]" : "(0, 90]") << " degrees; ";
-    }
-  };
-  angle(o.mode_angle_deg, "mode_angle_deg", false);
-  angle(o.mode_merge_angle_deg, "mode_merge_angle_deg", true);
-  angle(o.reassign_angle_deg, "reassign_angle_deg", false);
-  angle(o.merge_angle_deg, "merge_angle_deg", true);
-  angle(o.normal_agreement_deg, "normal_agreement_deg", false);
-  angle(o.edge_angle_deg, "edge_angle_deg", false);
-  if (!(o.edge_min_curvature >= 0.f) || std::isnan(o.edge_min_curvature)) {
-    s << "PlaneExtractionOptions::edge_min_curvature = " << o.edge_min_curvature
-      << " must be >= 0; ";
-  }
-  if (!(o.kappa >= 1.f && o.kappa <= 1e6f)) {
-    s << "PlaneExtractionOptions::kappa = " << o.kappa << " must be in [1, 1e6]; ";
-  }
-  if (o.reassign_radius < 0 || o.reassign_radius > 8) {
-    s << "PlaneExtractionOptions::reassign_radius = " << o.reassign_radius
-      << " must be in [0, 8]; ";
-  }
-  if (o.reassign_passes < 0 || o.reassign_passes > 16) {
-    s << "PlaneExtractionOptions::reassign_passes = " << o.reassign_passes
-      << " must be in [0, 16]; ";
-  }
-  for (const auto& [t, name] :
-       {std::pair<const DepthTolerance&, const char*>{o.tolerance, "tolerance"},
-        {o.membership, "membership"}}) {
-    if (!(std::isfinite(t.a) && std::isfinite(t.b) && std::isfinite(t.c) &&
-          std::isfinite(t.k_sigma) && std::isfinite(t.min_m))) {
-      s << "PlaneExtractionOptions::" << name << " (DepthTolerance) has a non-finite value; ";
-    } else if (t.a < 0 || t.b < 0 || t.k_sigma < 0 || !(t.min_m > 0)) {
-      s << "PlaneExtractionOptions::" << name << ": a=" << t.a << ", b=" << t.b << ", k_sigma="
-        << t.k_sigma << " must be >= 0 and min_m=" << t.min_m << " > 0; ";
-    }
-  }
-  if (o.cluster_level < 0 || o.cluster_level > 4) {
-    s << "PlaneExtractionOptions::cluster_level = " << o.cluster_level << " must be in [0, 4]; ";
-  }
-  if (!(o.merge_tolerance_fraction >= 0.f) || !std::isfinite(o.merge_tolerance_fraction)) {
-    s << "PlaneExtractionOptions::merge_tolerance_fraction = " << o.merge_tolerance_fraction
-      << " must be finite and >= 0; ";
-  }
-  if (!(o.absorb_distance_m >= 0.0) || !std::isfinite(o.absorb_distance_m) ||
-      !(o.absorb_max_fraction >= 0.0 && o.absorb_max_fraction <= 1.0)) {
-    s << "PlaneExtractionOptions::absorb_distance_m = " << o.absorb_distance_m
-      << " must be finite and >= 0 and absorb_max_fraction = " << o.absorb_max_fraction
-      << " in [0, 1]; ";
-  }
-  if (o.min_plane_pixels < 3) {
-    s << "PlaneExtractionOptions::min_plane_pixels = " << o.min_plane_pixels << " must be >= 3; ";
-  }
-  if (!(o.min_plane_area_m2 >= 0.0) || !std::isfinite(o.min_plane_area_m2)) {
-    s << "PlaneExtractionOptions::min_plane_area_m2 = " << o.min_plane_area_m2
-      << " must be finite and >= 0; ";
-  }
-  if (!s.str().empty()) ThrowInvalidArgument(s.str());
-}
 
 class StageClock {
  public:
@@ -284,10 +221,45 @@ RefineStep RefineOn(Context& context, const NormalMap& map, const PlaneExtractio
 
 }  // namespace
 
+std::string PlaneExtractionOptions::Validate() const {
+  // The clustering level's normals take their depth fields from `normals` (ExtractChecked).
+  NormalOptions coarse = cluster_normals;
+  coarse.depth_scale = normals.depth_scale;
+  coarse.min_depth_m = normals.min_depth_m;
+  coarse.max_depth_m = normals.max_depth_m;
+  coarse.max_depth_jump_ratio = normals.max_depth_jump_ratio;
+  coarse.non_finite_depth = NonFiniteDepth::kTreatAsInvalid;
+  return FieldCheck("PlaneExtractionOptions")
+      .Nested("normals", normals.Validate())
+      .Nested("cluster_normals", coarse.Validate())
+      .InRange("cluster_level", cluster_level, 0, 4)
+      .Nested("grid", grid.Validate())
+      .Rule(kappa >= 1.f && kappa <= 1e6f, "kappa", kappa, "must be in [1, 1e6]")
+      .InHalfOpenAbove("mode_angle_deg", mode_angle_deg, 0.0, 90.0)
+      .InClosed("mode_merge_angle_deg", mode_merge_angle_deg, 0.0, 90.0)
+      .Nested("offsets", offsets.Validate())
+      .Nested("tolerance", tolerance.Validate())
+      .Nested("membership", membership.Validate())
+      .InHalfOpenAbove("reassign_angle_deg", reassign_angle_deg, 0.0, 90.0)
+      .InHalfOpenAbove("normal_agreement_deg", normal_agreement_deg, 0.0, 90.0)
+      .InHalfOpenAbove("edge_angle_deg", edge_angle_deg, 0.0, 90.0)
+      .Rule(edge_min_curvature >= 0.f, "edge_min_curvature", edge_min_curvature, "must be >= 0")
+      .InRange("reassign_radius", reassign_radius, 0, 8)
+      .InRange("reassign_passes", reassign_passes, 0, 16)
+      .InClosed("merge_angle_deg", merge_angle_deg, 0.0, 90.0)
+      .NonNegative("merge_tolerance_fraction", merge_tolerance_fraction)
+      .NonNegative("absorb_distance_m", absorb_distance_m)
+      .InClosed("absorb_max_fraction", absorb_max_fraction, 0.0, 1.0)
+      .Rule(min_plane_pixels >= 3, "min_plane_pixels", std::to_string(min_plane_pixels),
+            "must be >= 3")
+      .NonNegative("min_plane_area_m2", min_plane_area_m2)
+      .problem();
+}
+
 PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
                                 const PinholeIntrinsics& intrinsics,
                                 const PlaneExtractionOptions& options) {
-  CheckOptions(options);
+  ThrowIfInvalid(options.Validate());
   intrinsics.Validate();
   PlaneSegmentation out;
   ModeAssignment assigned;
@@ -300,13 +272,8 @@ PlaneSegmentation ExtractPlanes(Context& context, const NormalMap& normals,
 PlaneExtractor::PlaneExtractor(Context& context, const PinholeIntrinsics& intrinsics,
                                const PlaneExtractionOptions& options)
     : context_(context), intrinsics_(intrinsics), options_(options) {
-
-  CheckOptions(options_);
+  ThrowIfInvalid(options_.Validate());
   intrinsics_.Validate();
-  if (!(options_.normals.depth_scale > 0.f) || !std::isfinite(options_.normals.depth_scale)) {
-    ThrowInvalidArgument("PlaneExtractionOptions::normals.depth_scale = " +
-            std::to_string(options_.normals.depth_scale) + " must be finite and > 0");
-  }
 }
 
 void PlaneExtractor::Extract(const DepthImageF32& depth_m, PlaneSegmentation* out) {

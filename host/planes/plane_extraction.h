@@ -117,6 +117,11 @@ struct PlaneExtractionOptions {
   double absorb_max_fraction = 0.5;  // [0, 1]
   int min_plane_pixels = 800;       // >= 3
   double min_plane_area_m2 = 0.0;   // >= 0
+
+  // Empty when every field is in range, else the first broken rule naming the field (nested
+  // ones as "normals.window", "tolerance.min_m", ...). cluster_normals is checked with the
+  // depth fields it takes from `normals`.
+  std::string Validate() const;
 };
 
 struct Plane {

@@ -4,52 +4,76 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/registration/icp_loop.h"
 #include "vkslam/host/registration/icp_registration_internal.h"
 #include "vkslam/kernels/core/rigid_transform.h"
 #include "vkslam/kernels/points/point_normals.h"
-#include "vkslam/kernels/search/spatial_grid.h"
 #include "vkslam/kernels/points/voxel_downsample.h"
+#include "vkslam/kernels/search/spatial_grid.h"
 
 namespace vkslam {
+
+std::string RegistrationScale::Validate() const {
+  return FieldCheck("RegistrationScale")
+      .NonNegative("voxel_size_m", voxel_size_m)
+      .Positive("max_distance_m", max_distance_m)
+      .Rule(max_iterations >= 1, "max_iterations", std::to_string(max_iterations), "must be >= 1")
+      .problem();
+}
+
+std::string RegistrationOptions::Validate() const {
+  FieldCheck check("RegistrationOptions");
+  check.Rule(EnumName(method) != std::string("?"), "method", double(int(method)),
+             "is not a RegistrationMethod value");
+  if (check.problem().empty() && scales.empty()) {
+    return "RegistrationOptions::scales is empty (it needs at least one scale)";
+  }
+  for (size_t i = 0; i < scales.size(); ++i) {
+    check.Nested(("scales[" + std::to_string(i) + "]").c_str(), scales[i].Validate());
+  }
+  // The fields IcpScaleTermOptions passes to the ICP term, in IcpTermOptions' ranges; a
+  // loss_scale <= 0 (or NaN) means the scale's default.
+  return check
+      .Rule(std::find(std::begin(kIcpLosses), std::end(kIcpLosses), loss) != std::end(kIcpLosses),
+            "loss", EnumName(loss), "is not one ICP implements (l2, huber, cauchy or tukey)")
+      .Rule(!(loss_scale > 0.f) || std::isfinite(loss_scale), "loss_scale", loss_scale,
+            "must be finite (<= 0: the scale's default)")
+      .Rule(EnumName(correspondence) != std::string("?"), "correspondence",
+            double(int(correspondence)), "is not a CorrespondenceMode value")
+      .InHalfOpenBelow("trim_fraction", trim_fraction, 0.0, 1.0)
+      .Rule(std::isfinite(median_factor) && median_factor >= 0.f, "median_factor", median_factor,
+            "must be 0 (off) or > 0")
+      .InHalfOpenAbove("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
+      .Rule(max_intensity_difference >= 0.f, "max_intensity_difference", max_intensity_difference,
+            "must be >= 0 (infinity disables the check)")
+      .InRange("normal_neighbours", normal_neighbours, 3, 64)
+      .Rule(std::isfinite(normal_radius_m), "normal_radius_m", normal_radius_m,
+            "must be finite (<= 0: the scale's default)")
+      .InHalfOpenAbove("gicp_epsilon", gicp_epsilon, 0.0, 1.0)
+      .Rule(relative_fitness >= 0.0, "relative_fitness", relative_fitness, "must be >= 0")
+      .Rule(relative_rmse >= 0.0, "relative_rmse", relative_rmse, "must be >= 0")
+      .Rule(min_update_translation_m >= 0.0, "min_update_translation_m", min_update_translation_m,
+            "must be >= 0")
+      .Rule(min_update_rotation_deg >= 0.0, "min_update_rotation_deg", min_update_rotation_deg,
+            "must be >= 0")
+      .Rule(ceres_iterations >= 1, "ceres_iterations", std::to_string(ceres_iterations),
+            "must be >= 1")
+      .Rule(EnumName(device_nearest) != std::string("?"), "device_nearest",
+            double(int(device_nearest)), "is not a DeviceNearestStructure value")
+      .problem();
+}
+
 namespace internal {
 
-void CheckRegistrationOptions(const RegistrationOptions& o) {
-  if (o.scales.empty()) ThrowInvalidArgument("RegistrationOptions::scales is empty");
-  for (size_t i = 0; i < o.scales.size(); ++i) {
-    const RegistrationScale& s = o.scales[i];
-    const std::string name = "RegistrationOptions::scales[" + std::to_string(i) + "].";
-    if (!(s.voxel_size_m >= 0.f) || !std::isfinite(s.voxel_size_m)) {
-      ThrowInvalidArgument(name + "voxel_size_m = " + std::to_string(s.voxel_size_m) + " must be >= 0");
-    }
-    if (!(s.max_distance_m > 0.f) || !std::isfinite(s.max_distance_m)) {
-      ThrowInvalidArgument(name + "max_distance_m = " + std::to_string(s.max_distance_m) + " must be > 0");
-    }
-    if (s.max_iterations < 1) {
-      ThrowInvalidArgument(name + "max_iterations = " + std::to_string(s.max_iterations) + " must be >= 1");
-    }
-  }
-  if (o.normal_neighbours < 3 || o.normal_neighbours > 64) {
-    ThrowInvalidArgument("RegistrationOptions::normal_neighbours = " + std::to_string(o.normal_neighbours) +
-            " must be in [3, 64]");
-  }
-  if (!std::isfinite(o.normal_radius_m)) ThrowInvalidArgument("RegistrationOptions::normal_radius_m is not finite");
-  if (!(o.gicp_epsilon > 0.f && o.gicp_epsilon <= 1.f)) {
-    ThrowInvalidArgument("RegistrationOptions::gicp_epsilon = " + std::to_string(o.gicp_epsilon) +
-            " must be in (0, 1]");
-  }
-  if (o.ceres_iterations < 1) ThrowInvalidArgument("RegistrationOptions::ceres_iterations must be >= 1");
-  if (!(o.relative_fitness >= 0) || !(o.relative_rmse >= 0) ||
-      !(o.min_update_translation_m >= 0) || !(o.min_update_rotation_deg >= 0)) {
-    ThrowInvalidArgument("RegistrationOptions: convergence tolerances must be >= 0");
-  }
-}
+void CheckRegistrationOptions(const RegistrationOptions& o) { ThrowIfInvalid(o.Validate()); }
 
 void CheckRigidPose(const Eigen::Isometry3d& T) {
   CheckRigidTransform(T.matrix(), "T_initial");
@@ -182,19 +206,6 @@ class SearchPairs final : public internal::IcpPairProvider {
 
 }  // namespace
 
-const char* RegistrationTerminationName(RegistrationTermination termination) {
-  switch (termination) {
-    case RegistrationTermination::kNotRun: return "not run";
-    case RegistrationTermination::kSmallChange: return "small change";
-    case RegistrationTermination::kSmallUpdate: return "small update";
-    case RegistrationTermination::kMaxIterations: return "max iterations";
-    case RegistrationTermination::kTooFewPairs: return "too few pairs";
-    case RegistrationTermination::kUpdateFailed: return "update failed";
-    case RegistrationTermination::kScaleSkipped: return "scale skipped";
-  }
-  return "?";
-}
-
 namespace {
 
 // Median distance from 256 evenly strided points to their nearest other (distinct) point.
@@ -245,24 +256,6 @@ SuggestedScales SuggestRegistrationScales(const PointCloud& source, const PointC
   }
   out.scales = {coarse, fine};
   return out;
-}
-
-const char* RegistrationMethodName(RegistrationMethod method) {
-  switch (method) {
-    case RegistrationMethod::kPointToPoint: return "p2p";
-    case RegistrationMethod::kPointToPlane: return "p2l";
-    case RegistrationMethod::kGicp: return "gicp";
-    case RegistrationMethod::kAffine: return "affine";
-  }
-  return "?";
-}
-
-RegistrationMethod ParseRegistrationMethod(const std::string& text) {
-  for (RegistrationMethod m : {RegistrationMethod::kPointToPoint, RegistrationMethod::kPointToPlane,
-                               RegistrationMethod::kGicp, RegistrationMethod::kAffine}) {
-    if (text == RegistrationMethodName(m)) return m;
-  }
-  ThrowInvalidArgument("unknown registration method '" + text + "' (expected p2p, p2l, gicp or affine)");
 }
 
 RegistrationResult Register(Context& context, const PointCloud& source, const PointCloud& target,

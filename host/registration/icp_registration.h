@@ -35,35 +35,44 @@
 // T_initial with converged = false and the reason in termination.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
-
 #include "vkslam/engine/context.h"
-#include "vkslam/kernels/search/correspondences.h"
-#include "vkslam/kernels/icp/icp_terms.h"
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/kernels/core/normal_equations.h"
 #include "vkslam/kernels/core/point_cloud.h"
+#include "vkslam/kernels/icp/icp_terms.h"
+#include "vkslam/kernels/search/correspondences.h"
 
 namespace vkslam {
 
 enum class RegistrationMethod { kPointToPoint, kPointToPlane, kGicp, kAffine };
-const char* RegistrationMethodName(RegistrationMethod method);
-// "p2p", "p2l", "gicp", "affine"; throws kInvalidArgument otherwise.
-RegistrationMethod ParseRegistrationMethod(const std::string& text);
+template <>
+struct EnumNames<RegistrationMethod> {
+  static constexpr const char* kWhat = "registration method";
+  static constexpr NamedValue<RegistrationMethod> kTable[] = {
+      {RegistrationMethod::kPointToPoint, "p2p"},
+      {RegistrationMethod::kPointToPlane, "p2l"},
+      {RegistrationMethod::kGicp, "gicp"},
+      {RegistrationMethod::kAffine, "affine"}};
+};
 
 struct RegistrationScale {
   float voxel_size_m = 0.f;     // >= 0; 0 keeps the cloud as it is
   float max_distance_m = 0.05f; // > 0: largest correspondence distance
   int max_iterations = 30;      // >= 1
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 struct RegistrationOptions {
   RegistrationMethod method = RegistrationMethod::kPointToPlane;
   std::vector<RegistrationScale> scales = {RegistrationScale{}};  // coarsest first, non-empty
-  IcpLoss loss = IcpLoss::kL2;
+  RobustLoss loss = RobustLoss::kL2;
   float loss_scale = 0.f;  // <= 0: a third of the scale's max_distance_m (GICP: 2)
   CorrespondenceMode correspondence = CorrespondenceMode::kNearest;
   float trim_fraction = 0.f;
@@ -87,6 +96,12 @@ struct RegistrationOptions {
   // Vulkan: what the kNearest search walks (kernels/search/spatial_grid.h; kAuto: the tree on a
   // CPU device, the grid on a GPU).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
+
+  // Empty when every field is in range, else the first broken rule naming the field (scales
+  // as "scales[i].field"). The fields the ICP term takes (loss, trim_fraction, ...) are held to
+  // IcpTermOptions' ranges. RegisterToMesh's extra rules (no GICP, normal shooting) are
+  // checked there.
+  std::string Validate() const;
 };
 
 // Why a scale stopped (RegistrationScaleReport) or the finest scale did (RegistrationResult),
@@ -101,7 +116,18 @@ enum class RegistrationTermination {
   kUpdateFailed,   // failed: the pose update failed (degenerate closed form, Ceres failure)
   kScaleSkipped,   // failed: fewer than 3 points after downsampling (the scale was left out)
 };
-const char* RegistrationTerminationName(RegistrationTermination termination);
+template <>
+struct EnumNames<RegistrationTermination> {
+  static constexpr const char* kWhat = "registration termination";
+  static constexpr NamedValue<RegistrationTermination> kTable[] = {
+      {RegistrationTermination::kNotRun, "not run"},
+      {RegistrationTermination::kSmallChange, "small change"},
+      {RegistrationTermination::kSmallUpdate, "small update"},
+      {RegistrationTermination::kMaxIterations, "max iterations"},
+      {RegistrationTermination::kTooFewPairs, "too few pairs"},
+      {RegistrationTermination::kUpdateFailed, "update failed"},
+      {RegistrationTermination::kScaleSkipped, "scale skipped"}};
+};
 inline bool RegistrationConverged(RegistrationTermination t) {
   return t == RegistrationTermination::kSmallChange || t == RegistrationTermination::kSmallUpdate;
 }

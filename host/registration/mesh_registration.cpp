@@ -130,15 +130,6 @@ RegistrationResult RegisterToMesh(Context& context, const PointCloud& source,
     ThrowInvalidArgument("RegisterToMesh: options.correspondence must be kNormalShooting (a mesh target's "
             "pairs are ray casts along the source normals)");
   }
-  if (!(o.trim_fraction >= 0.f && o.trim_fraction < 1.f)) {
-    ThrowInvalidArgument("RegistrationOptions::trim_fraction must be in [0, 1)");
-  }
-  if (!(o.median_factor >= 0.f) || !std::isfinite(o.median_factor)) {
-    ThrowInvalidArgument("RegistrationOptions::median_factor must be 0 (off) or > 0");
-  }
-  if (!(o.max_normal_angle_deg > 0.f && o.max_normal_angle_deg <= 180.f)) {
-    ThrowInvalidArgument("RegistrationOptions::max_normal_angle_deg must be in (0, 180]");
-  }
   PointCloudRequirements req;
   req.min_points = 3;
   CheckPointCloud(source, "source cloud", req);

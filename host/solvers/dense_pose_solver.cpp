@@ -1,6 +1,11 @@
 // SolveDenseAlignment: one small Ceres problem per pyramid level on the compressed dense term.
 #include "vkslam/host/solvers/dense_pose_solver.h"
 
+#include <ceres/iteration_callback.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -10,28 +15,35 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
-#include <ceres/iteration_callback.h>
-#include <ceres/problem.h>
-#include <ceres/solver.h>
-
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/solvers/compressed_dense_cost_internal.h"
 #include "vkslam/host/solvers/se3_manifold_internal.h"
 #include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 
-const char* DenseSolveFailureName(DenseSolveFailure failure) {
-  switch (failure) {
-    case DenseSolveFailure::kNone: return "none";
-    case DenseSolveFailure::kTooFewInliers: return "too few inliers";
-    case DenseSolveFailure::kDiverged: return "diverged";
-    case DenseSolveFailure::kDegenerate: return "degenerate";
-    case DenseSolveFailure::kNoConvergence: return "no convergence";
-    case DenseSolveFailure::kInvalidNormalEquations: return "invalid normal equations";
+std::string DenseSolverOptions::Validate() const {
+  if (max_iterations.empty()) {
+    return "DenseSolverOptions::max_iterations is empty (it needs at least level 0's count)";
   }
-  return "unknown";
+  FieldCheck check("DenseSolverOptions");
+  for (size_t i = 0; i < max_iterations.size(); ++i) {
+    const std::string field = "max_iterations[" + std::to_string(i) + "]";
+    check.Rule(max_iterations[i] >= 0, field.c_str(), std::to_string(max_iterations[i]),
+               "must be >= 0");
+  }
+  return check.NonNegative("function_tolerance", function_tolerance)
+      .NonNegative("gradient_tolerance", gradient_tolerance)
+      .NonNegative("parameter_tolerance", parameter_tolerance)
+      .Rule(min_inliers >= 0, "min_inliers", std::to_string(min_inliers), "must be >= 0")
+      .InClosed("min_inlier_ratio", min_inlier_ratio, 0.0, 1.0)
+      .Rule(max_translation_m > 0.0, "max_translation_m", max_translation_m,
+            "must be > 0 (infinity disables the test)")
+      .Rule(max_rotation_deg > 0.0, "max_rotation_deg", max_rotation_deg,
+            "must be > 0 (infinity disables the test)")
+      .InHalfOpenBelow("min_eigenvalue_ratio", min_eigenvalue_ratio, 0.0, 1.0)
+      .problem();
 }
 
 namespace {
@@ -41,45 +53,6 @@ std::string Str(const T& value) {
   std::ostringstream s;
   s << value;
   return s.str();
-}
-
-void CheckOptions(const DenseSolverOptions& o) {
-  if (o.max_iterations.empty()) ThrowInvalidArgument("DenseSolverOptions::max_iterations is empty");
-  for (size_t i = 0; i < o.max_iterations.size(); ++i) {
-    if (o.max_iterations[i] < 0) {
-      ThrowInvalidArgument("DenseSolverOptions::max_iterations[" + Str(i) + "] = " +
-              Str(o.max_iterations[i]) + " must be >= 0");
-    }
-  }
-  const std::pair<const char*, double> tolerances[] = {
-      {"function_tolerance", o.function_tolerance},
-      {"gradient_tolerance", o.gradient_tolerance},
-      {"parameter_tolerance", o.parameter_tolerance}};
-  for (const auto& [name, value] : tolerances) {
-    if (!(std::isfinite(value) && value >= 0.0)) {
-      ThrowInvalidArgument(std::string("DenseSolverOptions::") + name + " = " + Str(value) +
-              " must be finite and >= 0");
-    }
-  }
-  if (o.min_inliers < 0) {
-    ThrowInvalidArgument("DenseSolverOptions::min_inliers = " + Str(o.min_inliers) + " must be >= 0");
-  }
-  if (!(o.min_inlier_ratio >= 0.0 && o.min_inlier_ratio <= 1.0)) {
-    ThrowInvalidArgument("DenseSolverOptions::min_inlier_ratio = " + Str(o.min_inlier_ratio) +
-            " must be in [0, 1]");
-  }
-  if (!(o.max_translation_m > 0.0)) {
-    ThrowInvalidArgument("DenseSolverOptions::max_translation_m = " + Str(o.max_translation_m) +
-            " must be > 0");
-  }
-  if (!(o.max_rotation_deg > 0.0)) {
-    ThrowInvalidArgument("DenseSolverOptions::max_rotation_deg = " + Str(o.max_rotation_deg) +
-            " must be > 0");
-  }
-  if (!(o.min_eigenvalue_ratio >= 0.0 && o.min_eigenvalue_ratio < 1.0)) {
-    ThrowInvalidArgument("DenseSolverOptions::min_eigenvalue_ratio = " + Str(o.min_eigenvalue_ratio) +
-            " must be in [0, 1)");
-  }
 }
 
 void CheckInitialPose(const Eigen::Isometry3d& T) { CheckRigidTransform(T.matrix(), "T_initial"); }
@@ -202,7 +175,7 @@ ceres::Solver::Summary SolveLevel(LevelEvaluator& evaluator, int max_iterations,
 DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
                                      const Eigen::Isometry3d& T_initial,
                                      const DenseSolverOptions& options) {
-  CheckOptions(options);
+  ThrowIfInvalid(options.Validate());
   CheckInitialPose(T_initial);
   const int levels = problem.levels();
   if (levels < 1) ThrowInvalidArgument("DenseAlignmentProblem::levels() = " + Str(levels) + " must be >= 1");

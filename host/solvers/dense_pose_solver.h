@@ -16,11 +16,11 @@
 // On any failure the result carries T_initial, never a partly solved pose.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
-
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/kernels/core/normal_equations.h"
 
 namespace vkslam {
@@ -47,7 +47,17 @@ enum class DenseSolveFailure {
   // Ceres could not start from them. Reported as soon as it happens; no later test runs.
   kInvalidNormalEquations,
 };
-const char* DenseSolveFailureName(DenseSolveFailure failure);
+template <>
+struct EnumNames<DenseSolveFailure> {
+  static constexpr const char* kWhat = "dense solve failure";
+  static constexpr NamedValue<DenseSolveFailure> kTable[] = {
+      {DenseSolveFailure::kNone, "none"},
+      {DenseSolveFailure::kTooFewInliers, "too few inliers"},
+      {DenseSolveFailure::kDiverged, "diverged"},
+      {DenseSolveFailure::kDegenerate, "degenerate"},
+      {DenseSolveFailure::kNoConvergence, "no convergence"},
+      {DenseSolveFailure::kInvalidNormalEquations, "invalid normal equations"}};
+};
 
 // Rejected with Error (kInvalidArgument) naming the field when outside the ranges given here.
 struct DenseSolverOptions {
@@ -69,6 +79,9 @@ struct DenseSolverOptions {
   // In [0, 1). H mixes units (metres, radians): the ratio is only meaningful for a scene of
   // roughly unit extent; 0 still reports an H with no positive or with negative eigenvalues.
   double min_eigenvalue_ratio = 1e-9;  // smallest / largest eigenvalue of H
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 // Costs are NormalEquations::cost, sum w r^2 as the problem reports it (Ceres' cost is half).

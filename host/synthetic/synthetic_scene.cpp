@@ -12,6 +12,7 @@
 #include <string>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/host/geometry/embree_triangles_internal.h"
 #include "vkslam/kernels/core/rigid_transform.h"
 
@@ -440,6 +441,31 @@ void SyntheticScene::AddMesh(const std::vector<Eigen::Vector3d>& vertices,
   }
 }
 
+std::string KinectNoiseModel::Validate() const {
+  return FieldCheck("KinectNoiseModel")
+      .NonNegative("a", a)
+      .NonNegative("b", b)
+      .Rule(std::isfinite(c), "c", c, "must be finite")
+      .problem();
+}
+
+std::string RenderOptions::Validate() const {
+  return FieldCheck("RenderOptions")
+      .InRange("width", width, 1, kMaxImageSide)
+      .InRange("height", height, 1, kMaxImageSide)
+      .Positive("depth_scale", depth_scale)
+      .NonNegative("min_depth_m", min_depth_m)
+      .Rule(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, "max_depth_m", max_depth_m,
+            "must be finite and > min_depth_m = " + FormatFieldValue(min_depth_m))
+      .Rule(EnumName(depth_noise) != std::string("?"), "depth_noise", double(int(depth_noise)),
+            "is not a DepthNoise value")
+      .Nested("kinect", depth_noise == DepthNoise::kKinect ? kinect.Validate() : std::string())
+      .NonNegative("intensity_noise_sigma", intensity_noise_sigma)
+      .Rule(light_direction_world.allFinite() && light_direction_world.norm() > 0.0,
+            "light_direction_world", Str(light_direction_world), "must be finite and non-zero")
+      .problem();
+}
+
 namespace {
 
 void ValidateRender(const SyntheticScene& scene, const Eigen::Isometry3d& T_world_camera,
@@ -447,40 +473,10 @@ void ValidateRender(const SyntheticScene& scene, const Eigen::Isometry3d& T_worl
   auto fail = [](const std::string& what) {
     Fail(Error::Category::kInvalidArgument, "Render: " + what);
   };
-  if (o.width < 1 || o.width > kMaxImageSide) {
-    fail("options.width = " + Str(o.width) + " must be in [1, " + Str(kMaxImageSide) + "]");
-  }
-  if (o.height < 1 || o.height > kMaxImageSide) {
-    fail("options.height = " + Str(o.height) + " must be in [1, " + Str(kMaxImageSide) + "]");
-  }
+  ThrowIfInvalid(o.Validate());
   intrinsics.Validate();
   if (scene.empty()) fail("the scene is empty (add geometry before rendering)");
   RequireRigid("Render", "T_world_camera", T_world_camera);
-  if (!(std::isfinite(o.depth_scale) && o.depth_scale > 0.0)) {
-    fail("options.depth_scale = " + Str(o.depth_scale) + " must be finite and > 0");
-  }
-  if (!(std::isfinite(o.min_depth_m) && std::isfinite(o.max_depth_m) && o.min_depth_m >= 0.0 &&
-        o.min_depth_m < o.max_depth_m)) {
-    fail("options.min_depth_m = " + Str(o.min_depth_m) + ", max_depth_m = " + Str(o.max_depth_m) +
-         " must be finite with 0 <= min < max");
-  }
-  if (o.depth_noise != DepthNoise::kNone && o.depth_noise != DepthNoise::kKinect) {
-    fail("options.depth_noise = " + Str(int(o.depth_noise)) + " is not a DepthNoise value");
-  }
-  if (o.depth_noise == DepthNoise::kKinect &&
-      !(std::isfinite(o.kinect.a) && std::isfinite(o.kinect.b) && std::isfinite(o.kinect.c) &&
-        o.kinect.a >= 0.0 && o.kinect.b >= 0.0)) {
-    fail("options.kinect = {a " + Str(o.kinect.a) + ", b " + Str(o.kinect.b) + ", c " +
-         Str(o.kinect.c) + "} must be finite with a, b >= 0");
-  }
-  if (!(std::isfinite(o.intensity_noise_sigma) && o.intensity_noise_sigma >= 0.0)) {
-    fail("options.intensity_noise_sigma = " + Str(o.intensity_noise_sigma) +
-         " must be finite and >= 0");
-  }
-  if (!(o.light_direction_world.allFinite() && o.light_direction_world.norm() > 0.0)) {
-    fail("options.light_direction_world = " + Str(o.light_direction_world) +
-         " must be finite and non-zero");
-  }
 }
 
 }  // namespace

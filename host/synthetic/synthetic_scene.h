@@ -33,14 +33,15 @@
 // change. Each Render() itself runs an OpenMP loop over rows.
 #pragma once
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>
-
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/kernels/core/camera.h"
 #include "vkslam/kernels/core/image.h"
 
@@ -72,6 +73,12 @@ enum class DepthNoise {
   kNone,    // depth = round(z * depth_scale)
   kKinect,  // axial Gaussian noise (KinectNoiseModel), then rounding to sensor units
 };
+template <>
+struct EnumNames<DepthNoise> {
+  static constexpr const char* kWhat = "depth noise";
+  static constexpr NamedValue<DepthNoise> kTable[] = {{DepthNoise::kNone, "none"},
+                                                      {DepthNoise::kKinect, "kinect"}};
+};
 
 // Axial noise of a structured-light sensor, sigma_z(z) = a + b (z - c)^2 metres: the axial
 // fit of Nguyen, Izadi, Lovell, "Modeling Kinect Sensor Noise for Improved 3D Reconstruction
@@ -82,6 +89,10 @@ struct KinectNoiseModel {
   double b = 0.0019;  // 1 / metre
   double c = 0.4;     // metres
   double SigmaM(double z_m) const { return a + b * (z_m - c) * (z_m - c); }
+
+  // Empty when every field is in range (all finite, a, b >= 0), else the first broken rule
+  // naming the field.
+  std::string Validate() const;
 };
 
 struct RenderOptions {
@@ -105,6 +116,10 @@ struct RenderOptions {
   // World-frame direction towards a distant light for the Lambertian term of the intensity
   // (normalised internally; must be finite and non-zero).
   Eigen::Vector3d light_direction_world = Eigen::Vector3d(0.3, -0.4, 0.866);
+
+  // Empty when every field is in range, else the first broken rule naming the field (kinect
+  // only when depth_noise is kKinect).
+  std::string Validate() const;
 };
 
 // One rendered view. All images are options.width x options.height.

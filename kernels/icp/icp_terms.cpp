@@ -3,34 +3,21 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <iterator>
 #include <string>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
+#include "vkslam/kernels/core/normal_equations_internal.h"
 #include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/icp/icp_terms_backends.h"
-#include "vkslam/kernels/core/normal_equations_internal.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
 namespace {
 
 void CheckOptions(const IcpTermOptions& o, const IcpTerm::Storage& s) {
-  if (!(o.loss_scale > 0.f) || !std::isfinite(o.loss_scale)) {
-    ThrowInvalidArgument("IcpTermOptions::loss_scale = " + std::to_string(o.loss_scale) + " must be > 0");
-  }
-  if (!(o.trim_fraction >= 0.f && o.trim_fraction < 1.f)) {
-    ThrowInvalidArgument("IcpTermOptions::trim_fraction = " + std::to_string(o.trim_fraction) +
-            " must be in [0, 1)");
-  }
-  if (!(o.median_factor >= 0.f) || !std::isfinite(o.median_factor)) {
-    ThrowInvalidArgument("IcpTermOptions::median_factor = " + std::to_string(o.median_factor) +
-            " must be 0 (off) or > 0");
-  }
-  if (!(o.max_normal_angle_deg > 0.f && o.max_normal_angle_deg <= 180.f)) {
-    ThrowInvalidArgument("IcpTermOptions::max_normal_angle_deg = " + std::to_string(o.max_normal_angle_deg) +
-            " must be in (0, 180]");
-  }
-  if (!std::isfinite(o.unpaired_cost)) ThrowInvalidArgument("IcpTermOptions::unpaired_cost is not finite");
+  ThrowIfInvalid(o.Validate());
   const bool normal_test = o.max_normal_angle_deg < 180.f;
   const bool source_normals = normal_test || o.search.mode != CorrespondenceMode::kNearest;
   if (source_normals && s.source_normals.empty()) {
@@ -114,23 +101,22 @@ IcpEvaluation Finish(const NormalEquations& e, double inlier_d2, size_t n) {
 
 }  // namespace
 
-const char* IcpMetricName(IcpMetric metric) {
-  switch (metric) {
-    case IcpMetric::kPointToPoint: return "point-to-point";
-    case IcpMetric::kPointToPlane: return "point-to-plane";
-    case IcpMetric::kGicp: return "gicp";
-  }
-  return "?";
-}
-
-const char* IcpLossName(IcpLoss loss) {
-  switch (loss) {
-    case IcpLoss::kL2: return "l2";
-    case IcpLoss::kHuber: return "huber";
-    case IcpLoss::kCauchy: return "cauchy";
-    case IcpLoss::kTukey: return "tukey";
-  }
-  return "?";
+std::string IcpTermOptions::Validate() const {
+  return FieldCheck("IcpTermOptions")
+      .Rule(EnumName(metric) != std::string("?"), "metric", double(int(metric)),
+            "is not an IcpMetric value")
+      .Rule(std::find(std::begin(kIcpLosses), std::end(kIcpLosses), loss) != std::end(kIcpLosses),
+            "loss", EnumName(loss), "is not one ICP implements (l2, huber, cauchy or tukey)")
+      .Positive("loss_scale", loss_scale)
+      .Nested("search", search.Validate())
+      .InHalfOpenBelow("trim_fraction", trim_fraction, 0.0, 1.0)
+      .Rule(std::isfinite(median_factor) && median_factor >= 0.f, "median_factor", median_factor,
+            "must be 0 (off) or > 0")
+      .InHalfOpenAbove("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
+      .Rule(std::isfinite(unpaired_cost), "unpaired_cost", unpaired_cost, "must be finite")
+      .Rule(EnumName(device_nearest) != std::string("?"), "device_nearest",
+            double(int(device_nearest)), "is not a DeviceNearestStructure value")
+      .problem();
 }
 
 IcpTerm::IcpTerm(Context& context, const PointCloud& source,

@@ -31,23 +31,31 @@
 // equal correspondences (kernels/search/correspondences.h says when those can differ: near-ties).
 #pragma once
 
+#include <Eigen/Geometry>
 #include <memory>
 #include <vector>
 
-#include <Eigen/Geometry>
-
 #include "vkslam/engine/context.h"
-#include "vkslam/kernels/search/correspondences.h"
 #include "vkslam/kernels/core/normal_equations.h"
 #include "vkslam/kernels/core/point_cloud.h"
+#include "vkslam/kernels/core/robust_loss.h"
+#include "vkslam/kernels/search/correspondences.h"
 #include "vkslam/kernels/search/spatial_grid.h"
 
 namespace vkslam {
 
 enum class IcpMetric { kPointToPoint, kPointToPlane, kGicp };
-enum class IcpLoss { kL2, kHuber, kCauchy, kTukey };
-const char* IcpMetricName(IcpMetric metric);
-const char* IcpLossName(IcpLoss loss);
+template <>
+struct EnumNames<IcpMetric> {
+  static constexpr const char* kWhat = "ICP metric";
+  static constexpr NamedValue<IcpMetric> kTable[] = {{IcpMetric::kPointToPoint, "point-to-point"},
+                                                     {IcpMetric::kPointToPlane, "point-to-plane"},
+                                                     {IcpMetric::kGicp, "gicp"}};
+};
+
+// The robust losses the ICP terms implement (kernels/core/robust_loss.h).
+constexpr RobustLoss kIcpLosses[] = {RobustLoss::kL2, RobustLoss::kHuber, RobustLoss::kCauchy,
+                                     RobustLoss::kTukey};
 
 // A symmetric 3x3 covariance as its upper triangle (xx, xy, xz, yy, yz, zz).
 using PackedCovariance = Eigen::Matrix<float, 6, 1>;
@@ -56,14 +64,14 @@ constexpr double kIcpParityRelative = 1e-4;
 
 // The IRLS weight rho'(e) / e of `loss` at scale k for a pair with squared residual norm e2
 // (the shaders' function, for host-side solvers such as the closed-form point-to-point fit).
-float IcpLossWeight(IcpLoss loss, float k, float e2);
+float IcpLossWeight(RobustLoss loss, float k, float e2);
 // Its cost 2 rho(e) (L2: e2), the term NormalEquations::cost sums.
-float IcpLossCost(IcpLoss loss, float k, float e2);
+float IcpLossCost(RobustLoss loss, float k, float e2);
 
 // Rejected with Error (kInvalidArgument) naming the field when outside the ranges given.
 struct IcpTermOptions {
   IcpMetric metric = IcpMetric::kPointToPlane;
-  IcpLoss loss = IcpLoss::kL2;
+  RobustLoss loss = RobustLoss::kL2;  // one of kIcpLosses
   float loss_scale = 0.05f;  // > 0, residual units (metres; GICP: Mahalanobis, e.g. 2)
   CorrespondenceOptions search;       // mode and max_distance_m (<= 4 x the grid's cell size)
   float trim_fraction = 0.f;          // [0, 1)
@@ -72,6 +80,10 @@ struct IcpTermOptions {
   float unpaired_cost = -1.f;         // < 0: max_distance^2; else >= 0 (m^2 / loss units)
   // Vulkan: what the kNearest search walks (kernels/search/spatial_grid.h).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
+
+  // Empty when every field is in range, else the first broken rule naming the field. The
+  // search radius's bound by the grid's cell size is checked where the grid is known.
+  std::string Validate() const;
 };
 
 struct IcpEvaluation {

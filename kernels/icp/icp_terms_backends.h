@@ -16,8 +16,6 @@ namespace shader {
 static_assert(kIcpPointToPoint == int(IcpMetric::kPointToPoint) &&
               kIcpPointToPlane == int(IcpMetric::kPointToPlane) &&
               kIcpGicp == int(IcpMetric::kGicp));
-static_assert(kIcpLossL2 == int(IcpLoss::kL2) && kIcpLossHuber == int(IcpLoss::kHuber) &&
-              kIcpLossCauchy == int(IcpLoss::kCauchy) && kIcpLossTukey == int(IcpLoss::kTukey));
 }  // namespace shader
 
 struct IcpTerm::Storage {

@@ -219,14 +219,14 @@ NormalEquations ReduceIcpCpu(const IcpTerm::Storage& s, const shader::IcpPush& p
 
 }  // namespace internal
 
-float IcpLossWeight(IcpLoss loss, float k, float e2) {
+float IcpLossWeight(RobustLoss loss, float k, float e2) {
   shader::IcpPush u{};
   u.mode = shader::ivec4(0, int(loss), 0, 0);
   u.limits = shader::vec4(k, 0.0f, 0.0f, 0.0f);
   return shader::IcpLossWeightCost(e2, u).x;
 }
 
-float IcpLossCost(IcpLoss loss, float k, float e2) {
+float IcpLossCost(RobustLoss loss, float k, float e2) {
   shader::IcpPush u{};
   u.mode = shader::ivec4(0, int(loss), 0, 0);
   u.limits = shader::vec4(k, 0.0f, 0.0f, 0.0f);

@@ -1,11 +1,13 @@
 // Validates ComputeNormals' inputs once and dispatches to the chosen backend.
+#include "vkslam/kernels/image/normals.h"
+
 #include <cmath>
 #include <limits>
 #include <sstream>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/core/shader_packing_internal.h"
-#include "vkslam/kernels/image/normals.h"
 #include "vkslam/kernels/image/normals_backends.h"
 
 namespace vkslam {
@@ -58,31 +60,6 @@ int CheckThreads(const Context& context) {
   return context.backend() == Backend::kCpu ? context.cpu_threads() : 1;
 }
 
-void CheckOptions(const NormalOptions& o) {
-  std::ostringstream s;
-  if (o.method == NormalMethod::kCovariance) {
-    if (o.window != 3 && o.window != 5 && o.window != 7) {
-      s << "NormalOptions::window = " << o.window << " must be 3, 5 or 7";
-    } else if (o.min_neighbours != 0 &&
-               (o.min_neighbours <= o.window || o.min_neighbours > o.window * o.window)) {
-      s << "NormalOptions::min_neighbours = " << o.min_neighbours << " must be in ["
-        << o.window + 1 << ", " << o.window * o.window << "] for a " << o.window << "x"
-        << o.window << " window (or 0 for the default)";
-    }
-  }
-  if (!(o.max_depth_jump_ratio > 0.f && o.max_depth_jump_ratio < 1.f)) {
-    s << "NormalOptions::max_depth_jump_ratio = " << o.max_depth_jump_ratio
-      << " must be in (0, 1)";
-  } else if (!(std::isfinite(o.depth_scale) && o.depth_scale > 0.f)) {
-    s << "NormalOptions::depth_scale = " << o.depth_scale << " must be finite and > 0";
-  } else if (!(o.min_depth_m >= 0.f && o.min_depth_m < o.max_depth_m &&
-               std::isfinite(o.max_depth_m))) {
-    s << "NormalOptions depth range [" << o.min_depth_m << ", " << o.max_depth_m
-      << "] must satisfy 0 <= min_depth_m < max_depth_m < inf";
-  }
-  if (!s.str().empty()) ThrowInvalidArgument(s.str());
-}
-
 void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
          const NormalOptions& o, const NormalCellMask* cell_mask, NormalMap* out) {
   if (out == nullptr) ThrowInvalidArgument("ComputeNormals: output NormalMap pointer is null");
@@ -104,10 +81,36 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
 
 }  // namespace
 
+std::string NormalOptions::Validate() const {
+  FieldCheck check("NormalOptions");
+  check.Rule(EnumName(method) != std::string("?"), "method", double(int(method)),
+             "is not a NormalMethod value");
+  if (method == NormalMethod::kCovariance) {
+    check.Rule(window == 3 || window == 5 || window == 7, "window", std::to_string(window),
+               "must be 3, 5 or 7");
+    check.Rule(
+        min_neighbours == 0 || (min_neighbours > window && min_neighbours <= window * window),
+        "min_neighbours", std::to_string(min_neighbours),
+        "must be in [" + std::to_string(window + 1) + ", " + std::to_string(window * window) +
+            "] for a " + std::to_string(window) + "x" + std::to_string(window) +
+            " window (or 0 for the default)");
+  }
+  return check
+      .Rule(max_depth_jump_ratio > 0.f && max_depth_jump_ratio < 1.f, "max_depth_jump_ratio",
+            max_depth_jump_ratio, "must be in (0, 1)")
+      .Positive("depth_scale", depth_scale)
+      .Rule(min_depth_m >= 0.f, "min_depth_m", min_depth_m, "must be >= 0")
+      .Rule(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, "max_depth_m", max_depth_m,
+            "must be finite and > min_depth_m = " + FormatFieldValue(min_depth_m))
+      .Rule(EnumName(non_finite_depth) != std::string("?"), "non_finite_depth",
+            double(int(non_finite_depth)), "is not a NonFiniteDepth value")
+      .problem();
+}
+
 PreparedNormals PrepareNormals(const RawDepth& raw, const PinholeIntrinsics& k,
                                const NormalOptions& o, const NormalCellMask* cell_mask) {
   k.Validate();
-  CheckOptions(o);
+  ThrowIfInvalid(o.Validate());
   PreparedNormals out;
   shader::NormalsPush& push = out.push;
   push.camera = internal::PackCamera(k);

@@ -37,15 +37,30 @@
 #pragma once
 
 #include <limits>
+#include <string>
 
 #include "vkslam/engine/context.h"
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/kernels/core/camera.h"
 #include "vkslam/kernels/core/image.h"
 
 namespace vkslam {
 
 enum class NormalMethod { kCrossProduct, kCovariance };
+template <>
+struct EnumNames<NormalMethod> {
+  static constexpr const char* kWhat = "normal method";
+  static constexpr NamedValue<NormalMethod> kTable[] = {
+      {NormalMethod::kCrossProduct, "cross-product"}, {NormalMethod::kCovariance, "covariance"}};
+};
+
 enum class NonFiniteDepth { kTreatAsInvalid, kError };
+template <>
+struct EnumNames<NonFiniteDepth> {
+  static constexpr const char* kWhat = "non-finite depth policy";
+  static constexpr NamedValue<NonFiniteDepth> kTable[] = {
+      {NonFiniteDepth::kTreatAsInvalid, "invalid"}, {NonFiniteDepth::kError, "error"}};
+};
 
 struct NormalOptions {
   NormalMethod method = NormalMethod::kCrossProduct;
@@ -63,6 +78,9 @@ struct NormalOptions {
   float max_depth_m = 1000.f;
   // Float input only: what a NaN / +-inf pixel means.
   NonFiniteDepth non_finite_depth = NonFiniteDepth::kTreatAsInvalid;
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 struct NormalMap {

@@ -1,5 +1,7 @@
 // Validates the plane stages' inputs once and dispatches to the chosen backend; the
 // connected-component and moment stages (integer and double bookkeeping over labels) live here.
+#include "vkslam/kernels/image/planes.h"
+
 #include <omp.h>
 
 #include <cmath>
@@ -7,7 +9,7 @@
 #include <sstream>
 
 #include "vkslam/engine/error.h"
-#include "vkslam/kernels/image/planes.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/image/planes_backends.h"
 
 namespace vkslam {
@@ -46,25 +48,7 @@ void CheckSameSize(const NormalMap& m, const Image<T>& image, const char* what, 
   }
 }
 
-void CheckGrid(const SphereGrid& g) {
-  if (g.rows < 2 || g.rows > 1024 || g.cols < 2 || g.cols > 2048) {
-    ThrowInvalidArgument("SphereGrid " + std::to_string(g.rows) + " rows x " + std::to_string(g.cols) +
-            " cols: rows must be in [2, 1024] and cols in [2, 2048]");
-  }
-}
-
-void CheckTolerance(const DepthTolerance& t, const char* stage) {
-  const float v[] = {t.a, t.b, t.c, t.k_sigma, t.min_m};
-  for (float x : v) {
-    if (!std::isfinite(x)) ThrowInvalidArgument(std::string(stage) + ": DepthTolerance has a non-finite value");
-  }
-  if (t.a < 0 || t.b < 0 || t.k_sigma < 0 || !(t.min_m > 0)) {
-    std::ostringstream s;
-    s << stage << ": DepthTolerance a=" << t.a << " b=" << t.b << " k_sigma=" << t.k_sigma
-      << " must be >= 0 and min_m=" << t.min_m << " > 0 (a zero tolerance divides by zero)";
-    ThrowInvalidArgument(s.str());
-  }
-}
+void CheckGrid(const SphereGrid& g) { ThrowIfInvalid(g.Validate()); }
 
 void CheckAngle(float angle_rad, const char* what) {
   if (!(angle_rad >= 0.f && angle_rad <= float(M_PI))) {
@@ -118,6 +102,46 @@ std::vector<shader::vec4> PlaneTable(const std::vector<Eigen::Vector4f>& planes,
 
 }  // namespace
 
+std::string SphereGrid::Validate() const {
+  return FieldCheck("SphereGrid")
+      .InRange("rows", rows, 2, 1024)
+      .InRange("cols", cols, 2, 2048)
+      .problem();
+}
+
+std::string OffsetHistogramRange::Validate() const {
+  return FieldCheck("OffsetHistogramRange")
+      .Rule(std::isfinite(lowest_m), "lowest_m", lowest_m, "must be finite")
+      .Positive("bin_m", bin_m)
+      .InRange("bins", bins, 1, 65536)
+      .problem();
+}
+
+std::string DepthTolerance::Validate() const {
+  return FieldCheck("DepthTolerance")
+      .NonNegative("a", a)
+      .NonNegative("b", b)
+      .Rule(std::isfinite(c), "c", c, "must be finite")
+      .NonNegative("k_sigma", k_sigma)
+      .Rule(std::isfinite(min_m) && min_m > 0.f, "min_m", min_m,
+            "must be finite and > 0 (a zero tolerance divides by zero)")
+      .problem();
+}
+
+std::string RefineParams::Validate() const {
+  auto angle = [](float rad) { return rad >= 0.f && rad <= float(M_PI); };
+  return FieldCheck("RefineParams")
+      .Nested("tolerance", tolerance.Validate())
+      .Rule(angle(max_angle_rad), "max_angle_rad", max_angle_rad, "must be in [0, pi] rad")
+      .Rule(angle(max_disagreement_rad), "max_disagreement_rad", max_disagreement_rad,
+            "must be in [0, pi] rad")
+      .Rule(angle(max_edge_angle_rad), "max_edge_angle_rad", max_edge_angle_rad,
+            "must be in [0, pi] rad")
+      .Rule(edge_min_curvature >= 0.f, "edge_min_curvature", edge_min_curvature, "must be >= 0")
+      .InRange("radius", radius, 0, 4)
+      .problem();
+}
+
 Eigen::Vector3f SphereBinCentre(const SphereGrid& grid, int bin) {
   CheckGrid(grid);
   if (bin < 0 || bin >= grid.bins()) ThrowInvalidArgument("SphereBinCentre: bin " + std::to_string(bin) + " out of range");
@@ -170,14 +194,7 @@ void AssignNormalModes(Context& context, const NormalMap& normals,
                        const OffsetHistogramRange& range, ModeAssignment* out) {
   CheckNormalMap(normals, "AssignNormalModes");
   CheckAngle(max_angle_rad, "AssignNormalModes: max_angle_rad");
-  if (!(range.bin_m > 0.f) || !std::isfinite(range.bin_m) || !std::isfinite(range.lowest_m) ||
-      range.bins < 1 || range.bins > 65536) {
-    std::ostringstream s;
-    s << "AssignNormalModes: OffsetHistogramRange lowest_m=" << range.lowest_m
-      << " bin_m=" << range.bin_m << " bins=" << range.bins
-      << ": need finite values, bin_m > 0 and bins in [1, 65536]";
-    ThrowInvalidArgument(s.str());
-  }
+  ThrowIfInvalid(range.Validate());
   const std::vector<shader::vec4> m = UnitVectors(modes, "AssignNormalModes");
   shader::ClusterPush push{};
   push.size_modes = shader::ivec4(normals.width, normals.height, int(m.size()), range.bins);
@@ -197,7 +214,7 @@ Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
   const char* stage = "AssignOffsetClasses";
   CheckNormalMap(normals, stage);
   CheckSameSize(normals, mode, "mode image", stage);
-  CheckTolerance(tolerance, stage);
+  ThrowIfInvalid(tolerance.Validate());
   const std::vector<shader::vec4> m = UnitVectors(modes, stage);
   if (peaks.size() > size_t(kMaxOffsetPeaks)) {
     ThrowInvalidArgument(std::string(stage) + ": " + std::to_string(peaks.size()) + " peaks, at most " +
@@ -402,7 +419,7 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
   const char* stage = "ReassignToPlanes";
   CheckNormalMap(normals, stage);
   CheckSameSize(normals, labels, "label image", stage);
-  CheckTolerance(tolerance, stage);
+  ThrowIfInvalid(tolerance.Validate());
   CheckAngle(max_angle_rad, "ReassignToPlanes: max_angle_rad");
   if (radius < 0 || radius > 8) ThrowInvalidArgument(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 8]");
   const std::vector<shader::vec4> p = PlaneTable(planes, labels, stage);
@@ -428,12 +445,7 @@ void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_la
   const int radius = params.radius;
   CheckNormalMap(coarse, stage);
   CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
-  CheckAngle(max_angle_rad, "RefineNormalCells: max_angle_rad");
-  if (!(edge_min_curvature >= 0.f) || std::isnan(edge_min_curvature)) {
-    ThrowInvalidArgument(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
-            " must be >= 0");
-  }
-  if (radius < 0 || radius > 4) ThrowInvalidArgument(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
+  ThrowIfInvalid(params.Validate());
   const std::vector<shader::vec4> p = PlaneTable(planes, coarse_labels, stage);
   const float cos_max = std::cos(max_angle_rad);  // as RefinePlaneLabels pushes it
   const int cw = coarse.width, ch = coarse.height;
@@ -497,16 +509,10 @@ shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
   const char* stage = "RefinePlaneLabels";
   CheckNormalMap(coarse, stage);
   CheckSameSize(coarse, coarse_labels, "coarse label image", stage);
-  CheckTolerance(tolerance, stage);
-  CheckAngle(max_angle_rad, "RefinePlaneLabels: max_angle_rad");
-  CheckAngle(max_disagreement_rad, "RefinePlaneLabels: max_disagreement_rad");
-  CheckAngle(max_edge_angle_rad, "RefinePlaneLabels: max_edge_angle_rad");
-  if (!(edge_min_curvature >= 0.f) || std::isnan(edge_min_curvature)) {
-    ThrowInvalidArgument(std::string(stage) + ": edge_min_curvature = " + std::to_string(edge_min_curvature) +
-            " must be >= 0");
-  }
-  if (level < 0 || level > 4) ThrowInvalidArgument(std::string(stage) + ": level " + std::to_string(level) + " not in [0, 4]");
-  if (radius < 0 || radius > 4) ThrowInvalidArgument(std::string(stage) + ": radius " + std::to_string(radius) + " not in [0, 4]");
+  ThrowIfInvalid(params.Validate());
+  if (level < 0 || level > 4)
+    ThrowInvalidArgument(std::string(stage) + ": level " + std::to_string(level) +
+                         " not in [0, 4]");
   // The coarse map must be the pyramid level of the full one: each dimension halved `level`
   // times, rounding up or down (kernels/image/pyramid.h rounds down; odd sizes are accepted).
   auto fits_level = [&](int full_size, int coarse_size) {

@@ -15,10 +15,10 @@
 // non-unit or non-finite mode normals, non-finite or negative tolerances.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "vkslam/engine/context.h"
 #include "vkslam/kernels/core/image.h"
@@ -36,6 +36,9 @@ struct SphereGrid {
   int rows = 64;   // 2..1024
   int cols = 128;  // 2..2048
   int bins() const { return rows * cols; }
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 // Unit vector at the centre of a bin (row-major bin index), and the bin of a unit vector.
@@ -53,6 +56,10 @@ struct OffsetHistogramRange {
   float lowest_m = -0.25f;  // left edge of bin 0
   float bin_m = 0.005f;     // > 0
   int bins = 2048;          // 1..65536; offsets outside the range count in the end bins
+
+  // Empty when every field is in range (lowest_m finite too), else the first broken rule
+  // naming the field.
+  std::string Validate() const;
 };
 
 struct ModeAssignment {
@@ -92,6 +99,9 @@ struct DepthTolerance {
     const float t = k_sigma * (a + b * dz * dz);
     return t > min_m ? t : min_m;
   }
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 // One offset class: the pixels of mode `mode` (1-based, as ModeAssignment::mode) whose offset
@@ -167,6 +177,10 @@ struct RefineParams {
   float max_edge_angle_rad = 1.0471976f;    // the pixel's own normal vs a plane at edges (60)
   float edge_min_curvature = 0.03f;     // a cell at least this curved straddles an edge
   int radius = 1;                       // coarse cells around a pixel's own that give candidates
+
+  // Empty when every field is in range, else the first broken rule naming the field. The
+  // level, a separate argument, is checked by the stage.
+  std::string Validate() const;
 };
 
 Image<uint16_t> RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap& coarse,

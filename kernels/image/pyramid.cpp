@@ -1,12 +1,22 @@
 // Validates BuildDepthPyramid's inputs once and dispatches to the chosen backend.
+#include "vkslam/kernels/image/pyramid.h"
+
 #include <cmath>
 #include <sstream>
 
 #include "vkslam/engine/error.h"
-#include "vkslam/kernels/image/pyramid.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/image/pyramid_backends.h"
 
 namespace vkslam {
+
+std::string PyramidOptions::Validate() const {
+  return FieldCheck("PyramidOptions")
+      .InRange("levels", levels, 1, 16)
+      .Rule(max_depth_jump_ratio > 0.f && max_depth_jump_ratio < 1.f, "max_depth_jump_ratio",
+            max_depth_jump_ratio, "must be in (0, 1)")
+      .problem();
+}
 
 std::vector<DepthImageF32> BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
                                              const PyramidOptions& options) {
@@ -24,13 +34,7 @@ void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
             " pixels but width x height = " + std::to_string(depth_m.width) + "x" +
             std::to_string(depth_m.height));
   }
-  if (options.levels < 1 || options.levels > 16) {
-    invalid("PyramidOptions::levels = " + std::to_string(options.levels) + " must be in [1, 16]");
-  }
-  if (!(options.max_depth_jump_ratio > 0.f && options.max_depth_jump_ratio < 1.f)) {
-    invalid("PyramidOptions::max_depth_jump_ratio = " +
-            std::to_string(options.max_depth_jump_ratio) + " must be in (0, 1)");
-  }
+  ThrowIfInvalid(options.Validate());
   int w = depth_m.width, h = depth_m.height;
   for (int l = 1; l < options.levels; ++l) {
     if (w == 1 && h == 1) {

@@ -10,6 +10,7 @@
 // Backends agree within kPyramidParityRelative (relative depth) with identical valid masks.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "vkslam/engine/context.h"
@@ -20,6 +21,10 @@ namespace vkslam {
 struct PyramidOptions {
   int levels = 3;                     // number of levels including the input, >= 1
   float max_depth_jump_ratio = 0.05f;  // in (0, 1)
+
+  // Empty when every field is in range, else the first broken rule naming the field. That
+  // every level holds a pixel depends on the image and is checked by BuildDepthPyramid.
+  std::string Validate() const;
 };
 
 constexpr double kPyramidParityRelative = 1e-6;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/points/point_kernels_backends.h"
 
 namespace vkslam {
@@ -72,6 +73,16 @@ void Run(Context& context, const std::vector<Eigen::Vector3f>& points, const Nei
 
 }  // namespace
 
+std::string PointNormalOptions::Validate() const {
+  std::ostringstream point;
+  point << "(" << viewpoint.x() << ", " << viewpoint.y() << ", " << viewpoint.z() << ")";
+  return FieldCheck("PointNormalOptions")
+      .Rule(min_neighbours >= 3, "min_neighbours", std::to_string(min_neighbours),
+            "must be >= 3 (and at most the neighbour lists' k)")
+      .Rule(viewpoint.allFinite(), "viewpoint", point.str(), "must be finite")
+      .problem();
+}
+
 shader::PointNormalsPush MakePointNormalsPush(size_t n, int k, int min_neighbours,
                                               const Eigen::Vector3f& viewpoint, float epsilon,
                                               int outputs) {
@@ -84,10 +95,8 @@ shader::PointNormalsPush MakePointNormalsPush(size_t n, int k, int min_neighbour
 PointNormals EstimatePointNormals(Context& context, const std::vector<Eigen::Vector3f>& points,
                                   const NeighbourLists& neighbours,
                                   const PointNormalOptions& options) {
+  ThrowIfInvalid(options.Validate());
   CheckInputs("EstimatePointNormals", points, neighbours, options.min_neighbours);
-  if (!options.viewpoint.allFinite()) {
-    ThrowInvalidArgument("EstimatePointNormals: PointNormalOptions::viewpoint is not finite");
-  }
   PointNormals out;
   if (points.empty()) return out;
   const shader::PointNormalsPush push =

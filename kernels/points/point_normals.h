@@ -46,10 +46,10 @@
 // Nothing the caller passed is modified.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "vkslam/engine/context.h"
 
@@ -67,6 +67,10 @@ struct PointNormalOptions {
   int min_neighbours = 3;
   // Normals point toward it: dot(n, viewpoint - p) >= 0. Same frame and unit as the points.
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
+
+  // Empty when every field is in range, else the first broken rule naming the field. That
+  // min_neighbours <= the neighbour lists' k is checked by EstimatePointNormals.
+  std::string Validate() const;
 };
 
 // One entry per point; invalid points hold (0, 0, 0) and curvature 0.

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/points/point_kernels_backends.h"
 
 namespace vkslam {
@@ -109,6 +110,25 @@ std::vector<uint32_t> NormalSpaceCellRule(const std::vector<uint32_t>& counts, s
   return rule;
 }
 
+std::string NormalSpaceOptions::Validate() const {
+  return FieldCheck("NormalSpaceOptions")
+      .InRange("cells_per_face_side", cells_per_face_side, 1, 16)
+      .problem();
+}
+
+std::string LoamOptions::Validate() const {
+  return FieldCheck("LoamOptions")
+      .Rule(half_window >= 1, "half_window", std::to_string(half_window), "must be >= 1")
+      .Rule(segments >= 1, "segments", std::to_string(segments), "must be >= 1")
+      .Rule(max_edges_per_segment >= 0, "max_edges_per_segment",
+            std::to_string(max_edges_per_segment), "must be >= 0")
+      .Rule(max_planar_per_segment >= 0, "max_planar_per_segment",
+            std::to_string(max_planar_per_segment), "must be >= 0")
+      .Rule(std::isfinite(edge_threshold), "edge_threshold", edge_threshold, "must be finite")
+      .Rule(std::isfinite(planar_threshold), "planar_threshold", planar_threshold, "must be finite")
+      .problem();
+}
+
 std::vector<int32_t> SampleUniform(size_t point_count, int stride) {
   if (stride < 1) ThrowInvalidArgument("SampleUniform: stride = " + std::to_string(stride) + " must be >= 1");
   CheckCount("SampleUniform", point_count);
@@ -140,10 +160,7 @@ std::vector<int32_t> SampleRandom(Context& context, size_t point_count, float fr
 std::vector<int32_t> SampleNormalSpace(Context& context,
                                        const std::vector<Eigen::Vector3f>& normals,
                                        const NormalSpaceOptions& options) {
-  if (options.cells_per_face_side < 1 || options.cells_per_face_side > 16) {
-    ThrowInvalidArgument("SampleNormalSpace: NormalSpaceOptions::cells_per_face_side = " +
-            std::to_string(options.cells_per_face_side) + " must be in [1, 16]");
-  }
+  ThrowIfInvalid(options.Validate());
   CheckCount("SampleNormalSpace", normals.size());
   for (size_t i = 0; i < normals.size(); ++i) {
     if (!normals[i].allFinite()) {
@@ -204,19 +221,7 @@ LoamFeatures SelectLoamFeatures(Context& context, const PointCloud& ring_scan,
   requirements.min_points = 0;
   requirements.finite_points = false;
   CheckPointCloud(ring_scan, "SelectLoamFeatures ring scan", requirements);
-  std::ostringstream s;
-  if (o.half_window < 1) {
-    s << "LoamOptions::half_window = " << o.half_window << " must be >= 1";
-  } else if (o.segments < 1) {
-    s << "LoamOptions::segments = " << o.segments << " must be >= 1";
-  } else if (o.max_edges_per_segment < 0 || o.max_planar_per_segment < 0) {
-    s << "LoamOptions::max_edges_per_segment = " << o.max_edges_per_segment
-      << " and max_planar_per_segment = " << o.max_planar_per_segment << " must be >= 0";
-  } else if (!std::isfinite(o.edge_threshold) || !std::isfinite(o.planar_threshold)) {
-    s << "LoamOptions thresholds (" << o.edge_threshold << ", " << o.planar_threshold
-      << ") must be finite";
-  }
-  if (!s.str().empty()) ThrowInvalidArgument("SelectLoamFeatures: " + s.str());
+  ThrowIfInvalid(o.Validate());
   const size_t n = ring_scan.size();
   CheckCount("SelectLoamFeatures", n);
   LoamFeatures out;

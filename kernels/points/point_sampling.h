@@ -17,10 +17,10 @@
 // with kUnsupported. Nothing the caller passed is modified.
 #pragma once
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "vkslam/engine/context.h"
 #include "vkslam/kernels/core/point_cloud.h"
@@ -62,6 +62,9 @@ struct NormalSpaceOptions {
   size_t target_count = 1000;
   int cells_per_face_side = 5;
   uint32_t seed = 0;
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 std::vector<int32_t> SampleNormalSpace(Context& context,
                                        const std::vector<Eigen::Vector3f>& normals,
@@ -101,6 +104,9 @@ struct LoamOptions {
   // grazing incidence, most of it below 1e-3 (measured on tests' RoomScan).
   float edge_threshold = 0.01f;
   float planar_threshold = 0.001f;
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 struct LoamFeatures {
   std::vector<float> smoothness;  // c per point, -1 where undefined

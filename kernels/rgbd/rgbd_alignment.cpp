@@ -1,39 +1,17 @@
 // Validates DenseRgbdAlignment's inputs once, prepares the push constants, dispatches to the
 // chosen backend and combines the terms.
 #include <algorithm>
-#include <cctype>
 #include <cmath>
+#include <iterator>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/core/rigid_transform.h"
 #include "vkslam/kernels/core/shader_packing_internal.h"
 #include "vkslam/kernels/rgbd/rgbd_alignment_backends.h"
 
 namespace vkslam {
 namespace {
-
-std::string Lower(std::string text) {
-  std::transform(text.begin(), text.end(), text.begin(),
-                 [](unsigned char c) { return char(std::tolower(c)); });
-  return text;
-}
-
-void CheckWeighting(const RobustWeighting& w, const char* term) {
-  const std::string name = std::string("RgbdAlignmentOptions::") + term;
-  auto positive = [&](float value, const char* field) {
-    if (!(value > 0.0f) || !std::isfinite(value)) {
-      ThrowInvalidArgument(name + "." + field + " = " + std::to_string(value) + " must be finite and > 0");
-    }
-  };
-  positive(w.sigma, "sigma");
-  positive(w.huber_k, "huber_k");
-  positive(w.student_t_dof, "student_t_dof");
-  positive(w.min_sigma, "min_sigma");
-  if (w.scale_iterations < 1 || w.scale_iterations > 50) {
-    ThrowInvalidArgument(name + ".scale_iterations = " + std::to_string(w.scale_iterations) +
-            " must be in [1, 50]");
-  }
-}
 
 void CheckPose(const Eigen::Isometry3d& T) {
   CheckRigidTransform(T.matrix(), "DenseRgbdAlignment: T_current_reference");
@@ -48,55 +26,29 @@ shader::ReducePush ReduceFor(const RobustWeighting& w) {
 
 }  // namespace
 
-const char* RobustLossName(RobustLoss loss) {
-  switch (loss) {
-    case RobustLoss::kL2: return "l2";
-    case RobustLoss::kHuber: return "huber";
-    case RobustLoss::kStudentT: return "student-t";
-  }
-  return "?";
+std::string RobustWeighting::Validate() const {
+  return FieldCheck("RobustWeighting")
+      .Rule(
+          std::find(std::begin(kRgbdLosses), std::end(kRgbdLosses), loss) != std::end(kRgbdLosses),
+          "loss", EnumName(loss), "is not one the RGB-D terms implement (l2, huber or student-t)")
+      .Positive("sigma", sigma)
+      .Positive("huber_k", huber_k)
+      .Positive("student_t_dof", student_t_dof)
+      .Positive("min_sigma", min_sigma)
+      .InRange("scale_iterations", scale_iterations, 1, 50)
+      .problem();
 }
 
-RobustLoss ParseRobustLoss(const std::string& text) {
-  const std::string t = Lower(text);
-  if (t == "l2") return RobustLoss::kL2;
-  if (t == "huber") return RobustLoss::kHuber;
-  if (t == "student-t" || t == "student_t" || t == "t") return RobustLoss::kStudentT;
-  ThrowInvalidArgument("unknown robust loss '" + text + "' (expected l2, huber or student-t)");
-}
-
-const char* AlignmentTermsName(AlignmentTerms terms) {
-  switch (terms) {
-    case AlignmentTerms::kPhotometric: return "photometric";
-    case AlignmentTerms::kGeometric: return "geometric";
-    case AlignmentTerms::kHybrid: return "hybrid";
-  }
-  return "?";
-}
-
-AlignmentTerms ParseAlignmentTerms(const std::string& text) {
-  const std::string t = Lower(text);
-  if (t == "photometric") return AlignmentTerms::kPhotometric;
-  if (t == "geometric") return AlignmentTerms::kGeometric;
-  if (t == "hybrid") return AlignmentTerms::kHybrid;
-  ThrowInvalidArgument("unknown alignment mode '" + text + "' (expected photometric, geometric or hybrid)");
-}
-
-void CheckAlignmentOptions(const RgbdAlignmentOptions& o) {
-  CheckWeighting(o.photometric, "photometric");
-  CheckWeighting(o.geometric, "geometric");
-  if (!(o.max_distance_m > 0.0f) || !std::isfinite(o.max_distance_m)) {
-    ThrowInvalidArgument("RgbdAlignmentOptions::max_distance_m = " + std::to_string(o.max_distance_m) +
-            " must be finite and > 0");
-  }
-  if (!(o.max_normal_angle_deg > 0.0f && o.max_normal_angle_deg <= 180.0f)) {
-    ThrowInvalidArgument("RgbdAlignmentOptions::max_normal_angle_deg = " +
-            std::to_string(o.max_normal_angle_deg) + " must be in (0, 180]");
-  }
-  if (!(o.geometric_weight >= 0.0) || !std::isfinite(o.geometric_weight)) {
-    ThrowInvalidArgument("RgbdAlignmentOptions::geometric_weight = " + std::to_string(o.geometric_weight) +
-            " must be finite and >= 0");
-  }
+std::string RgbdAlignmentOptions::Validate() const {
+  return FieldCheck("RgbdAlignmentOptions")
+      .Rule(EnumName(terms) != std::string("?"), "terms", double(int(terms)),
+            "is not an AlignmentTerms value")
+      .Nested("photometric", photometric.Validate())
+      .Nested("geometric", geometric.Validate())
+      .Positive("max_distance_m", max_distance_m)
+      .InHalfOpenAbove("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
+      .NonNegative("geometric_weight", geometric_weight)
+      .problem();
 }
 
 DenseRgbdAlignment::DenseRgbdAlignment(Context& context)
@@ -109,7 +61,7 @@ RgbdTermEquations DenseRgbdAlignment::Evaluate(const RgbdFrame& reference,
                                                const RgbdFrame& current, int level,
                                                const Eigen::Isometry3d& T_current_reference,
                                                const RgbdAlignmentOptions& options) {
-  CheckAlignmentOptions(options);
+  ThrowIfInvalid(options.Validate());
   CheckPose(T_current_reference);
   const internal::RgbdFrameStorage& ref = reference.storage();
   const internal::RgbdFrameStorage& cur = current.storage();
@@ -117,8 +69,10 @@ RgbdTermEquations DenseRgbdAlignment::Evaluate(const RgbdFrame& reference,
   if (ref.backend != backend || cur.backend != backend ||
       (backend == Backend::kVulkan &&
        (ref.device != context_->vulkan() || cur.device != context_->vulkan()))) {
-    ThrowInvalidArgument("DenseRgbdAlignment: the frames were built on another context or backend than the "
-            "alignment's (" + std::string(BackendName(backend)) + ")");
+    ThrowInvalidArgument(
+        "DenseRgbdAlignment: the frames were built on another context or backend than the "
+        "alignment's (" +
+        std::string(EnumName(backend)) + ")");
   }
   if (level < 0 || level >= reference.levels() || level >= current.levels()) {
     ThrowInvalidArgument("DenseRgbdAlignment: level " + std::to_string(level) + " is not in both frames (" +

@@ -46,20 +46,18 @@
 // level missing in either frame, options out of range, a non-rigid or non-finite pose.
 #pragma once
 
-#include <memory>
-
 #include <Eigen/Geometry>
+#include <memory>
 
 #include "vkslam/engine/context.h"
 #include "vkslam/kernels/core/normal_equations.h"
+#include "vkslam/kernels/core/robust_loss.h"
 #include "vkslam/kernels/rgbd/rgbd_frame.h"
 
 namespace vkslam {
 
-enum class RobustLoss { kL2, kHuber, kStudentT };
-const char* RobustLossName(RobustLoss loss);
-// Parses "l2", "huber" or "student-t"; throws Error (kInvalidArgument) otherwise.
-RobustLoss ParseRobustLoss(const std::string& text);
+// The robust losses the RGB-D terms implement (kernels/core/robust_loss.h).
+constexpr RobustLoss kRgbdLosses[] = {RobustLoss::kL2, RobustLoss::kHuber, RobustLoss::kStudentT};
 
 struct RobustWeighting {
   RobustLoss loss = RobustLoss::kStudentT;
@@ -72,12 +70,20 @@ struct RobustWeighting {
   // Student-t: estimate sigma from this evaluation's residuals (true) or use `sigma` (false;
   // a solver holds the scale fixed while it compares costs, see host/odometry/rgbd_odometry.cpp).
   bool estimate_scale = true;
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 enum class AlignmentTerms { kPhotometric, kGeometric, kHybrid };
-const char* AlignmentTermsName(AlignmentTerms terms);
-// Parses "photometric", "geometric" or "hybrid"; throws Error (kInvalidArgument) otherwise.
-AlignmentTerms ParseAlignmentTerms(const std::string& text);
+template <>
+struct EnumNames<AlignmentTerms> {
+  static constexpr const char* kWhat = "alignment mode";
+  static constexpr NamedValue<AlignmentTerms> kTable[] = {
+      {AlignmentTerms::kPhotometric, "photometric"},
+      {AlignmentTerms::kGeometric, "geometric"},
+      {AlignmentTerms::kHybrid, "hybrid"}};
+};
 
 struct RgbdAlignmentOptions {
   AlignmentTerms terms = AlignmentTerms::kHybrid;
@@ -86,6 +92,9 @@ struct RgbdAlignmentOptions {
   float max_distance_m = 0.1f;        // geometric association, > 0
   float max_normal_angle_deg = 30.0f;  // geometric association, (0, 180]
   double geometric_weight = 1.0;       // hybrid: E_photometric + weight * E_geometric, >= 0
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 // Relative tolerance between the backends' normal equations.
@@ -120,8 +129,5 @@ class DenseRgbdAlignment {
   Context* context_;
   std::unique_ptr<internal::AlignmentWorkspace> workspace_;
 };
-
-// Throws Error (kInvalidArgument) naming the option when `options` break a documented rule.
-void CheckAlignmentOptions(const RgbdAlignmentOptions& options);
 
 }  // namespace vkslam

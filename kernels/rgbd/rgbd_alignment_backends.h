@@ -8,11 +8,6 @@
 #include "vkslam/kernels/rgbd/rgbd_alignment.h"
 #include "vkslam/kernels/rgbd/rgbd_backends.h"
 
-namespace vkslam::shader {
-static_assert(kRobustL2 == int(RobustLoss::kL2) && kRobustHuber == int(RobustLoss::kHuber) &&
-              kRobustStudentT == int(RobustLoss::kStudentT));
-}  // namespace vkslam::shader
-
 namespace vkslam::internal {
 
 // What one evaluation computes, as the shaders' push constants.

@@ -2,8 +2,9 @@
 #include <cmath>
 #include <cstring>
 
-#include "vkslam/engine/vulkan/command_stream.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
+#include "vkslam/engine/vulkan/command_stream.h"
 #include "vkslam/kernels/image/pyramid_backends.h"
 #include "vkslam/kernels/rgbd/rgbd_backends.h"
 
@@ -26,39 +27,29 @@ void CheckImage(const Image<T>& image, const char* what) {
 
 constexpr int kSmallestLevelSide = 8;
 
-void CheckOptions(const RgbdFrameOptions& o) {
-  if (o.levels < 1 || o.levels > 12) {
-    ThrowInvalidArgument("RgbdFrameOptions::levels = " + std::to_string(o.levels) + " must be in [1, 12]");
-  }
-  if (!(o.depth_scale > 0.0f) || !std::isfinite(o.depth_scale)) {
-    ThrowInvalidArgument("RgbdFrameOptions::depth_scale = " + std::to_string(o.depth_scale) +
-            " must be finite and > 0");
-  }
-  if (!(o.min_depth_m >= 0.0f && o.min_depth_m < o.max_depth_m) || !std::isfinite(o.max_depth_m)) {
-    ThrowInvalidArgument("RgbdFrameOptions: depth range [" + std::to_string(o.min_depth_m) + ", " +
-            std::to_string(o.max_depth_m) + "] m must satisfy 0 <= min < max, finite");
-  }
-  if (!(o.max_depth_jump_ratio > 0.0f && o.max_depth_jump_ratio < 1.0f)) {
-    ThrowInvalidArgument("RgbdFrameOptions::max_depth_jump_ratio = " + std::to_string(o.max_depth_jump_ratio) +
-            " must be in (0, 1)");
-  }
-  const BilateralOptions& b = o.bilateral;
-  if (b.enabled) {
-    if (b.radius < 1 || b.radius > 7) {
-      ThrowInvalidArgument("BilateralOptions::radius = " + std::to_string(b.radius) + " must be in [1, 7]");
-    }
-    if (!(b.sigma_space_px > 0.0f) || !std::isfinite(b.sigma_space_px)) {
-      ThrowInvalidArgument("BilateralOptions::sigma_space_px = " + std::to_string(b.sigma_space_px) +
-              " must be finite and > 0");
-    }
-    if (!(b.sigma_depth_m > 0.0f) || !std::isfinite(b.sigma_depth_m)) {
-      ThrowInvalidArgument("BilateralOptions::sigma_depth_m = " + std::to_string(b.sigma_depth_m) +
-              " must be finite and > 0");
-    }
-  }
+}  // namespace
+
+std::string BilateralOptions::Validate() const {
+  if (!enabled) return {};
+  return FieldCheck("BilateralOptions")
+      .InRange("radius", radius, 1, 7)
+      .Positive("sigma_space_px", sigma_space_px)
+      .Positive("sigma_depth_m", sigma_depth_m)
+      .problem();
 }
 
-}  // namespace
+std::string RgbdFrameOptions::Validate() const {
+  return FieldCheck("RgbdFrameOptions")
+      .InRange("levels", levels, 1, 12)
+      .Positive("depth_scale", depth_scale)
+      .Rule(min_depth_m >= 0.f, "min_depth_m", min_depth_m, "must be >= 0")
+      .Rule(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, "max_depth_m", max_depth_m,
+            "must be finite and > min_depth_m = " + FormatFieldValue(min_depth_m))
+      .Rule(max_depth_jump_ratio > 0.f && max_depth_jump_ratio < 1.f, "max_depth_jump_ratio",
+            max_depth_jump_ratio, "must be in (0, 1)")
+      .Nested("bilateral", bilateral.Validate())
+      .problem();
+}
 
 namespace internal {
 
@@ -100,7 +91,7 @@ void RgbdFrame::Reset(Context& context, const RgbImage& rgb, const DepthImageU16
             SizeText(depth.width, depth.height) + " differ in size");
   }
   intrinsics.Validate();
-  CheckOptions(options);
+  ThrowIfInvalid(options.Validate());
   internal::RgbdFrameStorage& s = *storage_;
   if (s.backend != context.backend() ||
       (context.backend() == Backend::kVulkan && s.device != context.vulkan())) {

@@ -34,9 +34,9 @@
 // Images larger than the device's storage-buffer range are refused with kUnsupported.
 #pragma once
 
-#include <memory>
-
 #include <Eigen/Core>
+#include <memory>
+#include <string>
 
 #include "vkslam/engine/context.h"
 #include "vkslam/kernels/core/camera.h"
@@ -49,6 +49,10 @@ struct BilateralOptions {
   int radius = 2;               // window radius in pixels, [1, 7]
   float sigma_space_px = 2.0f;  // > 0
   float sigma_depth_m = 0.02f;  // > 0
+
+  // Empty when every field is in range (or the filter is disabled), else the first broken
+  // rule naming the field.
+  std::string Validate() const;
 };
 
 struct RgbdFrameOptions {
@@ -58,6 +62,10 @@ struct RgbdFrameOptions {
   float max_depth_m = 8.0f;
   float max_depth_jump_ratio = 0.05f;  // pyramid and normals: |z_n - z_c| <= ratio z_c, (0, 1)
   BilateralOptions bilateral;
+
+  // Empty when every field is in range, else the first broken rule naming the field. That
+  // every level is at least 8x8 pixels depends on the images and is checked by RgbdFrame.
+  std::string Validate() const;
 };
 
 constexpr double kFrameParityRelative = 1e-5;

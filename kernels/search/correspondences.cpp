@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -13,8 +14,9 @@ namespace {
 
 void CheckBackend(const Context& context, const PointGrid& grid, const char* what) {
   if (context.backend() != grid.backend()) {
-    ThrowInvalidArgument(std::string(what) + ": the grid was built on the " + BackendName(grid.backend()) +
-            " backend, the context runs " + BackendName(context.backend()));
+    ThrowInvalidArgument(std::string(what) + ": the grid was built on the " +
+                         EnumName(grid.backend()) + " backend, the context runs " +
+                         EnumName(context.backend()));
   }
 }
 
@@ -26,21 +28,24 @@ std::vector<Eigen::Vector4f> Homogeneous(const std::vector<Eigen::Vector3f>& v, 
 
 }  // namespace
 
+std::string CorrespondenceOptions::Validate() const {
+  return FieldCheck("CorrespondenceOptions")
+      .Rule(EnumName(mode) != std::string("?"), "mode", double(int(mode)),
+            "is not a CorrespondenceMode value")
+      .Positive("max_distance_m", max_distance_m)
+      .InClosed("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
+      .Rule(max_intensity_difference >= 0.f, "max_intensity_difference", max_intensity_difference,
+            "must be >= 0 (infinity disables the check)")
+      .problem();
+}
+
 void ValidateCorrespondenceOptions(const PointGrid& grid, const CorrespondenceOptions& o) {
-  std::ostringstream s;
-  if (!(o.max_distance_m > 0.f && o.max_distance_m <= 4.f * grid.cell_size_m())) {
-    s << "CorrespondenceOptions::max_distance_m = " << o.max_distance_m
-      << " must be in (0, 4 x grid cell size " << grid.cell_size_m() << "]";
-  } else if (!(o.max_normal_angle_deg >= 0.f && o.max_normal_angle_deg <= 180.f)) {
-    s << "CorrespondenceOptions::max_normal_angle_deg = " << o.max_normal_angle_deg
-      << " must be in [0, 180]";
-  } else if (!(o.max_intensity_difference >= 0.f)) {
-    s << "CorrespondenceOptions::max_intensity_difference = " << o.max_intensity_difference
-      << " must be >= 0 (infinity disables the check)";
-  } else if (int(o.mode) < 0 || int(o.mode) > 2) {
-    s << "CorrespondenceOptions::mode = " << int(o.mode) << " is not a CorrespondenceMode";
+  ThrowIfInvalid(o.Validate());
+  if (!(o.max_distance_m <= 4.f * grid.cell_size_m())) {
+    ThrowInvalidArgument(
+        "CorrespondenceOptions::max_distance_m = " + FormatFieldValue(o.max_distance_m) +
+        " must be in (0, 4 x grid cell size " + FormatFieldValue(grid.cell_size_m()) + "]");
   }
-  if (!s.str().empty()) ThrowInvalidArgument(s.str());
 }
 
 void ValidateKNearest(const PointGrid& grid, int k, float radius_m) {

@@ -37,13 +37,13 @@
 // whose backend is not the grid's. kUnsupported when the source exceeds device buffer limits.
 #pragma once
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "vkslam/engine/context.h"
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/kernels/core/point_cloud.h"
 
 namespace vkslam {
@@ -51,6 +51,14 @@ namespace vkslam {
 class PointGrid;
 
 enum class CorrespondenceMode { kNearest, kNormalShooting, kCompatible };
+template <>
+struct EnumNames<CorrespondenceMode> {
+  static constexpr const char* kWhat = "correspondence mode";
+  static constexpr NamedValue<CorrespondenceMode> kTable[] = {
+      {CorrespondenceMode::kNearest, "nearest"},
+      {CorrespondenceMode::kNormalShooting, "normal-shooting"},
+      {CorrespondenceMode::kCompatible, "compatible"}};
+};
 
 struct CorrespondenceOptions {
   CorrespondenceMode mode = CorrespondenceMode::kNearest;
@@ -60,6 +68,10 @@ struct CorrespondenceOptions {
   // in [0, 180]; largest |intensity difference| (>= 0; infinity disables).
   float max_normal_angle_deg = 30.f;
   float max_intensity_difference = INFINITY;
+
+  // Empty when every field is in range, else the first broken rule naming the field. The
+  // radius's bound by the grid's cell size is checked where the grid is known.
+  std::string Validate() const;
 };
 
 struct Correspondences {

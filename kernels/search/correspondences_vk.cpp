@@ -13,8 +13,6 @@ namespace {
 
 using engine::Access;
 
-constexpr int kNearestSearchQueued = 1, kNearestSearchAll = 2;  // kNearest* in spatial_grid.glsl
-
 // Stands in for an absent optional buffer (a binding always needs one).
 const engine::DeviceBuffer& Placeholder(engine::VulkanDevice& device) {
   return device.Workspace("spatial_grid.placeholder", 16);
@@ -124,14 +122,14 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
         {&source_points, Access::kRead}, {&pairs, Access::kReadWrite},
         {&distance2, Access::kWrite},    {&others2, Access::kReadWrite},
         {&queue, Access::kRead}};
-    if (phase == kNearestSearchAll) {
+    if (phase == shader::kNearestSearchAll) {
       stream.Dispatch(nearest, buffers, push, g.x, g.y);
     } else {
       stream.DispatchIndirect(nearest, buffers, push, queue, (size_t(count) + 2) * 4);
     }
   };
   if (!warm) {
-    search(kNearestSearchAll);
+    search(shader::kNearestSearchAll);
     return;
   }
   // Certify, size the queued search's groups on the device, search only the queued queries.
@@ -153,7 +151,7 @@ void RecordNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
   shader::QueueGroupsPush groups_push{};
   groups_push.size = shader::ivec4(int(count), int(wg.x), int(kMaxFoldedGroupsX), 0);
   stream.Dispatch(queue_groups, {{&queue, Access::kReadWrite}}, groups_push, 1);
-  search(kNearestSearchQueued);
+  search(shader::kNearestSearchQueued);
 }
 
 void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,

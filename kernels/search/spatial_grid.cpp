@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "vkslam/engine/error.h"
+#include "vkslam/engine/field_check.h"
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
@@ -29,10 +30,9 @@ size_t GridScanWords(size_t count, uint32_t block_words) {
 void CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
                           const char* what) {
   const float inv_cell = 1.0f / cell_size_m;
-  constexpr float kLimit = 16777216.0f;  // kGridTargetLimit in spatial_grid.glsl
   for (size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3f& p = points[i];
-    if (p.cwiseAbs().maxCoeff() * inv_cell >= kLimit) {
+    if (p.cwiseAbs().maxCoeff() * inv_cell >= shader::kGridTargetLimit) {
       std::ostringstream s;
       s << what << ": point " << i << " = (" << p.x() << ", " << p.y() << ", " << p.z()
         << ") is 2^24 or more cells of " << cell_size_m
@@ -42,15 +42,15 @@ void CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell
   }
 }
 
+std::string PointGridOptions::Validate() const {
+  return FieldCheck("PointGridOptions").Positive("cell_size_m", cell_size_m).problem();
+}
+
 void UploadPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage);
 
 PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGridOptions& options)
     : storage_(std::make_unique<Storage>()) {
-  if (!(std::isfinite(options.cell_size_m) && options.cell_size_m > 0.f)) {
-    std::ostringstream s;
-    s << "PointGridOptions::cell_size_m = " << options.cell_size_m << " must be finite and > 0";
-    throw Error(Error::Category::kInvalidArgument, s.str());
-  }
+  ThrowIfInvalid(options.Validate());
   PointCloudRequirements requirements;
   requirements.min_points = 1;
   CheckPointCloud(target, "target cloud", requirements);

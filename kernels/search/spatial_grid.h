@@ -31,8 +31,10 @@
 
 #include <cstddef>
 #include <memory>
+#include <string>
 
 #include "vkslam/engine/context.h"
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/kernels/core/point_cloud.h"
 
 namespace vkslam {
@@ -41,6 +43,9 @@ struct PointGridOptions {
   // Edge of a cubic cell, metres (the target's units); finite and > 0. Searches are exact
   // within radii up to four cells.
   float cell_size_m = 0.05f;
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
 };
 
 class PointGrid {
@@ -79,6 +84,14 @@ enum class DeviceNearestStructure {
   // and there the tree searches faster than the grid (measured on lavapipe: bunny pair
   // 309 -> 180 ms).
   kTree,
+};
+template <>
+struct EnumNames<DeviceNearestStructure> {
+  static constexpr const char* kWhat = "device nearest-search structure";
+  static constexpr NamedValue<DeviceNearestStructure> kTable[] = {
+      {DeviceNearestStructure::kAuto, "auto"},
+      {DeviceNearestStructure::kGrid, "grid"},
+      {DeviceNearestStructure::kTree, "tree"}};
 };
 
 // Whether IcpTerm's nearest search (ICP's correspondences) walks the grid's tree of boxes

@@ -52,12 +52,12 @@ vec2 IcpLossWeightCost(float e2, IcpPush u) {
   int loss = u.mode.y;
   float k = u.limits.x;
   float k2 = k * k;
-  if (loss == kIcpLossHuber) {
+  if (loss == kRobustHuber) {
     float e = sqrt(e2);
     return e <= k ? vec2(1.0f, e2) : vec2(k / e, 2.0f * k * e - k2);
   }
-  if (loss == kIcpLossCauchy) return vec2(1.0f / (1.0f + e2 / k2), k2 * log(1.0f + e2 / k2));
-  if (loss == kIcpLossTukey) {
+  if (loss == kRobustCauchy) return vec2(1.0f / (1.0f + e2 / k2), k2 * log(1.0f + e2 / k2));
+  if (loss == kRobustTukey) {
     if (e2 >= k2) return vec2(0.0f, k2 / 3.0f);
     float s = 1.0f - e2 / k2;
     return vec2(s * s, k2 / 3.0f * (1.0f - s * s * s));

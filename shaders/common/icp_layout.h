@@ -3,22 +3,19 @@
 #ifndef VKSLAM_ICP_LAYOUT_H
 #define VKSLAM_ICP_LAYOUT_H
 
+#include "robust_loss_layout.h"
 #include "se3_layout.h"
 
 // IcpPush::mode.x, the metric (IcpMetric's order; static_asserts in icp_terms_backends.h).
 const int kIcpPointToPoint = 0;
 const int kIcpPointToPlane = 1;
 const int kIcpGicp = 2;
-// IcpPush::mode.y, the loss (IcpLoss's order).
-const int kIcpLossL2 = 0;
-const int kIcpLossHuber = 1;
-const int kIcpLossCauchy = 2;
-const int kIcpLossTukey = 3;
 
 struct IcpPush {
   Se3Rows T_target_source;
   ivec4 counts;        // source points, points per group, groups, unused
-  ivec4 mode;          // metric (kIcp*), loss (kIcpLoss*), normal test on (1) / off (0), unused
+  ivec4 mode;  // metric (kIcp*), loss (kRobust*, robust_loss_layout.h), normal test on (1) / off
+               // (0), unused
   vec4 limits;         // loss scale k (residual units), accepted distance^2 (m^2), cos(max
                        // normal angle), cost of a source point without an accepted pair (m^2)
 };

@@ -5,6 +5,7 @@
 #define VKSLAM_RGBD_LAYOUT_H
 
 #include "camera_layout.h"
+#include "robust_loss_layout.h"
 #include "se3_layout.h"
 
 // rgbd_luma, rgbd_gradient, rgbd_intensity_downsample.
@@ -27,12 +28,6 @@ struct WarpPush {
   vec4 limits;  // geometric: max point distance (m), cos(max normal angle);
                 // photometric: smallest |gradient| (intensity / px); unused
 };
-
-// ReducePush::weighting.x, the loss (RobustLoss's order; static_asserts in
-// rgbd_alignment_backends.h).
-const int kRobustL2 = 0;
-const int kRobustHuber = 1;
-const int kRobustStudentT = 2;
 
 // robust_scale_partials, robust_scale_finish, normal_equations_partials.
 struct ReducePush {

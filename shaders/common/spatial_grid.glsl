@@ -9,16 +9,6 @@
 
 // Table slot that holds no cell (slot.w, the owner point index).
 const int kGridNoOwner = -1;
-// Cell coordinates are clamped to +-2^30 so a query far from every grid still gets a valid
-// (empty) cell. PointGrid refuses targets with |p| / cell >= 2^24 (kGridTargetLimit); queries
-// beyond 2^25 cells (kGridQueryLimit) find nothing, so float spacing never widens a search.
-const float kGridCellLimit = 1073741824.0f;
-const float kGridTargetLimit = 16777216.0f;
-const float kGridQueryLimit = 33554432.0f;
-// Phases of the nearest search (NearestPush::size.z); correspondence_nearest_certify.comp
-// queues the queries that kNearestSearchQueued searches.
-const int kNearestSearchQueued = 1;  // search the queued queries, warm-started
-const int kNearestSearchAll = 2;     // search every query, cold
 // Voxel attributes (GridBuildPush::size.z).
 const int kVoxelNormals = 1;
 const int kVoxelColours = 2;

@@ -20,11 +20,11 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(BackendChoice, ParseAndNames) {
-  EXPECT_EQ(ParseBackend("CPU"), Backend::kCpu);
-  EXPECT_EQ(ParseBackend("vulkan"), Backend::kVulkan);
-  EXPECT_EQ(ParseBackend("auto"), Backend::kAuto);
-  EXPECT_THROW(ParseBackend("cuda"), Error);
-  EXPECT_STREQ(BackendName(Backend::kCpu), "cpu");
+  EXPECT_EQ(ParseEnum<Backend>("CPU"), Backend::kCpu);
+  EXPECT_EQ(ParseEnum<Backend>("vulkan"), Backend::kVulkan);
+  EXPECT_EQ(ParseEnum<Backend>("auto"), Backend::kAuto);
+  EXPECT_THROW(ParseEnum<Backend>("cuda"), Error);
+  EXPECT_STREQ(EnumName(Backend::kCpu), "cpu");
 }
 
 TEST(BackendChoice, CpuContextNeverTouchesVulkan) {
@@ -460,9 +460,9 @@ TEST_F(EngineTest, LoadFloorReadsEveryPatternAndTimesEveryRun) {
   for (LoadPattern pattern :
        {LoadPattern::kUniform, LoadPattern::kContiguous, LoadPattern::kScattered}) {
     const LoadFloorStats s = MeasureLoadFloor(gpu(), pattern, 4, 100, 33, 1);
-    EXPECT_EQ(s.invocations, 128) << LoadPatternName(pattern);
+    EXPECT_EQ(s.invocations, 128) << EnumName(pattern);
     EXPECT_EQ(s.loads, 33);
-    EXPECT_EQ(s.checksum, 128.0 * 33 * 5) << LoadPatternName(pattern);
+    EXPECT_EQ(s.checksum, 128.0 * 33 * 5) << EnumName(pattern);
     ASSERT_EQ(s.device_ms.size(), 4u);
     for (double ms : s.device_ms) EXPECT_GT(ms, 0.0);
     EXPECT_GT(s.NsPerLoad(), 0.0);

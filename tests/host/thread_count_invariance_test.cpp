@@ -66,8 +66,8 @@ TEST(CpuThreadCount, RegistrationIsTheSameOnOneAndTwoThreads) {
     o.scales = {{0.005f, 0.03f, 30}, {0.002f, 0.008f, 30}};
     const RegistrationResult a = Register(one, source, target, T0, o);
     const RegistrationResult b = Register(two, source, target, T0, o);
-    EXPECT_TRUE(SameBits(a.T_target_source, b.T_target_source)) << RegistrationMethodName(method);
-    EXPECT_EQ(a.iterations, b.iterations) << RegistrationMethodName(method);
+    EXPECT_TRUE(SameBits(a.T_target_source, b.T_target_source)) << EnumName(method);
+    EXPECT_EQ(a.iterations, b.iterations) << EnumName(method);
   }
 }
 

@@ -15,7 +15,7 @@
 
 namespace vkslam {
 // How GoogleTest prints a backend parameter.
-inline void PrintTo(Backend backend, std::ostream* os) { *os << BackendName(backend); }
+inline void PrintTo(Backend backend, std::ostream* os) { *os << EnumName(backend); }
 }  // namespace vkslam
 
 namespace vkslam::testing {

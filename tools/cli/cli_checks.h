@@ -7,11 +7,26 @@
 #include <string>
 #include <vector>
 
+#include "vkslam/engine/enum_names.h"
 #include "vkslam/engine/error.h"
 #include "vkslam/kernels/core/camera.h"
 
 namespace vkslam {
 namespace tools {
+
+// A flag's allowed words from the library's name table: "cpu, vulkan or auto".
+template <typename E>
+std::string Alternatives() {
+  return internal::JoinAlternatives(EnumNameList<E>());
+}
+
+// The words of a subset of an enum's values (e.g. the losses one term implements).
+template <typename E, size_t N>
+std::vector<std::string> NamesOf(const E (&values)[N]) {
+  std::vector<std::string> names;
+  for (E value : values) names.emplace_back(EnumName(value));
+  return names;
+}
 
 // An error's message without the "vkslam (<category>): " that what() starts with, for messages
 // that quote it (warnings, "unavailable (...)").

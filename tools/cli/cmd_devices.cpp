@@ -45,7 +45,7 @@ int RunDevicesCommand() {
   ContextOptions options;
   options.quiet = true;
   const Context context(Backend::kAuto, options);
-  std::printf("auto selects: %s on '%s' (%s)\n", BackendName(context.backend()),
+  std::printf("auto selects: %s on '%s' (%s)\n", EnumName(context.backend()),
               context.device_name().c_str(), context.selection_reason().c_str());
   return 0;
 }

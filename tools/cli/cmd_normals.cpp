@@ -64,7 +64,7 @@ int RunNormalsCommand(const NormalsArgs& args) {
   options.depth_scale = args.depth_scale;
   const PinholeIntrinsics intrinsics =
       ParseIntrinsicsFlag(args.intrinsics, TumFreiburg1Intrinsics());
-  const Backend requested = ParseBackend(args.backend);
+  const Backend requested = ParseEnum<Backend>(args.backend);
   CheckInputIsNotDirectory(args.depth_path, "--depth");
   OutputFiles outputs({args.depth_path});
   outputs.Add(args.out_path, "--out");
@@ -81,7 +81,7 @@ int RunNormalsCommand(const NormalsArgs& args) {
   ContextOptions context_options;
   context_options.quiet = true;
   Context context(requested, context_options);
-  std::fprintf(stderr, "backend: %s on '%s' (%s)\n", BackendName(context.backend()),
+  std::fprintf(stderr, "backend: %s on '%s' (%s)\n", EnumName(context.backend()),
                context.device_name().c_str(), context.selection_reason().c_str());
   std::fprintf(stderr, "method: %s, window %d, max-jump %g, depth-scale %g, intrinsics %s\n",
                MethodName(options.method), options.window, options.max_depth_jump_ratio,

@@ -8,19 +8,19 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cli_checks.h"
 #include "commands.h"
 #include "json_file.h"
 #include "vkslam/engine/error.h"
-#include "vkslam/host/io/image_io.h"
-#include "vkslam/host/odometry/rgbd_odometry.h"
 #include "vkslam/host/evaluation/trajectory_evaluation.h"
+#include "vkslam/host/io/image_io.h"
 #include "vkslam/host/io/tum_dataset.h"
+#include "vkslam/host/odometry/rgbd_odometry.h"
+#include "vkslam/kernels/core/rigid_transform.h"
 
 namespace vkslam {
 namespace tools {
@@ -101,9 +101,9 @@ int RunOdometryCommand(const OdometryArgs& args) {
     }
     if (gt.empty()) std::fprintf(stderr, "; no evaluation against ground truth\n");
   }
-  Context context(ParseBackend(args.backend));
+  Context context(ParseEnum<Backend>(args.backend));
   RgbdOdometryOptions options;
-  options.alignment.terms = ParseAlignmentTerms(args.mode);
+  options.alignment.terms = ParseEnum<AlignmentTerms>(args.mode);
   options.frame.depth_scale = args.depth_scale;
   options.frame.levels = args.levels;
   options.frame.bilateral.enabled = args.bilateral;
@@ -140,7 +140,7 @@ int RunOdometryCommand(const OdometryArgs& args) {
     if (!r.first) {
       per_frame.push_back({{"timestamp_s", r.timestamp_s},
                            {"tracked", r.tracked},
-                           {"failure", DenseSolveFailureName(r.solve.failure)},
+                           {"failure", EnumName(r.solve.failure)},
                            {"new_keyframe", r.new_keyframe},
                            {"iterations", r.solve.iterations},
                            {"evaluations", r.solve.evaluations},
@@ -150,7 +150,7 @@ int RunOdometryCommand(const OdometryArgs& args) {
                            {"solve_ms", r.solve_ms}});
       if (!r.tracked) {
         std::fprintf(stderr, "%sframe %zu (t = %.6f): update refused (%s): %s\n", tty ? "\n" : "",
-                     i, r.timestamp_s, DenseSolveFailureName(r.solve.failure), r.solve.message.c_str());
+                     i, r.timestamp_s, EnumName(r.solve.failure), r.solve.message.c_str());
       }
     }
     const double elapsed = SecondsSince(start);
@@ -204,12 +204,12 @@ int RunOdometryCommand(const OdometryArgs& args) {
       Eigen::Isometry3d gt0, gt1;
       if (InterpolatePose(gt, est[0].timestamp_s, 0.1, &gt0) &&
           InterpolatePose(gt, est[1].timestamp_s, 0.1, &gt1)) {
-        const Eigen::Isometry3d error = (gt0.inverse() * gt1).inverse() *
-                                        (est[0].T_world_camera.inverse() * est[1].T_world_camera);
-        const double deg = Eigen::AngleAxisd(error.rotation()).angle() * 180.0 / M_PI;
-        std::printf(" relative motion error %.4f m  %.3f deg", error.translation().norm(), deg);
-        summary["pair_error_m"] = error.translation().norm();
-        summary["pair_error_deg"] = deg;
+        const PoseError error = ComputePoseError(
+            gt0.inverse() * gt1, est[0].T_world_camera.inverse() * est[1].T_world_camera);
+        std::printf(" relative motion error %.4f m  %.3f deg", error.translation_m,
+                    error.rotation_deg);
+        summary["pair_error_m"] = error.translation_m;
+        summary["pair_error_deg"] = error.rotation_deg;
       } else {
         std::printf(" no ground truth around the frames");
       }

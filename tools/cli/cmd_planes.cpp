@@ -53,7 +53,7 @@ int RunPlanesCommand(const PlanesArgs& args) {
               "must be >= 3");
   const PinholeIntrinsics intrinsics =
       ParseIntrinsicsFlag(args.intrinsics, TumFreiburg1Intrinsics());
-  const Backend requested = ParseBackend(args.backend);
+  const Backend requested = ParseEnum<Backend>(args.backend);
   CheckInputIsNotDirectory(args.depth_path, "--depth");
   if (!args.rgb_path.empty()) CheckInputIsNotDirectory(args.rgb_path, "--rgb");
   OutputFiles outputs({args.depth_path, args.rgb_path});
@@ -86,7 +86,7 @@ int RunPlanesCommand(const PlanesArgs& args) {
   ContextOptions context_options;
   context_options.quiet = true;
   Context context(requested, context_options);
-  std::fprintf(stderr, "backend: %s on '%s' (%s)\n", BackendName(context.backend()),
+  std::fprintf(stderr, "backend: %s on '%s' (%s)\n", EnumName(context.backend()),
                context.device_name().c_str(), context.selection_reason().c_str());
   std::fprintf(stderr, "intrinsics %s, depth-scale %g, min-plane-pixels %d\n",
                IntrinsicsText(intrinsics).c_str(), args.depth_scale, options.min_plane_pixels);
@@ -143,9 +143,11 @@ int RunPlanesCommand(const PlanesArgs& args) {
           {"pixels_with_depth", depth_count},
           {"depth_scale", args.depth_scale},
           {"intrinsics",
-           {{"fx", intrinsics.fx}, {"fy", intrinsics.fy}, {"cx", intrinsics.cx},
+           {{"fx", intrinsics.fx},
+            {"fy", intrinsics.fy},
+            {"cx", intrinsics.cx},
             {"cy", intrinsics.cy}}}}},
-        {"backend", BackendName(context.backend())},
+        {"backend", EnumName(context.backend())},
         {"device", context.device_name()},
         {"conventions",
          "camera frame x right, y down, z forward, metres; plane n . x + d = 0 with n facing "

@@ -47,21 +47,6 @@ double TargetExtent(const PointCloud& cloud) {
   return double((hi - lo).norm());
 }
 
-IcpLoss ParseLoss(const std::string& text) {
-  if (text == "l2") return IcpLoss::kL2;
-  if (text == "huber") return IcpLoss::kHuber;
-  if (text == "cauchy") return IcpLoss::kCauchy;
-  if (text == "tukey") return IcpLoss::kTukey;
-  throw Error(Error::Category::kInvalidArgument, "unknown loss '" + text + "'");
-}
-
-CorrespondenceMode ParseMode(const std::string& text) {
-  if (text == "nearest") return CorrespondenceMode::kNearest;
-  if (text == "normal-shooting") return CorrespondenceMode::kNormalShooting;
-  if (text == "compatible") return CorrespondenceMode::kCompatible;
-  throw Error(Error::Category::kInvalidArgument, "unknown correspondence mode '" + text + "'");
-}
-
 // A rigid transform from a matrix the user gave: the rotation block must be orthonormal.
 Eigen::Isometry3d RigidFromMatrix(const Eigen::Matrix4d& m, const std::string& what) {
   CheckRigidTransform(m, what);
@@ -141,10 +126,10 @@ int RunRegisterCommand(const RegisterArgs& a) {
   }
 
   RegistrationOptions o;
-  o.method = ParseRegistrationMethod(a.method);
-  o.loss = ParseLoss(a.loss);
+  o.method = ParseEnum<RegistrationMethod>(a.method);
+  o.loss = ParseEnum<RobustLoss>(a.loss);
   o.loss_scale = a.loss_scale;
-  o.correspondence = ParseMode(a.correspondence);
+  o.correspondence = ParseEnum<CorrespondenceMode>(a.correspondence);
   if (a.target_mesh) {
     if (a.correspondence != "nearest" && a.correspondence != "normal-shooting") {
       throw Error(Error::Category::kInvalidArgument,
@@ -189,7 +174,7 @@ int RunRegisterCommand(const RegisterArgs& a) {
     o.scales.push_back(s);
   }
 
-  Context context(ParseBackend(a.backend));
+  Context context(ParseEnum<Backend>(a.backend));
   const RegistrationResult r = mesh ? RegisterToMesh(context, source, *mesh, T_init, o)
                                     : Register(context, source, target, T_init, o);
 
@@ -202,8 +187,7 @@ int RunRegisterCommand(const RegisterArgs& a) {
                  s.fitness, s.inlier_rmse, s.termination.c_str());
   }
   const Eigen::Matrix4d T = r.T_target_source.matrix();
-  std::printf("method %s  backend %s\n", RegistrationMethodName(o.method),
-              BackendName(context.backend()));
+  std::printf("method %s  backend %s\n", EnumName(o.method), EnumName(context.backend()));
   std::printf("fitness %.6f  inlier RMSE %.6f m  iterations %d  time %.1f ms  %s\n", r.fitness,
               r.inlier_rmse, r.iterations, r.time_ms,
               (r.converged ? std::string("converged") : std::string(r.failed ? "FAILED: " : "stopped: ") + r.termination).c_str());
@@ -248,8 +232,8 @@ int RunRegisterCommand(const RegisterArgs& a) {
     j["source"] = a.source_path;
     j["target"] = a.target_path;
     j["target_is_mesh"] = a.target_mesh;
-    j["method"] = RegistrationMethodName(o.method);
-    j["backend"] = BackendName(context.backend());
+    j["method"] = EnumName(o.method);
+    j["backend"] = EnumName(context.backend());
     j["device"] = context.device_name();
     std::vector<std::vector<double>> rows(4, std::vector<double>(4));
     for (int i = 0; i < 16; ++i) rows[i / 4][i % 4] = T(i / 4, i % 4);

@@ -1,14 +1,19 @@
 // vkslam: command-line front end to the library (see commands.h for the subcommands): every
 // subcommand's options, the parse, and the call of its Run*Command.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
 #include <iostream>
 #include <string>
 
-#include <CLI/CLI.hpp>
-
+#include "cli_checks.h"
 #include "commands.h"
+#include "vkslam/engine/context.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/host/registration/icp_registration.h"
+#include "vkslam/kernels/icp/icp_terms.h"
+#include "vkslam/kernels/rgbd/rgbd_alignment.h"
+#include "vkslam/kernels/search/correspondences.h"
 
 namespace vkslam {
 namespace tools {
@@ -40,8 +45,9 @@ void AddDepthImageOptions(CLI::App* command, std::string* depth_path, std::strin
       ->capture_default_str();
   command
       ->add_option("--backend", *backend,
-                   "cpu, vulkan or auto; auto defers to VKSLAM_BACKEND when that is set")
-      ->capture_default_str();
+                   Alternatives<Backend>() + "; auto defers to VKSLAM_BACKEND when that is set")
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<Backend>()));
 }
 
 CLI::App* AddNormalsCommand(CLI::App* app, NormalsArgs* args) {
@@ -130,12 +136,12 @@ CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
   command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
   command->add_option("--out", args->out_path, "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera)")
       ->required();
-  command->add_option("--mode", args->mode, "photometric, geometric or hybrid")
+  command->add_option("--mode", args->mode, Alternatives<AlignmentTerms>())
       ->capture_default_str()
-      ->check(CLI::IsMember({"photometric", "geometric", "hybrid"}));
-  command->add_option("--backend", args->backend, "cpu, vulkan or auto")
+      ->check(CLI::IsMember(EnumNameList<AlignmentTerms>()));
+  command->add_option("--backend", args->backend, Alternatives<Backend>())
       ->capture_default_str()
-      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
+      ->check(CLI::IsMember(EnumNameList<Backend>()));
   command->add_option("--associations", args->associations_path,
                       "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
   command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
@@ -158,9 +164,9 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
       "RMSE above 5% of the target's extent (outputs written, with a warning).");
   c->add_option("source", a->source_path, "cloud to move")->required();
   c->add_option("target", a->target_path, "cloud to align to")->required();
-  c->add_option("--method", a->method, "p2p, p2l, gicp or affine")
+  c->add_option("--method", a->method, Alternatives<RegistrationMethod>())
       ->capture_default_str()
-      ->check(CLI::IsMember({"p2p", "p2l", "gicp", "affine"}));
+      ->check(CLI::IsMember(EnumNameList<RegistrationMethod>()));
   c->add_option("--init", a->init_path, "initial T_target_source (4x4 row-major text)");
   c->add_option("--reference", a->reference_path,
                 "known T_target_source (4x4 row-major): print the result's error against it");
@@ -168,9 +174,9 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
       ->required();
   c->add_option("--aligned", a->aligned_path, "write the source, transformed, as PLY");
   c->add_option("--json", a->json_path, "report (result, per-scale statistics) as JSON");
-  c->add_option("--backend", a->backend, "cpu, vulkan or auto")
+  c->add_option("--backend", a->backend, Alternatives<Backend>())
       ->capture_default_str()
-      ->check(CLI::IsMember({"cpu", "vulkan", "auto"}));
+      ->check(CLI::IsMember(EnumNameList<Backend>()));
   c->add_option("--voxel", a->voxels,
                 "voxel size per scale in metres, coarsest first (e.g. --voxel 0.04 0.02); "
                 "0 keeps the cloud; default (with no --max-distance either): two scales adapted to the "
@@ -179,13 +185,13 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
                 "largest correspondence distance per scale (m); default 3 x voxel, or 0.05");
   c->add_option("--max-iterations", a->max_iterations, "ICP iterations per scale")
       ->capture_default_str();
-  c->add_option("--loss", a->loss, "l2, huber, cauchy or tukey")
+  c->add_option("--loss", a->loss, internal::JoinAlternatives(NamesOf(kIcpLosses)))
       ->capture_default_str()
-      ->check(CLI::IsMember({"l2", "huber", "cauchy", "tukey"}));
+      ->check(CLI::IsMember(NamesOf(kIcpLosses)));
   c->add_option("--loss-scale", a->loss_scale, "robust loss scale (m; GICP: Mahalanobis); 0: auto");
-  c->add_option("--correspondence", a->correspondence, "nearest, normal-shooting or compatible")
+  c->add_option("--correspondence", a->correspondence, Alternatives<CorrespondenceMode>())
       ->capture_default_str()
-      ->check(CLI::IsMember({"nearest", "normal-shooting", "compatible"}));
+      ->check(CLI::IsMember(EnumNameList<CorrespondenceMode>()));
   c->add_option("--trim", a->trim, "drop this fraction of the farthest pairs, [0, 1)");
   c->add_option("--median-factor", a->median_factor, "drop pairs beyond this x median distance");
   c->add_option("--max-normal-angle", a->max_normal_angle, "drop pairs whose normals differ more (deg)");

@@ -107,11 +107,12 @@ TEST_P(RgbdOdometryTest, SyntheticSequenceHasNearZeroDrift) {
     const Trajectory estimate = RunOdometry(context(), s, SyntheticOptions(terms), &results);
     for (const OdometryFrameResult& r : results) EXPECT_TRUE(r.tracked) << r.solve.message;
     const RelativePoseError rpe = ComputeRpe(s.truth, estimate, 1.0, DeltaUnit::kFrames);
-    std::printf("[synthetic] %s on %s: RPE per frame rmse %.3f mm, %.4f deg (max %.3f mm, %.4f deg)\n",
-                AlignmentTermsName(terms), BackendName(GetParam()), 1e3 * rpe.translation_m.rmse,
-                rpe.rotation_deg.rmse, 1e3 * rpe.translation_m.max, rpe.rotation_deg.max);
-    EXPECT_LT(rpe.translation_m.max, 1.0e-3) << AlignmentTermsName(terms);
-    EXPECT_LT(rpe.rotation_deg.max, 0.05) << AlignmentTermsName(terms);
+    std::printf(
+        "[synthetic] %s on %s: RPE per frame rmse %.3f mm, %.4f deg (max %.3f mm, %.4f deg)\n",
+        EnumName(terms), EnumName(GetParam()), 1e3 * rpe.translation_m.rmse, rpe.rotation_deg.rmse,
+        1e3 * rpe.translation_m.max, rpe.rotation_deg.max);
+    EXPECT_LT(rpe.translation_m.max, 1.0e-3) << EnumName(terms);
+    EXPECT_LT(rpe.rotation_deg.max, 0.05) << EnumName(terms);
   }
 }
 
@@ -150,25 +151,25 @@ TEST_P(RgbdOdometryTest, FrTumXyzPairMatchesGroundTruth) {
     ASSERT_FALSE(r.failed) << r.message;
     const Eigen::Isometry3d error = truth_rgb.inverse() * r.T_current_reference;
     const Eigen::Isometry3d error_depth = truth_depth.inverse() * r.T_current_reference;
-    std::printf("[fr1/xyz pair] %s on %s: %.3f deg, %.2f mm from ground truth at the colour "
-                "timestamps (%.3f deg, %.2f mm at the depth timestamps; motion %.2f deg, %.1f mm)\n",
-                AlignmentTermsName(terms), BackendName(GetParam()), AngleDeg(error),
-                1e3 * error.translation().norm(), AngleDeg(error_depth),
-                1e3 * error_depth.translation().norm(), AngleDeg(truth_rgb),
-                1e3 * truth_rgb.translation().norm());
-    EXPECT_LT(error.translation().norm(), 3e-3) << AlignmentTermsName(terms);
-    EXPECT_LT(AngleDeg(error), 0.45) << AlignmentTermsName(terms);  // Open3D's figure here
-    EXPECT_LT(AngleDeg(error_depth), 0.3) << AlignmentTermsName(terms);
+    std::printf(
+        "[fr1/xyz pair] %s on %s: %.3f deg, %.2f mm from ground truth at the colour "
+        "timestamps (%.3f deg, %.2f mm at the depth timestamps; motion %.2f deg, %.1f mm)\n",
+        EnumName(terms), EnumName(GetParam()), AngleDeg(error), 1e3 * error.translation().norm(),
+        AngleDeg(error_depth), 1e3 * error_depth.translation().norm(), AngleDeg(truth_rgb),
+        1e3 * truth_rgb.translation().norm());
+    EXPECT_LT(error.translation().norm(), 3e-3) << EnumName(terms);
+    EXPECT_LT(AngleDeg(error), 0.45) << EnumName(terms);  // Open3D's figure here
+    EXPECT_LT(AngleDeg(error_depth), 0.3) << EnumName(terms);
     // The motion the TUM course exercise expects for this pair from its own direct alignment,
     // xi = (-0.0018, 0.0065, 0.0369, -0.0287, -0.0184, -0.0004) (translation first, T =
     // expm(hat(xi))): we reproduce it to 0.05 deg / 1 mm; that exercise value itself lies
     // 0.4 deg from the colour-timestamp ground truth.
     const Eigen::Isometry3d error_exercise = ExerciseMotion().inverse() * r.T_current_reference;
     std::printf("[fr1/xyz pair] %s: %.3f deg, %.2f mm from the exercise's expected motion\n",
-                AlignmentTermsName(terms), AngleDeg(error_exercise),
+                EnumName(terms), AngleDeg(error_exercise),
                 1e3 * error_exercise.translation().norm());
-    EXPECT_LT(AngleDeg(error_exercise), 0.1) << AlignmentTermsName(terms);
-    EXPECT_LT(error_exercise.translation().norm(), 1.5e-3) << AlignmentTermsName(terms);
+    EXPECT_LT(AngleDeg(error_exercise), 0.1) << EnumName(terms);
+    EXPECT_LT(error_exercise.translation().norm(), 1.5e-3) << EnumName(terms);
   }
 }
 
@@ -234,7 +235,8 @@ TEST_P(RgbdOdometryTest, RefusesBadUpdatesAndRejectsBadInput) {
   RgbdOdometryOptions bad = options;
   bad.keyframe_min_inlier_ratio = 2.0;
   ExpectError([&] { RgbdOdometry(context(), s.intrinsics, bad); },
-              Error::Category::kInvalidArgument, "keyframe thresholds");
+              Error::Category::kInvalidArgument,
+              "RgbdOdometryOptions::keyframe_min_inlier_ratio = 2 must be in [0, 1]");
 }
 
 VKSLAM_INSTANTIATE_BACKENDS(RgbdOdometryTest);
@@ -255,10 +257,11 @@ TEST_F(RgbdOdometryParityTest, SyntheticTrajectories) {
       worst_m = std::max(worst_m, d.translation().norm());
       worst_deg = std::max(worst_deg, AngleDeg(d));
     }
-    std::printf("[parity] %s: CPU vs Vulkan poses differ by at most %.4f mm, %.5f deg over %zu frames\n",
-                AlignmentTermsName(terms), 1e3 * worst_m, worst_deg, a.size());
-    EXPECT_LT(worst_m, 1e-3) << AlignmentTermsName(terms);
-    EXPECT_LT(worst_deg, 0.05) << AlignmentTermsName(terms);
+    std::printf(
+        "[parity] %s: CPU vs Vulkan poses differ by at most %.4f mm, %.5f deg over %zu frames\n",
+        EnumName(terms), 1e3 * worst_m, worst_deg, a.size());
+    EXPECT_LT(worst_m, 1e-3) << EnumName(terms);
+    EXPECT_LT(worst_deg, 0.05) << EnumName(terms);
   }
 }
 

@@ -251,7 +251,7 @@ TEST_P(PlaneExtractionTest, BadInputIsRefused) {
   expect_invalid(o, "tolerance");
   o = {};
   o.tolerance.b = std::nanf("");
-  expect_invalid(o, "DepthTolerance");
+  expect_invalid(o, "PlaneExtractionOptions::tolerance.b = nan");
   o = {};
   o.membership.min_m = 0.f;
   expect_invalid(o, "membership");

@@ -145,14 +145,15 @@ TEST_P(IcpSyntheticTest, RecoversKnownTransforms) {
     const PointCloud target = MakePointCloud(target_points);
     RegistrationOptions o = ThreeScales(c.method);
     if (c.outlier_fraction > 0.f) {
-      o.loss = IcpLoss::kHuber;
+      o.loss = RobustLoss::kHuber;
     }
     const RegistrationResult r = Register(context(), source, target, Eigen::Isometry3d::Identity(), o);
     const PoseError e = Compare(T_true, r.T_target_source);
-    std::printf("[ %s %s ] rotation error %.4f deg, translation error %.5f m, %d iterations, "
-                "fitness %.3f, RMSE %.5f m, %s\n", BackendName(GetParam()), c.name,
-                e.rotation_deg, e.translation_m, r.iterations, r.fitness, r.inlier_rmse,
-                r.termination.c_str());
+    std::printf(
+        "[ %s %s ] rotation error %.4f deg, translation error %.5f m, %d iterations, "
+        "fitness %.3f, RMSE %.5f m, %s\n",
+        EnumName(GetParam()), c.name, e.rotation_deg, e.translation_m, r.iterations, r.fitness,
+        r.inlier_rmse, r.termination.c_str());
     EXPECT_FALSE(r.failed) << r.termination;
     EXPECT_LT(e.rotation_deg, c.max_rotation_error_deg);
     EXPECT_LT(e.translation_m, c.max_translation_error_m);
@@ -229,7 +230,7 @@ TEST_P(IcpTermTest, GivenPairsReduceAsTheSearchsOwn) {
   const Eigen::Isometry3d T_true = MakePose({1, 0, 2}, 3.0, {0.02, 0.01, -0.01});
   const PointCloud source = Transformed(SampleScene(2500, 6), T_true.inverse());
   auto grid = std::make_shared<PointGrid>(context(), MakePointCloud(scene), PointGridOptions{0.1f});
-  for (IcpLoss loss : {IcpLoss::kL2, IcpLoss::kCauchy}) {
+  for (RobustLoss loss : {RobustLoss::kL2, RobustLoss::kCauchy}) {
     IcpTermOptions o;
     o.metric = IcpMetric::kPointToPoint;
     o.loss = loss;
@@ -281,14 +282,13 @@ TEST_F(IcpParityTest, NormalEquationsAndResultsMatch) {
   const PointCloud target = MakePointCloud(scene);
   for (RegistrationMethod method : {RegistrationMethod::kPointToPoint, RegistrationMethod::kPointToPlane,
                                     RegistrationMethod::kGicp, RegistrationMethod::kAffine}) {
-    SCOPED_TRACE(RegistrationMethodName(method));
+    SCOPED_TRACE(EnumName(method));
     RegistrationOptions o = ThreeScales(method);
     const RegistrationResult a = Register(cpu(), source, target, Eigen::Isometry3d::Identity(), o);
     const RegistrationResult b = Register(gpu(), source, target, Eigen::Isometry3d::Identity(), o);
     const PoseError d = Compare(a.T_target_source, b.T_target_source);
     std::printf("[ parity %s ] CPU vs Vulkan: %.2e deg, %.2e m; iterations %d / %d\n",
-                RegistrationMethodName(method), d.rotation_deg, d.translation_m, a.iterations,
-                b.iterations);
+                EnumName(method), d.rotation_deg, d.translation_m, a.iterations, b.iterations);
     EXPECT_LT(d.rotation_deg, 1e-3);
     EXPECT_LT(d.translation_m, 1e-5);
     EXPECT_NEAR(a.fitness, b.fitness, 1e-3);
@@ -296,8 +296,9 @@ TEST_F(IcpParityTest, NormalEquationsAndResultsMatch) {
   // The term itself, pair for pair.
   auto grid_cpu = std::make_shared<PointGrid>(cpu(), target, PointGridOptions{0.1f});
   auto grid_gpu = std::make_shared<PointGrid>(gpu(), target, PointGridOptions{0.1f});
-  for (IcpLoss loss : {IcpLoss::kL2, IcpLoss::kHuber, IcpLoss::kCauchy, IcpLoss::kTukey}) {
-    SCOPED_TRACE(IcpLossName(loss));
+  for (RobustLoss loss :
+       {RobustLoss::kL2, RobustLoss::kHuber, RobustLoss::kCauchy, RobustLoss::kTukey}) {
+    SCOPED_TRACE(EnumName(loss));
     IcpTermOptions o;
     o.metric = IcpMetric::kPointToPoint;
     o.loss = loss;
@@ -312,7 +313,7 @@ TEST_F(IcpParityTest, NormalEquationsAndResultsMatch) {
     size_t mismatches = 0;
     for (size_t i = 0; i < ca.target_index.size(); ++i) mismatches += ca.target_index[i] != cb.target_index[i];
     std::printf("[ parity %s ] pair mismatches %zu of %zu; relative difference %.2e\n",
-                IcpLossName(loss), mismatches, ca.target_index.size(),
+                EnumName(loss), mismatches, ca.target_index.size(),
                 RelativeDifference(ea.equations, eb.equations));
     EXPECT_LE(double(mismatches), 1e-3 * double(ca.target_index.size()));
     EXPECT_EQ(ea.equations.candidates, eb.equations.candidates);
@@ -363,12 +364,13 @@ TEST_P(IcpRealDataTest, StanfordBunny045To000From10DegreesAnd2Centimetres) {
     o.scales = {{0.005f, 0.03f, 40}, {0.002f, 0.008f, 40}, {0.f, 0.003f, 40}};
     const RegistrationResult r = Register(context(), source, target, T_init, o);
     const PoseError e = Compare(T_true, r.T_target_source);
-    std::printf("[ bunny %s %s ] rotation error %.4f deg, translation error %.3f mm, %d "
-                "iterations, fitness %.3f, RMSE %.3f mm, %.0f ms\n", BackendName(GetParam()),
-                RegistrationMethodName(method), e.rotation_deg, e.translation_m * 1e3,
-                r.iterations, r.fitness, r.inlier_rmse * 1e3, r.time_ms);
-    EXPECT_LT(e.rotation_deg, 1.0) << RegistrationMethodName(method);
-    EXPECT_LT(e.translation_m, 0.002) << RegistrationMethodName(method);
+    std::printf(
+        "[ bunny %s %s ] rotation error %.4f deg, translation error %.3f mm, %d "
+        "iterations, fitness %.3f, RMSE %.3f mm, %.0f ms\n",
+        EnumName(GetParam()), EnumName(method), e.rotation_deg, e.translation_m * 1e3, r.iterations,
+        r.fitness, r.inlier_rmse * 1e3, r.time_ms);
+    EXPECT_LT(e.rotation_deg, 1.0) << EnumName(method);
+    EXPECT_LT(e.translation_m, 0.002) << EnumName(method);
   }
 }
 
@@ -389,9 +391,10 @@ TEST_P(IcpRealDataTest, VelodynePairPointToPlaneAgainstItsReference) {
   o.normal_radius_m = 1.0f;
   const RegistrationResult r = Register(context(), source, target, Eigen::Isometry3d::Identity(), o);
   const PoseError e = Compare(T_ref, r.T_target_source);
-  std::printf("[ velodyne %s p2l ] vs reference: %.4f deg, %.4f m, %d iterations, fitness "
-              "%.3f, %.0f ms\n", BackendName(GetParam()), e.rotation_deg, e.translation_m,
-              r.iterations, r.fitness, r.time_ms);
+  std::printf(
+      "[ velodyne %s p2l ] vs reference: %.4f deg, %.4f m, %d iterations, fitness "
+      "%.3f, %.0f ms\n",
+      EnumName(GetParam()), e.rotation_deg, e.translation_m, r.iterations, r.fitness, r.time_ms);
   // fast_gicp's own acceptance for this pair: < 1 deg and < 5 cm from the reference.
   EXPECT_LT(e.rotation_deg, 1.0);
   EXPECT_LT(e.translation_m, 0.05);
@@ -445,14 +448,13 @@ TEST_P(IcpRealDataTest, AdaptedScalesRegisterEveryBunnyPair) {
     o.scales = scales.scales;
     const RegistrationResult r = Register(context(), source, target, T_init, o);
     const PoseError e = Compare(T_true, r.T_target_source);
-    std::printf("[ bunny %s %s -> %s ] spacing %.3f mm, extent %.0f mm, scales %.2f/%.2f mm "
-                "and %.2f/%.2f mm: %.4f deg, %.3f mm, %d iterations, %s, %.0f ms\n",
-                BackendName(GetParam()), pair.source.c_str(), pair.target.c_str(),
-                scales.spacing_m * 1e3, scales.extent_m * 1e3,
-                o.scales[0].voxel_size_m * 1e3, o.scales[0].max_distance_m * 1e3,
-                o.scales[1].voxel_size_m * 1e3, o.scales[1].max_distance_m * 1e3, e.rotation_deg,
-                e.translation_m * 1e3, r.iterations, RegistrationTerminationName(r.reason),
-                r.time_ms);
+    std::printf(
+        "[ bunny %s %s -> %s ] spacing %.3f mm, extent %.0f mm, scales %.2f/%.2f mm "
+        "and %.2f/%.2f mm: %.4f deg, %.3f mm, %d iterations, %s, %.0f ms\n",
+        EnumName(GetParam()), pair.source.c_str(), pair.target.c_str(), scales.spacing_m * 1e3,
+        scales.extent_m * 1e3, o.scales[0].voxel_size_m * 1e3, o.scales[0].max_distance_m * 1e3,
+        o.scales[1].voxel_size_m * 1e3, o.scales[1].max_distance_m * 1e3, e.rotation_deg,
+        e.translation_m * 1e3, r.iterations, EnumName(r.reason), r.time_ms);
     EXPECT_FALSE(r.failed) << r.termination;
     EXPECT_LT(e.rotation_deg, 1.0);
     EXPECT_LT(e.translation_m, 0.002);
@@ -521,7 +523,7 @@ TEST_P(IcpBadInputTest, NamesTheProblem) {
   EXPECT_LT(e.translation_m, 1e-6);
   EXPECT_NEAR(same.fitness, 1.0, 1e-12);
   EXPECT_TRUE(same.converged);
-  EXPECT_TRUE(RegistrationConverged(same.reason)) << RegistrationTerminationName(same.reason);
+  EXPECT_TRUE(RegistrationConverged(same.reason)) << EnumName(same.reason);
   EXPECT_EQ(same.scales.back().reason, same.reason);
   EXPECT_GT(same.time_ms, 0.0);
   EXPECT_EQ(good.points, copy.points);  // nothing the caller passed is modified

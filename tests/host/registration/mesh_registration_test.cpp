@@ -429,14 +429,15 @@ TEST_P(MeshRegistrationTest, RecoversKnownTransformsOntoAMesh) {
     o.scales = {{0.05f, 0.3f, 40}, {0.02f, 0.08f, 40}};
     const RegistrationResult r = RegisterToMesh(context(), source, raycaster, T_init, o);
     const PoseError e = Compare(T_true, r.T_target_source);
-    std::printf("[ mesh %s %s ] rotation error %.4f deg, translation error %.3f mm, %d "
-                "iterations, fitness %.3f, RMSE %.2f mm: %s\n", BackendName(GetParam()),
-                RegistrationMethodName(method), e.rotation_deg, e.translation_m * 1e3,
-                r.iterations, r.fitness, r.inlier_rmse * 1e3, r.termination.c_str());
+    std::printf(
+        "[ mesh %s %s ] rotation error %.4f deg, translation error %.3f mm, %d "
+        "iterations, fitness %.3f, RMSE %.2f mm: %s\n",
+        EnumName(GetParam()), EnumName(method), e.rotation_deg, e.translation_m * 1e3, r.iterations,
+        r.fitness, r.inlier_rmse * 1e3, r.termination.c_str());
     EXPECT_FALSE(r.failed) << r.termination;
     EXPECT_GT(r.fitness, 0.9);
-    EXPECT_LT(e.rotation_deg, 0.05) << RegistrationMethodName(method);
-    EXPECT_LT(e.translation_m, 0.0005) << RegistrationMethodName(method);
+    EXPECT_LT(e.rotation_deg, 0.05) << EnumName(method);
+    EXPECT_LT(e.translation_m, 0.0005) << EnumName(method);
   }
   EXPECT_EQ(source.points, source_copy.points);
   RegistrationOptions gicp;
@@ -503,13 +504,14 @@ TEST_P(MeshRegistrationTest, TumFrameOntoTheOtherFramesDepthMesh) {
   const PoseError start = Compare(T_true, Eigen::Isometry3d::Identity());
   const PoseError e_points = Compare(T_true, points.T_target_source);
   const PoseError e_mesh = Compare(T_true, on_mesh.T_target_source);
-  std::printf("[ TUM %s ] start %.3f deg / %.2f mm; onto points: %.3f deg / %.2f mm, %d it, "
-              "%.0f ms; onto the %zu-triangle mesh: %.3f deg / %.2f mm, %d it, fitness %.3f, "
-              "%.0f ms\n", BackendName(GetParam()), start.rotation_deg,
-              start.translation_m * 1e3, e_points.rotation_deg, e_points.translation_m * 1e3,
-              points.iterations, points.time_ms, mesh.triangles.size(),
-              e_mesh.rotation_deg, e_mesh.translation_m * 1e3, on_mesh.iterations,
-              on_mesh.fitness, on_mesh.time_ms);
+  std::printf(
+      "[ TUM %s ] start %.3f deg / %.2f mm; onto points: %.3f deg / %.2f mm, %d it, "
+      "%.0f ms; onto the %zu-triangle mesh: %.3f deg / %.2f mm, %d it, fitness %.3f, "
+      "%.0f ms\n",
+      EnumName(GetParam()), start.rotation_deg, start.translation_m * 1e3, e_points.rotation_deg,
+      e_points.translation_m * 1e3, points.iterations, points.time_ms, mesh.triangles.size(),
+      e_mesh.rotation_deg, e_mesh.translation_m * 1e3, on_mesh.iterations, on_mesh.fitness,
+      on_mesh.time_ms);
   EXPECT_FALSE(on_mesh.failed) << on_mesh.termination;
   EXPECT_LT(e_mesh.rotation_deg, 0.5 * start.rotation_deg);
   EXPECT_LT(e_mesh.rotation_deg, e_points.rotation_deg + 0.1);

@@ -460,7 +460,7 @@ TEST(DensePoseSolver, RecoversTheTruePoseFrom20DegreesAnd10Centimetres) {
     const Isometry3d T_initial = StartAwayFrom(kTrue, rng);
     const DenseSolveResult result = SolveDenseAlignment(problem, T_initial, ExactOptions());
     SCOPED_TRACE(::testing::Message() << "trial " << trial << ": " << result.message);
-    ASSERT_FALSE(result.failed) << DenseSolveFailureName(result.failure);
+    ASSERT_FALSE(result.failed) << EnumName(result.failure);
     const PoseError e = Difference(kTrue, result.T_current_reference);
     EXPECT_LT(e.angle_rad, 1e-9);
     EXPECT_LT(e.translation_m, 1e-9);
@@ -527,8 +527,7 @@ void ExpectFailedAtTheInitialPose(const DenseSolveResult& result, DenseSolveFail
                                   const Isometry3d& T_initial) {
   EXPECT_TRUE(result.failed);
   EXPECT_EQ(result.failure, failure)
-      << DenseSolveFailureName(result.failure) << " instead of " << DenseSolveFailureName(failure)
-      << ": " << result.message;
+      << EnumName(result.failure) << " instead of " << EnumName(failure) << ": " << result.message;
   EXPECT_EQ(result.T_current_reference.matrix(), T_initial.matrix());
   EXPECT_EQ(result.information, Matrix6d::Zero());
   EXPECT_FALSE(result.message.empty());
@@ -712,7 +711,7 @@ TEST(DensePoseSolver, FailureNamesAreDistinct) {
       DenseSolveFailure::kDiverged,      DenseSolveFailure::kDegenerate,
       DenseSolveFailure::kNoConvergence, DenseSolveFailure::kInvalidNormalEquations};
   std::set<std::string> names;
-  for (const DenseSolveFailure f : all) names.insert(DenseSolveFailureName(f));
+  for (const DenseSolveFailure f : all) names.insert(EnumName(f));
   EXPECT_EQ(names.size(), std::size(all));
   EXPECT_EQ(names.count("unknown"), 0u);
 }

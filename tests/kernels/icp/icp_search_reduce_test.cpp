@@ -140,6 +140,8 @@ std::vector<Eigen::Vector3f> Surface(int count, unsigned seed) {
   return points;
 }
 
+using testing::ExpectError;
+
 class IcpWarmSearchTest : public testing::BackendTest {};
 
 TEST_P(IcpWarmSearchTest, SearchesAlongAnIcpPathEqualColdSearches) {
@@ -216,6 +218,32 @@ TEST_P(IcpWarmSearchTest, PairsDroppedByTrimmingAreSearchedAgain) {
     EXPECT_EQ(e.found, cold_found) << "evaluation " << k;
   }
 }
+TEST_P(IcpWarmSearchTest, RefusesOptionsOutsideTheirRangesNamingTheField) {
+  const PointCloud cloud = MakePointCloud(Surface(500, 3));
+  auto grid = std::make_shared<PointGrid>(context(), cloud, PointGridOptions{0.08f});
+  IcpTerm term(context(), cloud, grid);
+  IcpTermOptions o;
+  o.metric = IcpMetric::kPointToPoint;
+  o.search.max_distance_m = 0.08f;
+  EXPECT_EQ(o.Validate(), "");
+  EXPECT_EQ(IcpTermOptions().Validate(), "");
+  o.loss = RobustLoss::kStudentT;  // the one RGB-D loss ICP does not implement
+  EXPECT_EQ(o.Validate(),
+            "IcpTermOptions::loss = student-t is not one ICP implements (l2, huber, cauchy or "
+            "tukey)");
+  ExpectError([&] { term.Evaluate(Eigen::Isometry3d::Identity(), o); },
+              Error::Category::kInvalidArgument, "IcpTermOptions::loss = student-t");
+  o.loss = RobustLoss::kCauchy;
+  o.loss_scale = std::nanf("");
+  EXPECT_EQ(o.Validate(), "IcpTermOptions::loss_scale = nan must be finite and > 0");
+  o.loss_scale = 0.05f;
+  o.search.max_normal_angle_deg = 181.f;
+  EXPECT_EQ(o.Validate(), "IcpTermOptions::search.max_normal_angle_deg = 181 must be in [0, 180]");
+  o.search.max_normal_angle_deg = 30.f;
+  EXPECT_EQ(o.Validate(), "");
+  EXPECT_NO_THROW(term.Evaluate(Eigen::Isometry3d::Identity(), o));
+}
+
 VKSLAM_INSTANTIATE_BACKENDS(IcpWarmSearchTest);
 
 }  // namespace

@@ -251,7 +251,8 @@ TEST_P(NormalsTest, BadInputIsRejectedWithAClearMessage) {
   NormalOptions range;
   range.min_depth_m = 3.f;
   range.max_depth_m = 2.f;
-  ExpectInvalid([&] { ComputeNormals(c, ok, kK, range); }, "depth range [3, 2]");
+  ExpectInvalid([&] { ComputeNormals(c, ok, kK, range); },
+                "NormalOptions::max_depth_m = 2 must be finite and > min_depth_m = 3");
   DepthImageF32 negative(8, 8, 1.f);
   negative.at(3, 5) = -0.5f;
   ExpectInvalid([&] { ComputeNormals(c, negative, kK); }, "(u=3, v=5) is -0.5: negative depth");

@@ -218,7 +218,8 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
     cases.push_back(k);
   }
   for (int radius : {-1, 5}) {
-    Case k = base("radius", "radius " + std::to_string(radius) + " not in [0, 4]");
+    Case k =
+        base("radius", "RefineParams::radius = " + std::to_string(radius) + " must be in [0, 4]");
     k.radius = radius;
     cases.push_back(k);
   }
@@ -243,12 +244,12 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
     cases.push_back(k);
   }
   {
-    Case k = base("negative angle", "RefinePlaneLabels: max_angle_rad = -0.1");
+    Case k = base("negative angle", "RefineParams::max_angle_rad = -0.1");
     k.max_angle = -0.1f;
     cases.push_back(k);
   }
   {
-    Case k = base("negative disagreement", "RefinePlaneLabels: max_disagreement_rad = -0.1");
+    Case k = base("negative disagreement", "RefineParams::max_disagreement_rad = -0.1");
     k.max_disagreement = -0.1f;
     cases.push_back(k);
   }
@@ -258,17 +259,17 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
     cases.push_back(k);
   }
   {
-    Case k = base("negative edge angle", "RefinePlaneLabels: max_edge_angle_rad = -0.1");
+    Case k = base("negative edge angle", "RefineParams::max_edge_angle_rad = -0.1");
     k.max_edge_angle = -0.1f;
     cases.push_back(k);
   }
   {
-    Case k = base("edge angle over pi", "RefinePlaneLabels: max_edge_angle_rad = 4");
+    Case k = base("edge angle over pi", "RefineParams::max_edge_angle_rad = 4");
     k.max_edge_angle = 4.f;
     cases.push_back(k);
   }
   for (float curvature : {-1.f, float(NAN)}) {
-    Case k = base("edge curvature", "RefinePlaneLabels: edge_min_curvature = ");
+    Case k = base("edge curvature", "RefineParams::edge_min_curvature = ");
     k.edge_min_curvature = curvature;
     cases.push_back(k);
   }
@@ -309,7 +310,7 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
         RefinePlaneLabels(c, s.full, s.coarse, s.coarse_labels, kCreaseLevel, s.planes,
                           RefineParams{zero_min, 0.3f, 0.5f, 1.f, 0.03f, 1});
       },
-      "RefinePlaneLabels: DepthTolerance");
+      "RefineParams::tolerance.min_m = 0 must be finite and > 0");
   // RefineNormalCells takes the same coarse inputs.
   Image<uint8_t> cells(1, 1, 7);
   ExpectInvalid(
@@ -317,13 +318,13 @@ TEST_P(PlaneStagesTest, RefineBadInputIsRejectedWithAClearMessage) {
         RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
                           RefineParams{tol, 0.3f, 0.5f, 1.f, 0.03f, 5}, &cells);
       },
-      "RefineNormalCells: radius 5 not in [0, 4]");
+      "RefineParams::radius = 5 must be in [0, 4]");
   ExpectInvalid(
       [&] {
         RefineNormalCells(s.coarse, s.coarse_labels, s.planes,
                           RefineParams{tol, NAN, 0.5f, 1.f, 0.03f, 1}, &cells);
       },
-      "RefineNormalCells: max_angle_rad");
+      "RefineParams::max_angle_rad = nan");
   ExpectInvalid(
       [&] {
         RefineNormalCells(s.coarse, s.coarse_labels, s.planes,

@@ -17,15 +17,22 @@ TEST_P(PlaneStagesTest, BadInputIsRejectedWithAClearMessage) {
   NormalMap short_map = s.map;
   short_map.normals.resize(10);
   ExpectInvalid([&] { VoteNormalSphere(c, short_map, {}); }, "holds 48 points, 10 normals");
-  ExpectInvalid([&] { VoteNormalSphere(c, s.map, SphereGrid{1, 128}); },
-                "rows must be in [2, 1024]");
+  ExpectInvalid(
+      [&] {
+        VoteNormalSphere(c, s.map, SphereGrid{1, 128});
+      },
+      "SphereGrid::rows = 1 must be in [2, 1024]");
   ExpectInvalid([&] { AssignNormalModes(c, s.map, {Eigen::Vector3f(1, 1, 0)}, 0.1f, {}); },
                 "mode 0 (1 1 0) is not a finite unit vector");
   ExpectInvalid(
       [&] { AssignNormalModes(c, s.map, std::vector<Eigen::Vector3f>(256, s.n_left), 0.1f, {}); },
       "256 modes, at most 255");
   ExpectInvalid([&] { AssignNormalModes(c, s.map, modes, 4.f, {}); }, "max_angle_rad = 4");
-  ExpectInvalid([&] { AssignNormalModes(c, s.map, modes, 0.1f, {0.f, 0.f, 16}); }, "bin_m > 0");
+  ExpectInvalid(
+      [&] {
+        AssignNormalModes(c, s.map, modes, 0.1f, {0.f, 0.f, 16});
+      },
+      "OffsetHistogramRange::bin_m = 0 must be finite and > 0");
   ExpectInvalid([&] { AssignOffsetClasses(c, s.map, Image<uint8_t>(8, 5, 1), modes, {}, tol); },
                 "mode image is 8x5 (40 pixels) but the normal map is 8x6");
   ExpectInvalid([&] { AssignOffsetClasses(c, s.map, Image<uint8_t>(8, 6, 3), modes, {}, tol); },
@@ -37,7 +44,7 @@ TEST_P(PlaneStagesTest, BadInputIsRejectedWithAClearMessage) {
   DepthTolerance negative;
   negative.k_sigma = -1.f;
   ExpectInvalid([&] { AssignOffsetClasses(c, s.map, mode, modes, {}, negative); },
-                "must be >= 0 and min_m");
+                "DepthTolerance::k_sigma = -1 must be finite and >= 0");
   const std::vector<Eigen::Vector4f> planes = {{0, 0, -1, 1.5f}, {0, 0, -1, 2.f}};
   ExpectInvalid([&] { ReassignToPlanes(c, s.map, Image<uint16_t>(8, 6, 5), planes, tol, 0.3f, 1); },
                 "label image holds label 5 but only 2 planes");

@@ -112,7 +112,7 @@ TEST_P(RgbdAlignmentTest, GradientMatchesFiniteDifferencesOfTheCost) {
       };
       const double numeric = (cost_at(d) - cost_at(-d)) / (2 * eps);
       EXPECT_NEAR(numeric, 2 * at.g(axis), 0.02 * 2 * at.g.norm())
-          << AlignmentTermsName(terms) << " axis " << axis;
+          << EnumName(terms) << " axis " << axis;
     }
   }
 }
@@ -161,8 +161,19 @@ TEST_P(RgbdAlignmentTest, RejectsBadInput) {
     ExpectError([&] { alignment.Evaluate(a, b, 0, Eigen::Isometry3d::Identity(), {}); },
                 Error::Category::kInvalidArgument, "another context");
   }
-  ExpectError([] { ParseRobustLoss("cauchy"); }, Error::Category::kInvalidArgument, "cauchy");
-  ExpectError([] { ParseAlignmentTerms("icp"); }, Error::Category::kInvalidArgument, "icp");
+  ExpectError([] { ParseEnum<RobustLoss>("bisquare"); }, Error::Category::kInvalidArgument,
+              "unknown robust loss 'bisquare' (expected l2, huber, cauchy, tukey or student-t)");
+  EXPECT_EQ(ParseEnum<RobustLoss>("Student-T"), RobustLoss::kStudentT);
+  // One loss enum for every term: the RGB-D terms refuse the ICP-only ones, naming the field.
+  RgbdAlignmentOptions cauchy;
+  cauchy.photometric.loss = RobustLoss::kCauchy;
+  EXPECT_EQ(cauchy.Validate(),
+            "RgbdAlignmentOptions::photometric.loss = cauchy is not one the RGB-D terms implement "
+            "(l2, huber or student-t)");
+  ExpectError([&] { alignment.Evaluate(a, a, 0, Eigen::Isometry3d::Identity(), cauchy); },
+              Error::Category::kInvalidArgument, "photometric.loss = cauchy");
+  EXPECT_EQ(RgbdAlignmentOptions().Validate(), "");
+  ExpectError([] { ParseEnum<AlignmentTerms>("icp"); }, Error::Category::kInvalidArgument, "icp");
 }
 
 VKSLAM_INSTANTIATE_BACKENDS(RgbdAlignmentTest);
@@ -189,8 +200,8 @@ TEST_F(RgbdAlignmentParityTest, PackedNormalEquationsOnTheTumPair) {
       for (int level = 0; level < ref_cpu.levels(); ++level) {
         const RgbdTermEquations a = on_cpu.Evaluate(ref_cpu, cur_cpu, level, T, o);
         const RgbdTermEquations b = on_gpu.Evaluate(ref_gpu, cur_gpu, level, T, o);
-        const std::string what = std::string(AlignmentTermsName(c.terms)) + "/" +
-                                 RobustLossName(c.loss) + " level " + std::to_string(level);
+        const std::string what = std::string(EnumName(c.terms)) + "/" + EnumName(c.loss) +
+                                 " level " + std::to_string(level);
         EXPECT_LE(RelativeDifference(a.combined.H, b.combined.H), kAlignmentParityRelative) << what;
         EXPECT_LE(RelativeDifference(a.combined.g, b.combined.g), kAlignmentParityRelative) << what;
         EXPECT_NEAR(a.combined.cost, b.combined.cost, kAlignmentParityRelative * a.combined.cost) << what;

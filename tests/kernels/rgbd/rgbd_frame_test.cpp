@@ -105,7 +105,7 @@ TEST_P(RgbdFrameTest, RejectsBadInput) {
   o.bilateral.enabled = true;
   o.bilateral.radius = 9;
   ExpectError([&] { RgbdFrame(c, RgbImage(64, 48), DepthImageU16(64, 48), k, o); },
-              Error::Category::kInvalidArgument, "BilateralOptions::radius");
+              Error::Category::kInvalidArgument, "RgbdFrameOptions::bilateral.radius = 9");
   o = three;
   o.depth_scale = 0.f;
   ExpectError([&] { RgbdFrame(c, RgbImage(64, 48), DepthImageU16(64, 48), k, o); },

@@ -1,0 +1,60 @@
+// FieldCheck: how every options struct's Validate() finds its first broken rule and names it.
+//
+//   std::string RgbdAlignmentOptions::Validate() const {
+//     return FieldCheck("RgbdAlignmentOptions")
+//         .Positive("max_distance_m", max_distance_m)
+//         .InRange("max_normal_angle_deg", max_normal_angle_deg, "(0, 180]", ...)
+//         .Nested("photometric", photometric.Validate())
+//         .problem();
+//   }
+//
+// The message reads "RgbdAlignmentOptions::max_distance_m = -1 must be finite and > 0"; the
+// first broken rule wins, later checks are skipped. An empty problem() means valid.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace vkslam {
+
+class FieldCheck {
+ public:
+  explicit FieldCheck(const char* owner) : owner_(owner) {}  // a literal: the struct's name
+
+  // finite and > 0
+  FieldCheck& Positive(const char* field, double value);
+  // finite and >= 0
+  FieldCheck& NonNegative(const char* field, double value);
+  // integer in [lo, hi]
+  FieldCheck& InRange(const char* field, long long value, long long lo, long long hi);
+  // lo < value <= hi (finite)
+  FieldCheck& InHalfOpenAbove(const char* field, double value, double lo, double hi);
+  // lo <= value < hi (finite)
+  FieldCheck& InHalfOpenBelow(const char* field, double value, double lo, double hi);
+  // lo <= value <= hi (finite)
+  FieldCheck& InClosed(const char* field, double value, double lo, double hi);
+  // Any other rule: `ok` false records "<owner>::<field> = <value> <rule>".
+  // (string_view: a passing rule costs no allocation.)
+  FieldCheck& Rule(bool ok, const char* field, std::string_view value, std::string_view rule);
+  FieldCheck& Rule(bool ok, const char* field, double value, std::string_view rule);
+  // A member struct's own Validate() result; its "Inner::" prefix becomes "<owner>::<field>.".
+  FieldCheck& Nested(const char* field, const std::string& nested_problem);
+
+  const std::string& problem() const { return problem_; }
+
+ private:
+  bool failed() const { return !problem_.empty(); }
+
+  const char* owner_;
+  std::string problem_;
+};
+
+// How FieldCheck prints a number: the shortest text that reads back to it ("0.02", "1e-05",
+// "inf", "nan"; a float-valued one as the float).
+std::string FormatFieldValue(double value);
+
+// Throws Error (kInvalidArgument) with `problem` unless it is empty: turns a Validate() result
+// into the library's exception at the call that uses the options.
+void ThrowIfInvalid(const std::string& problem);
+
+}  // namespace vkslam
