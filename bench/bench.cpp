@@ -219,10 +219,10 @@ int Bench::Run() {
   }
   PrintHeader();
   // Started before the first measurement, stopped after the last (at the end of Run).
-  std::unique_ptr<BusyThread> busy;
+  std::unique_ptr<BusyProcess> busy;
   if (options_.busy) {
-    busy = std::make_unique<BusyThread>();
-    std::printf("busy: one thread spins for the whole run (--busy)\n");
+    busy = std::make_unique<BusyProcess>();
+    std::printf("busy: one child process spins for the whole run (--busy)\n");
   }
   LoadFrames();
 

@@ -83,7 +83,7 @@ struct Options {
   // Where the JSON goes; empty: VKSLAM_BENCH_RESULTS_DIR/<device>-<YYYY-MM-DD>.json (ResultsPath).
   std::string json_path;
   bool write_json = true;  // --no-json: print only
-  // --busy: one thread spins for the whole run (bench.cpp), as other nodes of a robot would.
+  // --busy: one process spins for the whole run (bench.cpp), as other nodes of a robot would.
   bool busy = false;
   std::string depth_path = VKSLAM_BENCH_DEFAULT_DEPTH;
   bool run_cpu = true;

@@ -1,35 +1,33 @@
 // --busy: CPU contention while the bench measures, as on a robot whose other nodes keep cores
-// busy. One std::thread spins on integer arithmetic (no memory traffic beyond its own cache
-// line, no sleeps, no system calls) from construction to destruction; the OS schedules it
-// against the bench's threads like any other runnable thread.
+// busy. A child process (fork) spins on integer arithmetic (no memory traffic beyond its own
+// cache line, no sleeps, no system calls) from construction to destruction; the OS schedules
+// it against the bench's threads like any other runnable process. A process, not a thread of
+// the bench: the CPU backend's thread budget (engine/cpu/) tells other processes' load from
+// its own, and a robot's other nodes are other processes.
 #pragma once
 
-#include <atomic>
+#include <sys/types.h>
+
 #include <chrono>
-#include <cstdint>
 #include <nlohmann/json.hpp>
-#include <thread>
 
 namespace vkslam {
 namespace bench {
 
-class BusyThread {
+class BusyProcess {
  public:
-  BusyThread();
-  ~BusyThread();  // stops and joins the thread
-  BusyThread(const BusyThread&) = delete;
-  BusyThread& operator=(const BusyThread&) = delete;
+  BusyProcess();   // throws std::runtime_error when fork fails
+  ~BusyProcess();  // kills and reaps the child
+  BusyProcess(const BusyProcess&) = delete;
+  BusyProcess& operator=(const BusyProcess&) = delete;
 
-  // What the JSON meta records under "busy": threads, how it loads, seconds it ran so far, and
-  // its CPU seconds (what it actually got of a core).
+  // What the JSON meta records under "busy": how it loads, seconds it ran so far, its CPU
+  // seconds and their share of the wall time (what it actually got of a core).
   nlohmann::json ToJson() const;
 
  private:
-  std::atomic<bool> stop_{false};
-  std::atomic<uint64_t> sink_{0};
-  std::atomic<double> cpu_seconds_{0.0};
   std::chrono::steady_clock::time_point start_;
-  std::thread thread_;
+  pid_t child_ = -1;
 };
 
 }  // namespace bench

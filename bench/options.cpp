@@ -39,7 +39,7 @@ Options ParseArgs(int argc, char** argv) {
   app.add_flag(
       "--no-json", [&](int64_t) { options.write_json = false; }, "write no JSON file");
   app.add_flag("--busy", options.busy,
-               "keep one core busy with a spinning thread while everything is measured (CPU "
+               "keep one core busy with a spinning process while everything is measured (CPU "
                "contention, as other nodes on a robot); recorded in the JSON meta");
   app.add_flag(
       "--no-peers", [&](int64_t) { options.peers = false; },

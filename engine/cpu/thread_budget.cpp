@@ -1,11 +1,13 @@
-#include "vkslam/engine/cpu/thread_budget_internal.h"
-
+#include <dirent.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+
+#include "vkslam/engine/cpu/thread_budget_internal.h"
 
 namespace vkslam::engine {
 
@@ -16,6 +18,40 @@ int ThreadsBesideOtherLoad(int max_threads, int cores, double other_busy_cores) 
   return std::max(1, std::min(max_threads, cores - busy));
 }
 
+namespace {
+
+// Runnable tasks of other processes right now: /proc/loadavg's running count minus this
+// process's own threads in state R (which include the caller and any OpenMP thread still
+// spinning). -1 where /proc cannot be read.
+int OtherRunnableTasks() {
+  std::FILE* loadavg = std::fopen("/proc/loadavg", "r");
+  if (loadavg == nullptr) return -1;
+  int running = 0;
+  const int read = std::fscanf(loadavg, "%*f %*f %*f %d/", &running);
+  std::fclose(loadavg);
+  if (read != 1) return -1;
+  DIR* tasks = opendir("/proc/self/task");
+  if (tasks == nullptr) return -1;
+  int own = 0;
+  while (const dirent* entry = readdir(tasks)) {
+    if (entry->d_name[0] == '.') continue;
+    char path[320];
+    std::snprintf(path, sizeof(path), "/proc/self/task/%s/stat", entry->d_name);
+    std::FILE* stat = std::fopen(path, "r");
+    if (stat == nullptr) continue;
+    char line[512];
+    const size_t n = std::fread(line, 1, sizeof(line) - 1, stat);
+    std::fclose(stat);
+    line[n] = '\0';
+    const char* close = std::strrchr(line, ')');  // the state follows the command name
+    if (close != nullptr && close[1] == ' ' && close[2] == 'R') ++own;
+  }
+  closedir(tasks);
+  return std::max(0, running - own);
+}
+
+}  // namespace
+
 ThreadBudget::ThreadBudget(int max_threads)
     : max_threads_(std::max(1, max_threads)),
       cores_(static_cast<int>(std::max(1L, sysconf(_SC_NPROCESSORS_ONLN)))),
@@ -25,6 +61,9 @@ ThreadBudget::ThreadBudget(int max_threads)
     last_.wall_ms = -1;
     return;
   }
+  // Until the first interval is measured: every other runnable task is taken to keep a core.
+  const int others = OtherRunnableTasks();
+  if (others > 0) threads_ = ThreadsBesideOtherLoad(max_threads_, cores_, others);
 }
 
 bool ThreadBudget::Take(Sample* sample) {

@@ -27,9 +27,10 @@ class ThreadBudget {
 
   // Re-measured at most every kSamplePeriodMs from /proc/stat (all processes' CPU time) and
   // /proc/self/stat (this process's): other processes' share is the difference. Until a first
-  // interval has passed, or where /proc cannot be read, it is max_threads. (The runnable-task
-  // count of /proc/loadavg as a first guess counted this process's own spinning OpenMP threads
-  // as other load and made plane extraction 1.6x slower.)
+  // interval has passed it is a guess from the tasks runnable at construction: /proc/loadavg's
+  // running count less this process's own running threads (counting those as other load made
+  // plane extraction 1.6x slower), so a short call under load starts with fewer threads.
+  // Where /proc cannot be read it is max_threads.
   int Threads();
 
   static constexpr int64_t kSamplePeriodMs = 100;

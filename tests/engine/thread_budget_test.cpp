@@ -51,6 +51,26 @@ TEST(ThreadBudget, AProcessSpinningOnACoreTakesItOut) {
   EXPECT_GE(threads, 1);
 }
 
+// A budget made while another process spins starts without that core, before any interval is
+// measured: a short call under load does not begin with a thread too many.
+TEST(ThreadBudget, TheFirstGuessLeavesOutARunningProcess) {
+  const long cores = sysconf(_SC_NPROCESSORS_ONLN);
+  if (cores < 2) GTEST_SKIP() << "one core: nothing to leave out";
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    volatile unsigned long x = 0;
+    for (;;) x = x + 1;  // killed by the parent
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the child is running
+  engine::ThreadBudget budget(static_cast<int>(cores));
+  const int threads = budget.Threads();  // no interval has passed yet: the first guess
+  kill(child, SIGKILL);
+  waitpid(child, nullptr, 0);
+  EXPECT_LE(threads, cores - 1);
+  EXPECT_GE(threads, 1);
+}
+
 TEST(ThreadBudget, AFixedThreadCountIsUsedAsGiven) {
   ContextOptions o;
   o.quiet = true;
