@@ -384,12 +384,12 @@ RgbImage DecodeRgbPng(const uint8_t* data, size_t size, const std::string& name_
 }
 
 DepthImageU16 ReadDepthPng(const std::string& path, const PngReadOptions& options) {
-  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "depth PNG");
+  const std::vector<uint8_t> bytes = internal::ReadFileBytes(path, "depth PNG");
   return DecodeDepthPng(bytes.data(), bytes.size(), path, options);
 }
 
 RgbImage ReadRgbPng(const std::string& path, const PngReadOptions& options) {
-  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "PNG");
+  const std::vector<uint8_t> bytes = internal::ReadFileBytes(path, "PNG");
   return DecodeRgbPng(bytes.data(), bytes.size(), path, options);
 }
 

@@ -9,7 +9,7 @@
 
 namespace vkslam {
 
-using namespace io_internal;  // this file's shared helpers
+using namespace internal;  // this file's shared helpers
 
 PointCloud ParseKittiBin(const uint8_t* data, size_t size, const std::string& name_for_messages) {
   const Source source("KITTI bin", name_for_messages);

@@ -49,7 +49,7 @@ Eigen::Matrix4d ParseMatrix4(const uint8_t* data, size_t size,
 }
 
 Eigen::Matrix4d ReadMatrix4(const std::string& path) {
-  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "matrix file");
+  const std::vector<uint8_t> bytes = internal::ReadFileBytes(path, "matrix file");
   return ParseMatrix4(bytes.data(), bytes.size(), path);
 }
 

@@ -18,7 +18,7 @@
 
 namespace vkslam {
 
-using namespace io_internal;  // this file's shared helpers
+using namespace internal;  // this file's shared helpers
 
 namespace {
 
@@ -698,7 +698,7 @@ TriangleMesh ReadPlyMesh(const std::string& path) {
   return ParsePlyMesh(bytes.data(), bytes.size(), path);
 }
 
-namespace io_internal {
+namespace internal {
 
 std::vector<uint8_t> EncodePlyVertices(const PointCloud& cloud, PlyEncoding encoding,
                                        const PlyVertexLayout& layout) {
@@ -758,7 +758,7 @@ std::vector<uint8_t> EncodePlyVertices(const PointCloud& cloud, PlyEncoding enco
   return out;
 }
 
-}  // namespace io_internal
+}  // namespace internal
 
 std::vector<uint8_t> EncodePly(const PointCloud& cloud, PlyEncoding encoding) {
   PointCloudRequirements requirements;

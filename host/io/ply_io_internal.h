@@ -10,7 +10,7 @@
 #include "vkslam/kernels/core/point_cloud.h"
 
 namespace vkslam {
-namespace io_internal {
+namespace internal {
 
 // Which vertex properties are written, in EncodePly's order (ply_io.h): float x y z, then
 // float nx ny nz, uchar red green blue, float <scalar_name> (filled from cloud.intensities).
@@ -28,5 +28,5 @@ struct PlyVertexLayout {
 std::vector<uint8_t> EncodePlyVertices(const PointCloud& cloud, PlyEncoding encoding,
                                        const PlyVertexLayout& layout);
 
-}  // namespace io_internal
+}  // namespace internal
 }  // namespace vkslam

@@ -42,13 +42,13 @@ void WritePlyWithNormals(const std::string& path, const NormalMap& normals) {
   }
   cloud.width = int(vertex_count);
   cloud.height = 1;
-  io_internal::PlyVertexLayout layout;
+  internal::PlyVertexLayout layout;
   layout.normals = true;  // all seven properties even when no pixel is valid
   layout.scalar = true;
   layout.scalar_name = "curvature";
   layout.comment = "vkslam normals: camera frame (x right, y down, z forward), metres";
   const std::vector<uint8_t> bytes =
-      io_internal::EncodePlyVertices(cloud, PlyEncoding::kBinaryLittleEndian, layout);
+      internal::EncodePlyVertices(cloud, PlyEncoding::kBinaryLittleEndian, layout);
   WriteFileAtomically(path, bytes.data(), bytes.size());
 }
 

@@ -29,7 +29,7 @@ PointCloud ReadPointCloud(const std::string& path) {
   throw Error(Error::Category::kInvalidArgument,
               "cannot read point cloud '" + path + "': " +
                   (extension.empty() ? std::string("it has no extension")
-                                     : "unsupported extension " + io_internal::Quoted(extension)) +
+                                     : "unsupported extension " + internal::Quoted(extension)) +
                   " (supported: .ply, .pcd, .bin (KITTI), .xyz, .txt, .pts)");
 }
 

@@ -20,7 +20,7 @@
 #include "vkslam/kernels/core/point_cloud.h"
 
 namespace vkslam {
-namespace io_internal {
+namespace internal {
 
 using Category = Error::Category;
 
@@ -339,5 +339,5 @@ inline void CheckData(const uint8_t* data, size_t size, const Source& source) {
     source.Fail(Category::kInvalidArgument, "null data with size " + Str(size));
   }
 }
-}  // namespace io_internal
+}  // namespace internal
 }  // namespace vkslam

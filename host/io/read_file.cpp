@@ -9,7 +9,7 @@
 #include "vkslam/host/io/read_file_internal.h"
 
 namespace vkslam {
-namespace io_internal {
+namespace internal {
 namespace {
 
 struct FileCloser {
@@ -48,5 +48,5 @@ std::vector<uint8_t> ReadFileBytes(const std::string& path, const std::string& w
   return bytes;
 }
 
-}  // namespace io_internal
+}  // namespace internal
 }  // namespace vkslam

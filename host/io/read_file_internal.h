@@ -6,7 +6,7 @@
 #include <vector>
 
 namespace vkslam {
-namespace io_internal {
+namespace internal {
 
 // The bytes of `path`. `what` names the input in messages ("PLY file", "depth PNG"). Throws
 // Error kIo: "cannot open <what> '<path>': <errno text>", "<what> '<path>' is a directory, not a
@@ -15,5 +15,5 @@ namespace io_internal {
 // "cannot read <what> '<path>': <errno text>".
 std::vector<uint8_t> ReadFileBytes(const std::string& path, const std::string& what);
 
-}  // namespace io_internal
+}  // namespace internal
 }  // namespace vkslam

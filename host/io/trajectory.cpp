@@ -69,7 +69,7 @@ Trajectory ParseTumTrajectory(const uint8_t* data, size_t size,
 }
 
 Trajectory ReadTumTrajectory(const std::string& path) {
-  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "TUM trajectory");
+  const std::vector<uint8_t> bytes = internal::ReadFileBytes(path, "TUM trajectory");
   return ParseTumTrajectory(bytes.data(), bytes.size(), path);
 }
 

@@ -85,7 +85,7 @@ std::vector<TumFileEntry> ParseTumList(const uint8_t* data, size_t size,
 }
 
 std::vector<TumFileEntry> ReadTumList(const std::string& path) {
-  const std::vector<uint8_t> bytes = io_internal::ReadFileBytes(path, "TUM list");
+  const std::vector<uint8_t> bytes = internal::ReadFileBytes(path, "TUM list");
   return ParseTumList(bytes.data(), bytes.size(), path);
 }
 
@@ -116,7 +116,7 @@ std::vector<TumFrame> ReadTumRgbdFolder(const std::string& folder,
   }
   if (!associations_path.empty()) {
     const std::vector<uint8_t> bytes =
-        io_internal::ReadFileBytes(associations_path, "TUM associations file");
+        internal::ReadFileBytes(associations_path, "TUM associations file");
     return ParseTumAssociations(bytes.data(), bytes.size(), associations_path, folder);
   }
   const std::vector<TumFileEntry> rgb = ReadTumList(InFolder(folder, "rgb.txt"));

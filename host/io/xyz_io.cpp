@@ -9,7 +9,7 @@
 
 namespace vkslam {
 
-using namespace io_internal;  // this file's shared helpers
+using namespace internal;  // this file's shared helpers
 
 namespace {
 

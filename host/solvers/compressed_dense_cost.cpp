@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 // For H = 0 (no residual entered): keeps 1 / sqrt(floor) finite; g is then 0 as well.
@@ -61,4 +62,5 @@ bool CompressedDenseCost::Evaluate(double const* const* parameters, double* resi
   return true;
 }
 
+}  // namespace internal
 }  // namespace vkslam

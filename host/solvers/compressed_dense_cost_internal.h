@@ -28,6 +28,7 @@
 #include "vkslam/kernels/core/normal_equations.h"
 
 namespace vkslam {
+namespace internal {
 
 constexpr int kCompressedResiduals = 7;
 // Relative to the largest eigenvalue of H; far below DenseSolverOptions::min_eigenvalue_ratio,
@@ -61,4 +62,5 @@ class CompressedDenseCost final
   NormalEquationsAtPose normal_equations_at_;
 };
 
+}  // namespace internal
 }  // namespace vkslam

@@ -76,7 +76,7 @@ class LevelEvaluator {
 
   bool At(const double* pose, NormalEquations* out) {
     if (failed()) return false;
-    const Eigen::Map<const PoseParameters> x(pose);
+    const Eigen::Map<const internal::PoseParameters> x(pose);
     for (int i = 0; i < cached_; ++i) {
       if (cache_[i].pose == x) {
         *out = cache_[i].normal_equations;
@@ -86,7 +86,7 @@ class LevelEvaluator {
     ++*evaluations_;
     NormalEquations ne;
     try {
-      ne = problem_.Evaluate(level_, IsometryFromPoseParameters(pose));
+      ne = problem_.Evaluate(level_, internal::IsometryFromPoseParameters(pose));
     } catch (...) {
       exception_ = std::current_exception();
       return false;
@@ -113,7 +113,7 @@ class LevelEvaluator {
 
  private:
   struct Entry {
-    PoseParameters pose;
+    internal::PoseParameters pose;
     NormalEquations normal_equations;
   };
   DenseAlignmentProblem& problem_;
@@ -140,14 +140,14 @@ class StopWhenEvaluatorFailed final : public ceres::IterationCallback {
 };
 
 ceres::Solver::Summary SolveLevel(LevelEvaluator& evaluator, int max_iterations,
-                                  const DenseSolverOptions& o, PoseParameters* x) {
+                                  const DenseSolverOptions& o, internal::PoseParameters* x) {
   ceres::Problem problem;  // owns the manifold and the cost
-  problem.AddParameterBlock(x->data(), kPoseAmbientSize, new Se3Manifold);
-  problem.AddResidualBlock(new CompressedDenseCost([&evaluator](const double* pose,
-                                                                NormalEquations* out) {
-                             return evaluator.At(pose, out);
-                           }),
-                           nullptr, x->data());
+  problem.AddParameterBlock(x->data(), internal::kPoseAmbientSize, new internal::Se3Manifold);
+  problem.AddResidualBlock(
+      new internal::CompressedDenseCost([&evaluator](const double* pose, NormalEquations* out) {
+        return evaluator.At(pose, out);
+      }),
+      nullptr, x->data());
 
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
@@ -198,7 +198,7 @@ DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
     evaluators.emplace_back(problem, level, &result.evaluations);
   }
 
-  PoseParameters x = PoseParametersFromIsometry(T_initial);
+  internal::PoseParameters x = internal::PoseParametersFromIsometry(T_initial);
   // Evaluates `level` at x, or says why not (rethrowing what the problem threw).
   const auto evaluate = [&](int level, NormalEquations* out) {
     LevelEvaluator& evaluator = evaluators[size_t(level)];
@@ -268,7 +268,7 @@ DenseSolveResult SolveDenseAlignment(DenseAlignmentProblem& problem,
                     "); min_eigenvalue_ratio = " + Str(options.min_eigenvalue_ratio));
   }
 
-  const Eigen::Isometry3d T_solution = IsometryFromPoseParameters(x.data());
+  const Eigen::Isometry3d T_solution = internal::IsometryFromPoseParameters(x.data());
   const Eigen::Isometry3d update = T_solution * T_initial.inverse();
   const double translation_m = update.translation().norm();
   const double rotation_deg = RotationAngleDeg(update.linear());

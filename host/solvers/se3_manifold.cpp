@@ -4,6 +4,7 @@
 #include <cmath>
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 using Eigen::Map;
@@ -154,4 +155,5 @@ bool Se3Manifold::MinusJacobian(const double* x, double* jacobian) const {
   return true;
 }
 
+}  // namespace internal
 }  // namespace vkslam

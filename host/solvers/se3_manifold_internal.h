@@ -25,6 +25,7 @@
 #include <ceres/manifold.h>
 
 namespace vkslam {
+namespace internal {
 
 constexpr int kPoseAmbientSize = 7;
 constexpr int kPoseTangentSize = 6;
@@ -69,4 +70,5 @@ Eigen::Matrix<double, kRows, kPoseAmbientSize, Eigen::RowMajor> AmbientJacobianF
   return J_tangent * Se3PlusJacobianPseudoInverse(x);
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -3,6 +3,7 @@
 #include "vkslam/kernels/core/dispatch_internal.h"
 
 namespace vkslam {
+namespace internal {
 
 FoldedGroups FoldedGroupsFor(size_t items, uint32_t group_size) {
   const size_t groups = std::max<size_t>(1, (items + group_size - 1) / group_size);
@@ -12,4 +13,5 @@ FoldedGroups FoldedGroupsFor(size_t items, uint32_t group_size) {
   return g;
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -9,6 +9,7 @@
 #include <cstdint>
 
 namespace vkslam {
+namespace internal {
 
 constexpr uint32_t kMaxFoldedGroupsX = 65535;
 
@@ -19,4 +20,5 @@ struct FoldedGroups {
 // Groups of `group_size` invocations covering `items` (at least one group, also for 0 items).
 FoldedGroups FoldedGroupsFor(size_t items, uint32_t group_size);
 
+}  // namespace internal
 }  // namespace vkslam

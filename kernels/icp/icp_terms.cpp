@@ -221,7 +221,7 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
     // once ICP moves little between iterations (the same result, far fewer cells probed).
     // s.pairs and s.others2 are read and written per element, in place.
     const bool nearest = options.search.mode == CorrespondenceMode::kNearest;
-    NearestWarmStart warm;
+    internal::NearestWarmStart warm;
     if (nearest) {
       s.others2.resize(n, 0.f);
       const bool same_search = s.has_pairs && s.pairs_radius_m == options.search.max_distance_m;
@@ -230,10 +230,10 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
       warm.T_previous = T_previous;
       warm.out_others2 = s.others2.data();
     }
-    FindCorrespondencesCpu(*s.target, s.source_points.data(), normals, n, s.last_T,
-                           options.search, s.context->cpu_threads(), s.pairs.data(),
-                           s.distance2.data(), compatible ? intensities : nullptr,
-                           nearest ? &warm : nullptr);
+    internal::FindCorrespondencesCpu(*s.target, s.source_points.data(), normals, n, s.last_T,
+                                     options.search, s.context->cpu_threads(), s.pairs.data(),
+                                     s.distance2.data(), compatible ? intensities : nullptr,
+                                     nearest ? &warm : nullptr);
     s.has_pairs = nearest;
     s.pairs_radius_m = options.search.max_distance_m;
     s.pairs_on_host = true;
@@ -250,20 +250,20 @@ IcpEvaluation IcpTerm::Evaluate(const Eigen::Isometry3d& T, const IcpTermOptions
         if (!s.device_others2) {
           s.device_others2 = std::make_unique<engine::DeviceBuffer>(device, n * 4,
                                                                     "icp search bounds");
-          s.device_queue = std::make_unique<engine::DeviceBuffer>(device, NearestQueueWords(n) * 4,
-                                                                  "icp search queue");
+          s.device_queue = std::make_unique<engine::DeviceBuffer>(
+              device, internal::NearestQueueWords(n) * 4, "icp search queue");
         }
         const bool warm = s.has_pairs && s.pairs_radius_m == options.search.max_distance_m;
-        RecordNearestVulkan(stream, *s.target, *s.device_source_points, uint32_t(n), s.last_T,
-                            T_previous, options.search.max_distance_m, warm,
-                            options.device_nearest, *s.device_pairs,
-                            *s.device_distance2, *s.device_others2, *s.device_queue);
+        internal::RecordNearestVulkan(stream, *s.target, *s.device_source_points, uint32_t(n),
+                                      s.last_T, T_previous, options.search.max_distance_m, warm,
+                                      options.device_nearest, *s.device_pairs, *s.device_distance2,
+                                      *s.device_others2, *s.device_queue);
         s.has_pairs = true;
       } else {
-        RecordCorrespondencesVulkan(stream, *s.target, *s.device_source_points,
-                                    s.device_source_normals.get(), uint32_t(n), s.last_T,
-                                    options.search, *s.device_pairs, *s.device_distance2,
-                                    compatible ? s.device_source_intensities.get() : nullptr);
+        internal::RecordCorrespondencesVulkan(
+            stream, *s.target, *s.device_source_points, s.device_source_normals.get(), uint32_t(n),
+            s.last_T, options.search, *s.device_pairs, *s.device_distance2,
+            compatible ? s.device_source_intensities.get() : nullptr);
         s.has_pairs = false;
       }
       s.pairs_radius_m = options.search.max_distance_m;

@@ -31,13 +31,13 @@ void RecordIcpReduceVulkan(engine::CommandStream& stream, IcpTerm::Storage& s,
       s.device_source_covariances ? s.device_source_covariances.get() : dummy;
   const engine::DeviceBuffer* target_cov =
       s.device_target_covariances ? s.device_target_covariances.get() : dummy;
-  const engine::DeviceBuffer* target_normals = GridTargetNormalsVulkan(*s.target);
+  const engine::DeviceBuffer* target_normals = internal::GridTargetNormalsVulkan(*s.target);
   if (target_normals == nullptr) target_normals = dummy;
   stream.Dispatch(reduce,
                   {{s.device_source_points.get(), Access::kRead},
                    {source_normals, Access::kRead},
                    {source_cov, Access::kRead},
-                   {&GridTargetPointsVulkan(*s.target), Access::kRead},
+                   {&internal::GridTargetPointsVulkan(*s.target), Access::kRead},
                    {target_normals, Access::kRead},
                    {target_cov, Access::kRead},
                    {s.device_pairs.get(), Access::kRead},

@@ -60,10 +60,10 @@ int CheckThreads(const Context& context) {
   return context.backend() == Backend::kCpu ? context.cpu_threads() : 1;
 }
 
-void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
+void Run(Context& context, const internal::RawDepth& raw, const PinholeIntrinsics& k,
          const NormalOptions& o, const NormalCellMask* cell_mask, NormalMap* out) {
   if (out == nullptr) ThrowInvalidArgument("ComputeNormals: output NormalMap pointer is null");
-  const PreparedNormals prepared = PrepareNormals(raw, k, o, cell_mask);
+  const internal::PreparedNormals prepared = internal::PrepareNormals(raw, k, o, cell_mask);
   const size_t n = size_t(raw.width) * size_t(raw.height);
   out->width = raw.width;
   out->height = raw.height;
@@ -71,11 +71,11 @@ void Run(Context& context, const RawDepth& raw, const PinholeIntrinsics& k,
   out->normals.resize(n);
   out->valid.resize(n);
   if (context.backend() == Backend::kVulkan) {
-    ComputeNormalsVulkan(*context.vulkan(), raw, prepared.push, prepared.mask, prepared.cells,
-                         o.method, out);
+    internal::ComputeNormalsVulkan(*context.vulkan(), raw, prepared.push, prepared.mask,
+                                   prepared.cells, o.method, out);
   } else {
-    ComputeNormalsCpu(raw, prepared.push, prepared.mask, prepared.cells, o.method,
-                      context.cpu_threads(), out);
+    internal::ComputeNormalsCpu(raw, prepared.push, prepared.mask, prepared.cells, o.method,
+                                context.cpu_threads(), out);
   }
 }
 
@@ -107,11 +107,13 @@ std::string NormalOptions::Validate() const {
       .problem();
 }
 
-PreparedNormals PrepareNormals(const RawDepth& raw, const PinholeIntrinsics& k,
-                               const NormalOptions& o, const NormalCellMask* cell_mask) {
+internal::PreparedNormals internal::PrepareNormals(const internal::RawDepth& raw,
+                                                   const PinholeIntrinsics& k,
+                                                   const NormalOptions& o,
+                                                   const NormalCellMask* cell_mask) {
   k.Validate();
   ThrowIfInvalid(o.Validate());
-  PreparedNormals out;
+  internal::PreparedNormals out;
   shader::NormalsPush& push = out.push;
   push.camera = internal::PackCamera(k);
   push.depth_range = shader::vec4(o.min_depth_m, o.max_depth_m, 0.0f, 0.0f);

@@ -14,6 +14,7 @@ namespace shader {
 #include "vkslam/shaders/common/depth_layout.h"
 #include "vkslam/shaders/common/normals_layout.h"
 }  // namespace shader
+namespace internal {
 
 // The caller's depth, not yet converted: uint16 sensor units or float metres.
 struct RawDepth {
@@ -78,6 +79,7 @@ DeviceNormalMap RecordNormalsVulkan(engine::VulkanDevice& device, engine::Comman
                                     const shader::NormalsCellPush& mask, const uint8_t* cells,
                                     NormalMethod method, bool with_valid);
 
+}  // namespace internal
 }  // namespace vkslam
 
 namespace vkslam::shader {

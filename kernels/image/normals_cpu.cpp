@@ -19,6 +19,7 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/normals.glsl"
 }  // namespace
 }  // namespace shader
+namespace internal {
 namespace {
 
 using shader::NormalResult;
@@ -380,4 +381,5 @@ void ComputeNormalsCpu(const RawDepth& depth, const shader::NormalsPush& push,
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

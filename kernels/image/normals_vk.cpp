@@ -8,6 +8,7 @@
 #include "vkslam/kernels/image/normals_backends.h"
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 // Covariance workgroup and pixels per invocation. On CPU devices (lavapipe) every shared or
@@ -114,4 +115,5 @@ void ComputeNormalsVulkan(engine::VulkanDevice& device, const RawDepth& depth,
   stream.Submit();
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -174,9 +174,9 @@ std::vector<uint32_t> VoteNormalSphere(Context& context, const NormalMap& normal
   push.size_grid = shader::ivec4(normals.width, normals.height, grid.rows, grid.cols);
   std::vector<uint32_t> counts;
   if (OnVulkan(context)) {
-    VoteNormalSphereVulkan(*context.vulkan(), normals, push, &counts);
+    internal::VoteNormalSphereVulkan(*context.vulkan(), normals, push, &counts);
   } else {
-    VoteNormalSphereCpu(normals, push, context.cpu_threads(), &counts);
+    internal::VoteNormalSphereCpu(normals, push, context.cpu_threads(), &counts);
   }
   return counts;
 }
@@ -200,9 +200,9 @@ void AssignNormalModes(Context& context, const NormalMap& normals,
   push.size_modes = shader::ivec4(normals.width, normals.height, int(m.size()), range.bins);
   push.cluster_range = shader::vec4(std::cos(max_angle_rad), range.bin_m, range.lowest_m, 0.f);
   if (OnVulkan(context)) {
-    AssignNormalModesVulkan(*context.vulkan(), normals, m, push, out);
+    internal::AssignNormalModesVulkan(*context.vulkan(), normals, m, push, out);
   } else {
-    AssignNormalModesCpu(normals, m, push, context.cpu_threads(), out);
+    internal::AssignNormalModesCpu(normals, m, push, context.cpu_threads(), out);
   }
 }
 
@@ -241,9 +241,9 @@ Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
   push.tolerance_min = shader::vec4(tolerance.min_m, 0.f, 0.f, 0.f);
   Image<uint16_t> classes;
   if (OnVulkan(context)) {
-    AssignOffsetClassesVulkan(*context.vulkan(), normals, mode, m, p, push, &classes);
+    internal::AssignOffsetClassesVulkan(*context.vulkan(), normals, mode, m, p, push, &classes);
   } else {
-    AssignOffsetClassesCpu(normals, mode, m, p, push, context.cpu_threads(), &classes);
+    internal::AssignOffsetClassesCpu(normals, mode, m, p, push, context.cpu_threads(), &classes);
   }
   return classes;
 }
@@ -303,7 +303,7 @@ ComponentLabels LabelConnectedComponents(Context& context, const Image<uint16_t>
   }
   ComponentLabels out;
   if (OnVulkan(context)) {
-    LabelConnectedComponentsVulkan(*context.vulkan(), classes, &out);
+    internal::LabelConnectedComponentsVulkan(*context.vulkan(), classes, &out);
   } else {
     ComponentLabelsCpu(classes, &out);
   }
@@ -330,7 +330,7 @@ namespace {
 // label) to m in double, moved to the origin: with q = p - p0 and n points,
 //   sum p = sum q + n p0,  sum p p^T = sum q q^T + sum q p0^T + p0 sum q^T + n p0 p0^T,
 //   sum z^3 = sum qz^3 + 3 z0 sum qz^2 + 3 z0^2 sum qz + n z0^3.
-void AddRowSlot(const MomentRowSlot& r, SegmentMoments* m) {
+void AddRowSlot(const internal::MomentRowSlot& r, SegmentMoments* m) {
   const shader::vec4* s = r.s;
   const double n = double(s[0].w);
   const Eigen::Vector3d p0(s[0].x, s[0].y, s[0].z);
@@ -361,20 +361,24 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
   if (OnVulkan(context)) {
     // The device sums (row, label) slots in float (planes.glsl, MomentSlot*); here each
     // label's slots are added in row order in double.
-    std::vector<MomentRowSlot> slots;
+    std::vector<internal::MomentRowSlot> slots;
     bool bad_label = false;
-    AccumulateMomentRowsVulkan(*context.vulkan(), normals, labels, count, &slots, &bad_label);
+    internal::AccumulateMomentRowsVulkan(*context.vulkan(), normals, labels, count, &slots,
+                                         &bad_label);
     if (bad_label)
       ThrowInvalidArgument(std::string(stage) +
                            ": a label exceeds count = " + std::to_string(count));
-    for (const MomentRowSlot& r : slots) AddRowSlot(r, &out[size_t(r.label)]);
+    for (const internal::MomentRowSlot& r : slots) AddRowSlot(r, &out[size_t(r.label)]);
     return out;
   }
   const int w = normals.width, h = normals.height;
   // Partial moments over fixed row bands, summed in band order (double sums: the order matters
   // in the last bits, so it depends on the label count only, never on the thread count). Many
   // labels take fewer bands, to bound the memory.
-  const int bands = std::min(count <= 4096 ? kMomentBands : count <= 65536 ? 2 : 1, std::max(1, h));
+  const int bands = std::min(count <= 4096    ? internal::kMomentBands
+                             : count <= 65536 ? 2
+                                              : 1,
+                             std::max(1, h));
   std::vector<std::vector<SegmentMoments>> partial(size_t(bands),
                                                    std::vector<SegmentMoments>(size_t(count) + 1));
   bool bad_label = false;
@@ -383,9 +387,9 @@ std::vector<SegmentMoments> AccumulateSegmentMoments(Context& context, const Nor
               : bad_label)
   for (int b = 0; b < bands; ++b) {
     std::vector<SegmentMoments>& mine = partial[size_t(b)];
-    const RowRange band = StaticRows(h, b, bands);
+    const internal::RowRange band = internal::StaticRows(h, b, bands);
     for (int v = band.begin; v < band.end; ++v) {
-      RowMoments row(&mine, v);
+      internal::RowMoments row(&mine, v);
       for (int u = 0; u < w; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
         const int64_t label = int64_t(labels.data[i]);
@@ -429,9 +433,9 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
   push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad), 0.f, 0.f);
   Image<uint16_t> out;
   if (OnVulkan(context)) {
-    ReassignToPlanesVulkan(*context.vulkan(), normals, labels, p, push, &out);
+    internal::ReassignToPlanesVulkan(*context.vulkan(), normals, labels, p, push, &out);
   } else {
-    ReassignToPlanesCpu(normals, labels, p, push, context.cpu_threads(), &out);
+    internal::ReassignToPlanesCpu(normals, labels, p, push, context.cpu_threads(), &out);
   }
   return out;
 }
@@ -544,17 +548,17 @@ void RefinePlaneLabels(Context& context, const NormalMap& full, const NormalMap&
   const shader::RefinePush push =
       PrepareRefine(full.width, full.height, coarse, coarse_labels, level, planes, params, &p);
   if (OnVulkan(context)) {
-    std::vector<MomentRowSlot> slots;
-    RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out,
-                            moments != nullptr ? &slots : nullptr);
+    std::vector<internal::MomentRowSlot> slots;
+    internal::RefinePlaneLabelsVulkan(*context.vulkan(), full, coarse, coarse_labels, p, push, out,
+                                      moments != nullptr ? &slots : nullptr);
     if (moments != nullptr) {
       moments->assign(p.size() + 1, SegmentMoments());
-      for (const MomentRowSlot& r : slots) AddRowSlot(r, &(*moments)[size_t(r.label)]);
+      for (const internal::MomentRowSlot& r : slots) AddRowSlot(r, &(*moments)[size_t(r.label)]);
     }
   } else {
     std::vector<std::vector<SegmentMoments>> partial;
-    RefinePlaneLabelsCpu(full, coarse, coarse_labels, p, push, context.cpu_threads(), out,
-                         moments != nullptr ? &partial : nullptr);
+    internal::RefinePlaneLabelsCpu(full, coarse, coarse_labels, p, push, context.cpu_threads(), out,
+                                   moments != nullptr ? &partial : nullptr);
     if (moments != nullptr) {
       moments->assign(p.size() + 1, SegmentMoments());
       for (const auto& part : partial) {
@@ -573,16 +577,18 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
                                 std::vector<SegmentMoments>* moments) {
   const bool cpu = !OnVulkan(context);
   CheckDepthImage(depth_m, normal_options.non_finite_depth, cpu ? context.cpu_threads() : 1);
-  const RawDepth raw{depth_m.data.data(), true, depth_m.width, depth_m.height};
-  const PreparedNormals normals = PrepareNormals(raw, intrinsics, normal_options, &cells);
+  const internal::RawDepth raw{depth_m.data.data(), true, depth_m.width, depth_m.height};
+  const internal::PreparedNormals normals =
+      internal::PrepareNormals(raw, intrinsics, normal_options, &cells);
   std::vector<shader::vec4> p;
   const shader::RefinePush push =
       PrepareRefine(depth_m.width, depth_m.height, coarse, coarse_labels, level, planes, params, &p);
   if (cpu) {
     std::vector<std::vector<SegmentMoments>> partial;
-    RefineFromDepthCpu(raw, normals.push, normals.mask, normals.cells, normal_options.method,
-                       coarse, coarse_labels, p, push, context.cpu_threads(), out,
-                       moments != nullptr ? &partial : nullptr);
+    internal::RefineFromDepthCpu(raw, normals.push, normals.mask, normals.cells,
+                                 normal_options.method, coarse, coarse_labels, p, push,
+                                 context.cpu_threads(), out,
+                                 moments != nullptr ? &partial : nullptr);
     if (moments != nullptr) {
       moments->assign(p.size() + 1, SegmentMoments());
       for (const auto& part : partial) {
@@ -591,13 +597,13 @@ void RefinePlaneLabelsFromDepth(Context& context, const DepthImageF32& depth_m,
     }
     return;
   }
-  std::vector<MomentRowSlot> slots;
-  RefineFromDepthVulkan(*context.vulkan(), raw, normals.push, normals.mask, normals.cells,
-                        normal_options.method, coarse, coarse_labels, p, push, out,
-                        moments != nullptr ? &slots : nullptr);
+  std::vector<internal::MomentRowSlot> slots;
+  internal::RefineFromDepthVulkan(*context.vulkan(), raw, normals.push, normals.mask, normals.cells,
+                                  normal_options.method, coarse, coarse_labels, p, push, out,
+                                  moments != nullptr ? &slots : nullptr);
   if (moments != nullptr) {
     moments->assign(p.size() + 1, SegmentMoments());
-    for (const MomentRowSlot& r : slots) AddRowSlot(r, &(*moments)[size_t(r.label)]);
+    for (const internal::MomentRowSlot& r : slots) AddRowSlot(r, &(*moments)[size_t(r.label)]);
   }
 }
 

@@ -14,6 +14,7 @@ namespace vkslam {
 namespace shader {
 #include "vkslam/shaders/common/planes_layout.h"
 }  // namespace shader
+namespace internal {
 
 void VoteNormalSphereCpu(const NormalMap& normals, const shader::SphereGridPush& push,
                          int threads, std::vector<uint32_t>* counts);
@@ -179,6 +180,7 @@ void AccumulateMomentRowsVulkan(engine::VulkanDevice& device, const NormalMap& n
 void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<uint16_t>& classes,
                                     ComponentLabels* out);
 
+}  // namespace internal
 }  // namespace vkslam
 
 namespace vkslam::shader {

@@ -19,6 +19,7 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/planes.glsl"
 }  // namespace
 }  // namespace shader
+namespace internal {
 namespace {
 
 using shader::vec3;
@@ -683,4 +684,5 @@ void RefineFromDepthCpu(const RawDepth& depth, const shader::NormalsPush& normal
             });
 }
 
+}  // namespace internal
 }  // namespace vkslam

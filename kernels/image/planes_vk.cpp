@@ -17,6 +17,7 @@
 #include "vkslam/kernels/image/planes_backends.h"
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 using engine::Access;
@@ -377,4 +378,5 @@ void LabelConnectedComponentsVulkan(engine::VulkanDevice& device, const Image<ui
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -42,8 +42,8 @@ void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
               std::to_string(depth_m.width) + "x" + std::to_string(depth_m.height) +
               ": level " + std::to_string(l) + " would be below 1x1");
     }
-    w = CoarserSize(w);
-    h = CoarserSize(h);
+    w = internal::CoarserSize(w);
+    h = internal::CoarserSize(h);
   }
   // A vectorised count first, on the CPU backend's threads; the scan below names the first one.
   size_t negative = 0;
@@ -61,9 +61,9 @@ void BuildDepthPyramid(Context& context, const DepthImageF32& depth_m,
     }
   }
   if (context.backend() == Backend::kVulkan) {
-    BuildDepthPyramidVulkan(*context.vulkan(), depth_m, options, out);
+    internal::BuildDepthPyramidVulkan(*context.vulkan(), depth_m, options, out);
   } else {
-    BuildDepthPyramidCpu(depth_m, options, context.cpu_threads(), out);
+    internal::BuildDepthPyramidCpu(depth_m, options, context.cpu_threads(), out);
   }
 }
 

@@ -7,6 +7,7 @@
 #include "vkslam/kernels/image/pyramid.h"
 
 namespace vkslam {
+namespace internal {
 
 // Size of level l + 1 from level l: ceil(w / 2) x ceil(h / 2).
 inline int CoarserSize(int size) { return (size + 1) / 2; }
@@ -20,4 +21,5 @@ void DownsampleDepthCpu(const float* fine, int fine_w, int fine_h, float max_dep
 void BuildDepthPyramidVulkan(engine::VulkanDevice& device, const DepthImageF32& depth_m,
                              const PyramidOptions& options, std::vector<DepthImageF32>* levels);
 
+}  // namespace internal
 }  // namespace vkslam

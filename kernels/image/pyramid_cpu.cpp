@@ -12,6 +12,7 @@ namespace {  // each twin gets its own copy, as each shader does
 }  // namespace
 }  // namespace shader
 
+namespace internal {
 namespace {
 
 // Level 0: the input with every unusable depth (NaN, inf) set to 0.
@@ -83,4 +84,5 @@ void DownsampleDepthCpu(const float* fine, int fine_w, int fine_h, float max_dep
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -5,6 +5,7 @@
 #include "vkslam/kernels/image/pyramid_backends.h"
 
 namespace vkslam {
+namespace internal {
 
 void BuildDepthPyramidVulkan(engine::VulkanDevice& device, const DepthImageF32& depth_m,
                              const PyramidOptions& options, std::vector<DepthImageF32>* levels) {
@@ -55,4 +56,5 @@ void BuildDepthPyramidVulkan(engine::VulkanDevice& device, const DepthImageF32& 
   stream.Submit();
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -19,6 +19,7 @@ namespace vkslam {
 namespace shader {
 #include "vkslam/shaders/common/point_kernels_layout.h"
 }  // namespace shader
+namespace internal {
 
 // The device's image workgroup flattened (64 invocations on CPU devices, 128 on GPUs).
 inline engine::Workgroup LinearWorkgroup(const engine::VulkanDevice& device) {
@@ -92,6 +93,7 @@ void LoamSmoothnessCpu(const Eigen::Vector3f* points, size_t n, int width, int h
 void LoamSmoothnessVulkan(engine::VulkanDevice& device, const Eigen::Vector3f* points, size_t n,
                           int width, int half_window, float* smoothness);
 
+}  // namespace internal
 }  // namespace vkslam
 
 namespace vkslam::shader {

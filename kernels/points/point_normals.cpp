@@ -63,11 +63,11 @@ void Run(Context& context, const std::vector<Eigen::Vector3f>& points, const Nei
   Eigen::Vector4f* normals_out = normals != nullptr ? normals->data() : nullptr;
   Eigen::Vector4f* covariances_out = covariances != nullptr ? covariances->data() : nullptr;
   if (context.backend() == Backend::kVulkan) {
-    PointNormalsVulkan(*context.vulkan(), points.data(), lists.indices.data(), push, normals_out,
-                       covariances_out);
+    internal::PointNormalsVulkan(*context.vulkan(), points.data(), lists.indices.data(), push,
+                                 normals_out, covariances_out);
   } else {
-    PointNormalsCpu(points.data(), lists.indices.data(), push, context.cpu_threads(), normals_out,
-                    covariances_out);
+    internal::PointNormalsCpu(points.data(), lists.indices.data(), push, context.cpu_threads(),
+                              normals_out, covariances_out);
   }
 }
 
@@ -83,9 +83,9 @@ std::string PointNormalOptions::Validate() const {
       .problem();
 }
 
-shader::PointNormalsPush MakePointNormalsPush(size_t n, int k, int min_neighbours,
-                                              const Eigen::Vector3f& viewpoint, float epsilon,
-                                              int outputs) {
+shader::PointNormalsPush internal::MakePointNormalsPush(size_t n, int k, int min_neighbours,
+                                                        const Eigen::Vector3f& viewpoint,
+                                                        float epsilon, int outputs) {
   shader::PointNormalsPush push{};
   push.size = shader::ivec4(int(n), k, min_neighbours, outputs);
   push.viewpoint_epsilon = shader::vec4(viewpoint.x(), viewpoint.y(), viewpoint.z(), epsilon);
@@ -100,8 +100,8 @@ PointNormals EstimatePointNormals(Context& context, const std::vector<Eigen::Vec
   PointNormals out;
   if (points.empty()) return out;
   const shader::PointNormalsPush push =
-      MakePointNormalsPush(points.size(), neighbours.k, options.min_neighbours, options.viewpoint,
-                           1.0f, VKSLAM_POINT_NORMALS_WRITE_NORMALS);
+      internal::MakePointNormalsPush(points.size(), neighbours.k, options.min_neighbours,
+                                     options.viewpoint, 1.0f, VKSLAM_POINT_NORMALS_WRITE_NORMALS);
   std::vector<Eigen::Vector4f> normals;
   Run(context, points, neighbours, push, &normals, nullptr);
   out.normals.resize(points.size());
@@ -125,9 +125,9 @@ PointCovariances EstimateGicpCovariances(Context& context,
   }
   PointCovariances out;
   if (points.empty()) return out;
-  const shader::PointNormalsPush push =
-      MakePointNormalsPush(points.size(), neighbours.k, min_neighbours, Eigen::Vector3f::Zero(),
-                           epsilon, VKSLAM_POINT_NORMALS_WRITE_COVARIANCES);
+  const shader::PointNormalsPush push = internal::MakePointNormalsPush(
+      points.size(), neighbours.k, min_neighbours, Eigen::Vector3f::Zero(), epsilon,
+      VKSLAM_POINT_NORMALS_WRITE_COVARIANCES);
   std::vector<Eigen::Vector4f> covariances;
   Run(context, points, neighbours, push, nullptr, &covariances);
   out.upper.resize(points.size());

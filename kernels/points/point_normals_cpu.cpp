@@ -12,6 +12,7 @@ namespace {  // each twin gets its own copy, as each shader does
 }  // namespace
 }  // namespace shader
 
+namespace internal {
 void PointNormalsCpu(const Eigen::Vector3f* points, const int32_t* neighbours,
                      const shader::PointNormalsPush& push, int threads, Eigen::Vector4f* normals,
                      Eigen::Vector4f* covariances) {
@@ -51,4 +52,5 @@ void PointNormalsCpu(const Eigen::Vector3f* points, const int32_t* neighbours,
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -6,6 +6,7 @@
 #include "vkslam/kernels/points/point_kernels_backends.h"
 
 namespace vkslam {
+namespace internal {
 void RecordPointNormalsVulkan(engine::VulkanDevice& device, engine::CommandStream& stream,
                               const engine::DeviceBuffer& points,
                               const engine::DeviceBuffer& neighbours,
@@ -69,4 +70,5 @@ void PointNormalsVulkan(engine::VulkanDevice& device, const Eigen::Vector3f* poi
   stream.Submit();
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -73,7 +73,8 @@ void TakeSpaced(const std::vector<int32_t>& order, const std::vector<float>& c, 
 
 }  // namespace
 
-std::vector<uint32_t> NormalSpaceCellRule(const std::vector<uint32_t>& counts, size_t target) {
+std::vector<uint32_t> internal::NormalSpaceCellRule(const std::vector<uint32_t>& counts,
+                                                    size_t target) {
   const size_t total = std::accumulate(counts.begin(), counts.end(), size_t(0));
   std::vector<size_t> quota(counts.begin(), counts.end());
   if (target < total) {
@@ -148,11 +149,11 @@ std::vector<int32_t> SampleRandom(Context& context, size_t point_count, float fr
   CheckCount("SampleRandom", point_count);
   if (point_count == 0) return {};
   const uint32_t limit = HashLimit(double(fraction));
-  std::vector<uint32_t> words(KeepWords(point_count));
+  std::vector<uint32_t> words(internal::KeepWords(point_count));
   if (context.backend() == Backend::kVulkan) {
-    RandomKeepVulkan(*context.vulkan(), point_count, seed, limit, words.data());
+    internal::RandomKeepVulkan(*context.vulkan(), point_count, seed, limit, words.data());
   } else {
-    RandomKeepCpu(point_count, seed, limit, context.cpu_threads(), words.data());
+    internal::RandomKeepCpu(point_count, seed, limit, context.cpu_threads(), words.data());
   }
   return IndicesFromMask(words, point_count);
 }
@@ -168,14 +169,14 @@ std::vector<int32_t> SampleNormalSpace(Context& context,
     }
   }
   if (normals.empty() || options.target_count == 0) return {};
-  const NormalSpaceRule rule{options.cells_per_face_side, options.seed};
-  std::vector<uint32_t> words(KeepWords(normals.size()));
+  const internal::NormalSpaceRule rule{options.cells_per_face_side, options.seed};
+  std::vector<uint32_t> words(internal::KeepWords(normals.size()));
   if (context.backend() == Backend::kVulkan) {
-    NormalSpaceVulkan(*context.vulkan(), normals.data(), normals.size(), rule, options.target_count,
-                      words.data());
+    internal::NormalSpaceVulkan(*context.vulkan(), normals.data(), normals.size(), rule,
+                                options.target_count, words.data());
   } else {
-    NormalSpaceCpu(normals.data(), normals.size(), rule, options.target_count,
-                   context.cpu_threads(), words.data());
+    internal::NormalSpaceCpu(normals.data(), normals.size(), rule, options.target_count,
+                             context.cpu_threads(), words.data());
   }
   return IndicesFromMask(words, normals.size());
 }
@@ -186,13 +187,13 @@ std::vector<int32_t> SampleByCurvature(Context& context, const std::vector<float
   CheckCount("SampleByCurvature", curvature.size());
   CheckCurvature("SampleByCurvature", curvature);
   if (curvature.empty()) return {};
-  std::vector<uint32_t> words(KeepWords(curvature.size()));
+  std::vector<uint32_t> words(internal::KeepWords(curvature.size()));
   if (context.backend() == Backend::kVulkan) {
-    CurvatureKeepVulkan(*context.vulkan(), curvature.data(), curvature.size(), min_curvature,
-                        words.data());
+    internal::CurvatureKeepVulkan(*context.vulkan(), curvature.data(), curvature.size(),
+                                  min_curvature, words.data());
   } else {
-    CurvatureKeepCpu(curvature.data(), curvature.size(), min_curvature, context.cpu_threads(),
-                     words.data());
+    internal::CurvatureKeepCpu(curvature.data(), curvature.size(), min_curvature,
+                               context.cpu_threads(), words.data());
   }
   return IndicesFromMask(words, curvature.size());
 }
@@ -229,11 +230,11 @@ LoamFeatures SelectLoamFeatures(Context& context, const PointCloud& ring_scan,
   const int width = ring_scan.width;
   out.smoothness.resize(n);
   if (context.backend() == Backend::kVulkan) {
-    LoamSmoothnessVulkan(*context.vulkan(), ring_scan.points.data(), n, width, o.half_window,
-                         out.smoothness.data());
+    internal::LoamSmoothnessVulkan(*context.vulkan(), ring_scan.points.data(), n, width,
+                                   o.half_window, out.smoothness.data());
   } else {
-    LoamSmoothnessCpu(ring_scan.points.data(), n, width, o.half_window, context.cpu_threads(),
-                      out.smoothness.data());
+    internal::LoamSmoothnessCpu(ring_scan.points.data(), n, width, o.half_window,
+                                context.cpu_threads(), out.smoothness.data());
   }
   const std::vector<float>& c = out.smoothness;
   std::vector<uint8_t> blocked(n, 0);

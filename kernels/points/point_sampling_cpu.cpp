@@ -13,6 +13,7 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/point_sampling.glsl"
 }  // namespace
 }  // namespace shader
+namespace internal {
 namespace {
 
 // words[w] = the keep bits of points 32 w .. 32 w + 31 (keep(i) for i < n).
@@ -95,4 +96,5 @@ void LoamSmoothnessCpu(const Eigen::Vector3f* points, size_t n, int width, int h
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -6,6 +6,7 @@
 #include "vkslam/kernels/points/point_kernels_backends.h"
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 using engine::Access;
@@ -133,4 +134,5 @@ void LoamSmoothnessVulkan(engine::VulkanDevice& device, const Eigen::Vector3f* p
   stream.Submit();
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -19,14 +19,14 @@ PointCloud VoxelDownsample(Context& context, const PointCloud& cloud, float voxe
   PointCloudRequirements requirements;
   requirements.min_points = 1;
   CheckPointCloud(cloud, "cloud", requirements);
-  CheckGridCoordinates(cloud.points, voxel_size_m, "cloud");
+  internal::CheckGridCoordinates(cloud.points, voxel_size_m, "cloud");
   constexpr size_t kMaxPoints = size_t(1) << 24;  // MeanWide's divisor bound
   if (cloud.size() >= kMaxPoints) {
     throw Error(Error::Category::kUnsupported,
                 "VoxelDownsample: cloud has " + std::to_string(cloud.size()) +
                     " points; at most " + std::to_string(kMaxPoints - 1) + " are supported");
   }
-  VoxelInputs in;
+  internal::VoxelInputs in;
   in.cloud = &cloud;
   in.voxel_size_m = voxel_size_m;
   if (cloud.has_intensities()) {
@@ -41,9 +41,9 @@ PointCloud VoxelDownsample(Context& context, const PointCloud& cloud, float voxe
   }
   PointCloud out;
   if (context.backend() == Backend::kVulkan) {
-    VoxelDownsampleVulkan(*context.vulkan(), in, &out);
+    internal::VoxelDownsampleVulkan(*context.vulkan(), in, &out);
   } else {
-    VoxelDownsampleCpu(in, context.cpu_threads(), &out);
+    internal::VoxelDownsampleCpu(in, context.cpu_threads(), &out);
   }
   out.width = int(out.points.size());
   out.height = 1;

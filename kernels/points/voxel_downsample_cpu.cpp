@@ -20,6 +20,7 @@ namespace {  // each twin gets its own copy, as each shader does
 }  // namespace
 }  // namespace shader
 
+namespace internal {
 shader::VoxelPush MakeVoxelPush(const VoxelInputs& in, uint32_t slots) {
   const PointCloud& c = *in.cloud;
   shader::VoxelPush push{};
@@ -174,4 +175,5 @@ void VoxelDownsampleCpu(const VoxelInputs& in, int threads, PointCloud* out) {
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -9,6 +9,7 @@
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 using engine::Access;
@@ -117,4 +118,5 @@ void VoxelDownsampleVulkan(engine::VulkanDevice& device, const VoxelInputs& in, 
   stream.Submit();
 }
 
+}  // namespace internal
 }  // namespace vkslam

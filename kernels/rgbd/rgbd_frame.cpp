@@ -60,8 +60,8 @@ shader::NormalsPush FrameNormalsPush(const RgbdFrameStorage& frame, int level) {
   // Level depths are already sanitized to the frame's range: 0 = invalid.
   o.min_depth_m = 0.0f;
   o.max_depth_m = 3.0e38f;
-  const RawDepth raw{nullptr, true, frame.widths[level], frame.heights[level]};
-  return PrepareNormals(raw, frame.intrinsics.AtLevel(level), o, nullptr).push;
+  const internal::RawDepth raw{nullptr, true, frame.widths[level], frame.heights[level]};
+  return internal::PrepareNormals(raw, frame.intrinsics.AtLevel(level), o, nullptr).push;
 }
 
 shader::BilateralPush FrameBilateralPush(const RgbdFrameStorage& frame) {
@@ -110,8 +110,8 @@ void RgbdFrame::Reset(Context& context, const RgbImage& rgb, const DepthImageU16
     }
     s.widths.push_back(w);
     s.heights.push_back(h);
-    w = CoarserSize(w);
-    h = CoarserSize(h);
+    w = internal::CoarserSize(w);
+    h = internal::CoarserSize(h);
   }
   s.backend = context.backend();
   if (s.backend == Backend::kVulkan) {

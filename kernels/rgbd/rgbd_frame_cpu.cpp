@@ -128,13 +128,13 @@ void BuildRgbdFrameCpu(const RgbImage& rgb, const DepthImageU16& depth, int thre
       const RgbdLevelHost& fine = frame->host[l - 1];
       const int fw = frame->widths[l - 1], fh = frame->heights[l - 1];
       DownsampleIntensity(fine.intensity.data(), fw, fh, w, h, threads, level.intensity.data());
-      DownsampleDepthCpu(fine.depth.data(), fw, fh, frame->options.max_depth_jump_ratio, threads,
-                         level.depth.data());
+      internal::DownsampleDepthCpu(fine.depth.data(), fw, fh, frame->options.max_depth_jump_ratio,
+                                   threads, level.depth.data());
     }
     Gradient(level.intensity.data(), w, h, threads, level.gradient.data());
-    const RawDepth raw{level.depth.data(), true, w, h};
-    ComputeNormalsCpu(raw, FrameNormalsPush(*frame, l), shader::NormalsCellPush{}, nullptr,
-                      NormalMethod::kCrossProduct, threads, &level.normals);
+    const internal::RawDepth raw{level.depth.data(), true, w, h};
+    internal::ComputeNormalsCpu(raw, FrameNormalsPush(*frame, l), shader::NormalsCellPush{},
+                                nullptr, NormalMethod::kCrossProduct, threads, &level.normals);
   }
 }
 

@@ -39,7 +39,8 @@ std::string CorrespondenceOptions::Validate() const {
       .problem();
 }
 
-void ValidateCorrespondenceOptions(const PointGrid& grid, const CorrespondenceOptions& o) {
+void internal::ValidateCorrespondenceOptions(const PointGrid& grid,
+                                             const CorrespondenceOptions& o) {
   ThrowIfInvalid(o.Validate());
   if (!(o.max_distance_m <= 4.f * grid.cell_size_m())) {
     ThrowInvalidArgument(
@@ -48,7 +49,7 @@ void ValidateCorrespondenceOptions(const PointGrid& grid, const CorrespondenceOp
   }
 }
 
-void ValidateKNearest(const PointGrid& grid, int k, float radius_m) {
+void internal::ValidateKNearest(const PointGrid& grid, int k, float radius_m) {
   std::ostringstream s;
   if (k < 1 || k > 64) {
     s << "FindKNearest: k = " << k << " must be in [1, 64]";
@@ -68,7 +69,7 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
   requirements.min_points = 0;
   requirements.finite_points = false;
   CheckPointCloud(source, "source cloud", requirements);
-  ValidateCorrespondenceOptions(grid, options);
+  internal::ValidateCorrespondenceOptions(grid, options);
   if (!T_target_source.allFinite()) ThrowInvalidArgument("FindCorrespondences: T_target_source is not finite");
   const bool shooting = options.mode == CorrespondenceMode::kNormalShooting;
   if (shooting && !source.has_normals()) {
@@ -89,9 +90,9 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
       use_normals ? Homogeneous(source.normals, 0.f) : std::vector<Eigen::Vector4f>();
   const float* intensities = use_intensities ? source_intensities.data() : nullptr;
   if (context.backend() == Backend::kCpu) {
-    FindCorrespondencesCpu(grid, points.data(), use_normals ? normals.data() : nullptr, n,
-                           T_target_source, options, context.cpu_threads(),
-                           out.target_index.data(), out.distance2.data(), intensities);
+    internal::FindCorrespondencesCpu(grid, points.data(), use_normals ? normals.data() : nullptr, n,
+                                     T_target_source, options, context.cpu_threads(),
+                                     out.target_index.data(), out.distance2.data(), intensities);
     return out;
   }
   engine::VulkanDevice& device = *context.vulkan();
@@ -106,8 +107,9 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
   stream.Upload(point_buffer, points.data(), n * 16);
   if (normal_buffer != nullptr) stream.Upload(*normal_buffer, normals.data(), n * 16);
   if (intensity_buffer != nullptr) stream.Upload(*intensity_buffer, intensities, n * 4);
-  RecordCorrespondencesVulkan(stream, grid, point_buffer, normal_buffer, uint32_t(n),
-                              T_target_source, options, index, distance2, intensity_buffer);
+  internal::RecordCorrespondencesVulkan(stream, grid, point_buffer, normal_buffer, uint32_t(n),
+                                        T_target_source, options, index, distance2,
+                                        intensity_buffer);
   stream.Download(index, out.target_index.data(), n * 4);
   stream.Download(distance2, out.distance2.data(), n * 4);
   stream.Submit();
@@ -117,7 +119,7 @@ Correspondences FindCorrespondences(Context& context, const PointGrid& grid,
 KNearest FindKNearest(Context& context, const PointGrid& grid,
                       const std::vector<Eigen::Vector3f>& queries, int k, float radius_m) {
   CheckBackend(context, grid, "FindKNearest");
-  ValidateKNearest(grid, k, radius_m);
+  internal::ValidateKNearest(grid, k, radius_m);
   KNearest out;
   out.k = k;
   const size_t n = queries.size();
@@ -126,8 +128,8 @@ KNearest FindKNearest(Context& context, const PointGrid& grid,
   if (n == 0) return out;
   const std::vector<Eigen::Vector4f> points = Homogeneous(queries, 1.f);
   if (context.backend() == Backend::kCpu) {
-    FindKNearestCpu(grid, points.data(), n, k, radius_m, context.cpu_threads(),
-                    out.indices.data(), out.distance2.data());
+    internal::FindKNearestCpu(grid, points.data(), n, k, radius_m, context.cpu_threads(),
+                              out.indices.data(), out.distance2.data());
     return out;
   }
   engine::VulkanDevice& device = *context.vulkan();
@@ -137,7 +139,8 @@ KNearest FindKNearest(Context& context, const PointGrid& grid,
   engine::DeviceBuffer& distance2 = device.Workspace("knn.distance2", results * 4);
   engine::CommandStream stream(device);
   stream.Upload(query_buffer, points.data(), n * 16);
-  RecordKNearestVulkan(stream, grid, query_buffer, uint32_t(n), k, radius_m, index, distance2);
+  internal::RecordKNearestVulkan(stream, grid, query_buffer, uint32_t(n), k, radius_m, index,
+                                 distance2);
   stream.Download(index, out.indices.data(), results * 4);
   stream.Download(distance2, out.distance2.data(), results * 4);
   stream.Submit();

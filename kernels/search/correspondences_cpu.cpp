@@ -22,6 +22,7 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/spatial_grid.glsl"
 }  // namespace
 }  // namespace shader
+namespace internal {
 namespace {
 
 using shader::ivec3;
@@ -349,4 +350,5 @@ void FindKNearestCpu(const PointGrid& grid, const Eigen::Vector4f* queries, size
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -9,6 +9,7 @@
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 using engine::Access;
@@ -179,4 +180,5 @@ void RecordKNearestVulkan(engine::CommandStream& stream, const PointGrid& grid,
                   push, g.x, g.y);
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -28,6 +28,7 @@
 #include <Eigen/Core>
 
 namespace vkslam {
+namespace internal {
 
 constexpr int kPointTreeLeaf = 96;
 
@@ -87,4 +88,5 @@ void NearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
 int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float radius2,
                    float slack, int k, int start, int32_t* found_index, float* found_d2);
 
+}  // namespace internal
 }  // namespace vkslam

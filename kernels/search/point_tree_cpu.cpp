@@ -22,6 +22,7 @@ namespace {  // each twin gets its own copy, as each shader does
 #include "vkslam/shaders/common/spatial_grid.glsl"
 }  // namespace
 }  // namespace shader
+namespace internal {
 namespace {
 
 struct Subtree {
@@ -388,4 +389,5 @@ int KNearestInTree(const PointTree& tree, float qx, float qy, float qz, float ra
   return found;
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -11,13 +11,13 @@
 
 namespace vkslam {
 
-uint32_t GridSlotsFor(size_t n) {
+uint32_t internal::GridSlotsFor(size_t n) {
   uint32_t slots = 64;
   while (slots < 2 * n) slots <<= 1;
   return slots;
 }
 
-size_t GridScanWords(size_t count, uint32_t block_words) {
+size_t internal::GridScanWords(size_t count, uint32_t block_words) {
   size_t words = count;
   for (size_t level = count; level > 1;) {
     const size_t blocks = (level + block_words - 1) / block_words;
@@ -27,8 +27,8 @@ size_t GridScanWords(size_t count, uint32_t block_words) {
   return words + 1;  // the last level's single total
 }
 
-void CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
-                          const char* what) {
+void internal::CheckGridCoordinates(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
+                                    const char* what) {
   const float inv_cell = 1.0f / cell_size_m;
   for (size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3f& p = points[i];
@@ -46,25 +46,23 @@ std::string PointGridOptions::Validate() const {
   return FieldCheck("PointGridOptions").Positive("cell_size_m", cell_size_m).problem();
 }
 
-void UploadPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage);
-
 PointGrid::PointGrid(Context& context, const PointCloud& target, const PointGridOptions& options)
     : storage_(std::make_unique<Storage>()) {
   ThrowIfInvalid(options.Validate());
   PointCloudRequirements requirements;
   requirements.min_points = 1;
   CheckPointCloud(target, "target cloud", requirements);
-  CheckGridCoordinates(target.points, options.cell_size_m, "target cloud");
+  internal::CheckGridCoordinates(target.points, options.cell_size_m, "target cloud");
   Storage& s = *storage_;
   s.target = target;
   s.intensities = MatchingIntensities(target);
   s.backend = context.backend();
   s.cell_size_m = options.cell_size_m;
-  s.slot_count = GridSlotsFor(target.size());
+  s.slot_count = internal::GridSlotsFor(target.size());
   s.cpu_threads = context.cpu_threads();
   if (s.backend == Backend::kVulkan) {
     s.device = context.vulkan();
-    UploadPointGridVulkan(*s.device, &s);
+    internal::UploadPointGridVulkan(*s.device, &s);
   } else {
     if (target.has_normals()) {
       s.normals.resize(target.size());
@@ -80,32 +78,36 @@ PointGrid& PointGrid::operator=(PointGrid&&) noexcept = default;
 size_t PointGrid::size() const { return storage_->target.size(); }
 float PointGrid::cell_size_m() const { return storage_->cell_size_m; }
 size_t PointGrid::occupied_cells() const {
-  return storage_->backend == Backend::kCpu ? CellsCpu(*this).occupied : CellsVulkan(*this).occupied;
+  return storage_->backend == Backend::kCpu ? internal::CellsCpu(*this).occupied
+                                            : internal::CellsVulkan(*this).occupied;
 }
 Backend PointGrid::backend() const { return storage_->backend; }
 const PointCloud& PointGrid::target() const { return storage_->target; }
 
 bool NearestSearchWalksTree(const Context& context, DeviceNearestStructure structure) {
-  return context.backend() == Backend::kCpu || NearestWalksTreeVulkan(*context.vulkan(), structure);
+  return context.backend() == Backend::kCpu ||
+         internal::NearestWalksTreeVulkan(*context.vulkan(), structure);
 }
 
-bool NearestWalksTreeVulkan(const engine::VulkanDevice& device, DeviceNearestStructure structure) {
+bool internal::NearestWalksTreeVulkan(const engine::VulkanDevice& device,
+                                      DeviceNearestStructure structure) {
   return structure == DeviceNearestStructure::kTree ||
          (structure == DeviceNearestStructure::kAuto && device.is_cpu_device());
 }
 
-const CpuGrid& CellsCpu(const PointGrid& grid) {
+const internal::CpuGrid& internal::CellsCpu(const PointGrid& grid) {
   const PointGrid::Storage& s = grid.storage();
   std::call_once(s.cells_once, [&] {
-    BuildGridCpu(s.target.points, s.cell_size_m, s.cpu_threads, &s.cpu);
-    BuildSearchLayoutCpu(&s.cpu);
+    internal::BuildGridCpu(s.target.points, s.cell_size_m, s.cpu_threads, &s.cpu);
+    internal::BuildSearchLayoutCpu(&s.cpu);
   });
   return s.cpu;
 }
 
-const PointTree& NearestTreeCpu(const PointGrid& grid) {
+const internal::PointTree& internal::NearestTreeCpu(const PointGrid& grid) {
   const PointGrid::Storage& s = grid.storage();
-  std::call_once(s.tree_once, [&] { BuildPointTree(s.target.points, s.cpu_threads, &s.tree); });
+  std::call_once(s.tree_once,
+                 [&] { internal::BuildPointTree(s.target.points, s.cpu_threads, &s.tree); });
   return s.tree;
 }
 

@@ -43,6 +43,7 @@ static_assert(sizeof(NearestPush) == 128 && offsetof(NearestPush, size) == 96 &&
 static_assert(sizeof(QueueGroupsPush) == 16);
 static_assert(sizeof(ivec4) == 16 && sizeof(vec4) == 16 && sizeof(uvec2) == 8);
 }  // namespace shader
+namespace internal {
 
 // The device buffers of one grid build (owned by a PointGrid, or workspaces of a voxel call).
 struct DeviceGridBuffers {
@@ -106,6 +107,8 @@ void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m,
 // The search layout of a grid BuildGridCpu built.
 void BuildSearchLayoutCpu(CpuGrid* grid);
 
+}  // namespace internal
+
 struct PointGrid::Storage {
   PointCloud target;
   Backend backend = Backend::kCpu;
@@ -119,8 +122,8 @@ struct PointGrid::Storage {
   // (normals, covariances) never builds the tree.
   int cpu_threads = 1;
   mutable std::once_flag cells_once, tree_once;
-  mutable CpuGrid cpu;
-  mutable PointTree tree;
+  mutable internal::CpuGrid cpu;
+  mutable internal::PointTree tree;
   std::vector<Eigen::Vector4f> normals;  // vec4 (n, 0), empty without normals
   std::vector<float> intensities;        // MatchingIntensities(target), both backends
   // Vulkan backend: points, normals and intensities uploaded with the grid, the cells' buffers
@@ -140,11 +143,16 @@ struct PointGrid::Storage {
   mutable std::once_flag device_tree_once;
   mutable DeviceTree device_tree;
 
-  DeviceGridBuffers buffers() const {
+  internal::DeviceGridBuffers buffers() const {
     return {points.get(), slots.get(), scan.get(), point_slots.get(), order.get(),
             sorted.get(), stats.get()};
   }
 };
+
+namespace internal {
+
+// Uploads a Vulkan grid's target points (and normals, intensities) when the grid is made.
+void UploadPointGridVulkan(engine::VulkanDevice& device, PointGrid::Storage* storage);
 
 // A CPU grid's cells and its tree over the target points for nearest searches, each built on
 // first use (safe to call from several threads).
@@ -237,4 +245,5 @@ shader::VoxelPush MakeVoxelPush(const VoxelInputs& in, uint32_t slots);
 void VoxelDownsampleCpu(const VoxelInputs& in, int threads, PointCloud* out);
 void VoxelDownsampleVulkan(engine::VulkanDevice& device, const VoxelInputs& in, PointCloud* out);
 
+}  // namespace internal
 }  // namespace vkslam

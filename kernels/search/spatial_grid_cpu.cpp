@@ -17,6 +17,7 @@ namespace {  // each twin gets its own copy, as each shader does
 }  // namespace
 }  // namespace shader
 
+namespace internal {
 void BuildGridCpu(const std::vector<Eigen::Vector3f>& points, float cell_size_m, int threads,
                   CpuGrid* grid) {
   const int64_t n = int64_t(points.size());
@@ -92,4 +93,5 @@ void BuildSearchLayoutCpu(CpuGrid* grid) {
   }
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -11,6 +11,7 @@
 #include "vkslam/kernels/search/spatial_grid_backends.h"
 
 namespace vkslam {
+namespace internal {
 namespace {
 
 using engine::Access;
@@ -229,4 +230,5 @@ const PointGrid::Storage::DeviceTree& NearestTreeVulkan(const PointGrid& grid) {
   return s.device_tree;
 }
 
+}  // namespace internal
 }  // namespace vkslam

@@ -376,7 +376,7 @@ TEST_F(EngineTest, IndirectDispatchRunsTheGroupsAKernelWrote) {
   engine::DeviceBuffer first(d, pixels * 16, "test.first");
   engine::DeviceBuffer second(d, pixels * 16, "test.second");
   const uint32_t n = 400;
-  engine::DeviceBuffer queue(d, NearestQueueWords(n) * 4, "test.queue");
+  engine::DeviceBuffer queue(d, internal::NearestQueueWords(n) * 4, "test.queue");
   const std::vector<uint16_t> raw(pixels, 0x3f80);  // the high half of 1.0f in every odd pixel
   for (const uint32_t queued : {377u, 0u}) {
     const std::vector<float> unwritten(pixels * 4, -1.0f);

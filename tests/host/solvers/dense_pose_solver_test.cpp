@@ -40,7 +40,7 @@ using Eigen::Isometry3d;
 using Eigen::Matrix3d;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
-using Tangent = Eigen::Matrix<double, kPoseTangentSize, 1>;
+using Tangent = Eigen::Matrix<double, internal::kPoseTangentSize, 1>;
 constexpr double kPi = 3.14159265358979323846;
 
 Matrix3d Hat(const Vector3d& a) {
@@ -85,14 +85,15 @@ PoseError Difference(const Isometry3d& a, const Isometry3d& b) {
   return {e.rotation_deg * M_PI / 180.0, e.translation_m};
 }
 
-ceres::Vector Ambient(const Isometry3d& T) { return PoseParametersFromIsometry(T); }
+ceres::Vector Ambient(const Isometry3d& T) { return internal::PoseParametersFromIsometry(T); }
 
 TEST(Se3Manifold, PlusWithZeroDeltaIsTheIdentity) {
   std::mt19937 rng(1);
-  const Se3Manifold manifold;
+  const internal::Se3Manifold manifold;
   for (int trial = 0; trial < 5; ++trial) {
-    const PoseParameters x = PoseParametersFromIsometry(RandomPose(rng, 2.0, 3.0));
-    PoseParameters y;
+    const internal::PoseParameters x =
+        internal::PoseParametersFromIsometry(RandomPose(rng, 2.0, 3.0));
+    internal::PoseParameters y;
     const Tangent zero = Tangent::Zero();
     ASSERT_TRUE(manifold.Plus(x.data(), zero.data(), y.data()));
     EXPECT_EQ(y, x);  // exactly: exp(0) is (0, 0, 0, 1) without rounding
@@ -101,15 +102,17 @@ TEST(Se3Manifold, PlusWithZeroDeltaIsTheIdentity) {
 
 TEST(Se3Manifold, PlusIsTheLeftProductWithTheMatrixExponential) {
   std::mt19937 rng(2);
-  const Se3Manifold manifold;
+  const internal::Se3Manifold manifold;
   // Large, moderate, at and around the Taylor switch (1e-4 rad), tiny and pure translation.
   const double angles[] = {3.0, 1.0, 0.3, 2e-4, 1e-4, 5e-5, 1e-7, 1e-12, 0.0};
   for (const double angle : angles) {
     const Isometry3d T = RandomPose(rng, 1.5, 2.0);
     const Tangent delta = RandomTangent(rng, 0.7, angle);
-    PoseParameters y;
-    ASSERT_TRUE(manifold.Plus(PoseParametersFromIsometry(T).data(), delta.data(), y.data()));
-    const PoseError e = Difference(MatrixExp(delta) * T, IsometryFromPoseParameters(y.data()));
+    internal::PoseParameters y;
+    ASSERT_TRUE(
+        manifold.Plus(internal::PoseParametersFromIsometry(T).data(), delta.data(), y.data()));
+    const PoseError e =
+        Difference(MatrixExp(delta) * T, internal::IsometryFromPoseParameters(y.data()));
     EXPECT_LT(e.angle_rad, 1e-13) << "angle " << angle;
     EXPECT_LT(e.translation_m, 1e-13) << "angle " << angle;
   }
@@ -117,12 +120,13 @@ TEST(Se3Manifold, PlusIsTheLeftProductWithTheMatrixExponential) {
 
 TEST(Se3Manifold, MinusInvertsPlusAndPlusInvertsMinus) {
   std::mt19937 rng(3);
-  const Se3Manifold manifold;
+  const internal::Se3Manifold manifold;
   const double angles[] = {3.1, 1.0, 1e-3, 1e-4, 3e-5, 1e-9, 0.0};
   for (const double angle : angles) {
-    const PoseParameters x = PoseParametersFromIsometry(RandomPose(rng, 1.0, 2.5));
+    const internal::PoseParameters x =
+        internal::PoseParametersFromIsometry(RandomPose(rng, 1.0, 2.5));
     const Tangent delta = RandomTangent(rng, 0.5, angle);
-    PoseParameters y;
+    internal::PoseParameters y;
     Tangent back;
     ASSERT_TRUE(manifold.Plus(x.data(), delta.data(), y.data()));
     ASSERT_TRUE(manifold.Minus(y.data(), x.data(), back.data()));
@@ -131,11 +135,12 @@ TEST(Se3Manifold, MinusInvertsPlusAndPlusInvertsMinus) {
   // Plus(x, Minus(y, x)) == y coefficient by coefficient, also when y's quaternion has the
   // other sign, i.e. y * x^-1 is a turn by more than pi in the double cover.
   for (int trial = 0; trial < 10; ++trial) {
-    const PoseParameters x = PoseParametersFromIsometry(RandomPose(rng, 1.0, 3.0));
-    PoseParameters y = PoseParametersFromIsometry(RandomPose(rng, 1.0, 3.0));
+    const internal::PoseParameters x =
+        internal::PoseParametersFromIsometry(RandomPose(rng, 1.0, 3.0));
+    internal::PoseParameters y = internal::PoseParametersFromIsometry(RandomPose(rng, 1.0, 3.0));
     if (trial % 2 == 1) y.tail<4>() = -y.tail<4>();
     Tangent y_minus_x;
-    PoseParameters again;
+    internal::PoseParameters again;
     ASSERT_TRUE(manifold.Minus(y.data(), x.data(), y_minus_x.data()));
     ASSERT_TRUE(manifold.Plus(x.data(), y_minus_x.data(), again.data()));
     EXPECT_LT((again - y).norm(), 1e-12) << "trial " << trial;
@@ -144,26 +149,27 @@ TEST(Se3Manifold, MinusInvertsPlusAndPlusInvertsMinus) {
 
 TEST(Se3Manifold, JacobiansMatchCentralDifferences) {
   std::mt19937 rng(4);
-  const Se3Manifold manifold;
+  const internal::Se3Manifold manifold;
   constexpr double kStep = 1e-6;
   for (int trial = 0; trial < 5; ++trial) {
-    const PoseParameters x = PoseParametersFromIsometry(RandomPose(rng, 2.0, 3.0));
-    PlusJacobianMatrix plus_numeric;
-    for (int j = 0; j < kPoseTangentSize; ++j) {
+    const internal::PoseParameters x =
+        internal::PoseParametersFromIsometry(RandomPose(rng, 2.0, 3.0));
+    internal::PlusJacobianMatrix plus_numeric;
+    for (int j = 0; j < internal::kPoseTangentSize; ++j) {
       Tangent forward = Tangent::Zero(), backward = Tangent::Zero();
       forward(j) = kStep;
       backward(j) = -kStep;
-      PoseParameters y_forward, y_backward;
+      internal::PoseParameters y_forward, y_backward;
       manifold.Plus(x.data(), forward.data(), y_forward.data());
       manifold.Plus(x.data(), backward.data(), y_backward.data());
       plus_numeric.col(j) = (y_forward - y_backward) / (2.0 * kStep);
     }
-    PlusJacobianMatrix plus;
+    internal::PlusJacobianMatrix plus;
     ASSERT_TRUE(manifold.PlusJacobian(x.data(), plus.data()));
     EXPECT_LT((plus - plus_numeric).norm(), 1e-9 * plus.norm()) << plus << "\n\n" << plus_numeric;
 
     // MinusJacobian = pinv(PlusJacobian), against the pseudo-inverse computed generically.
-    MinusJacobianMatrix minus;
+    internal::MinusJacobianMatrix minus;
     ASSERT_TRUE(manifold.MinusJacobian(x.data(), minus.data()));
     const Eigen::Matrix<double, 7, 6> P = plus;
     const Eigen::Matrix<double, 6, 7> pinv = (P.transpose() * P).inverse() * P.transpose();
@@ -177,7 +183,7 @@ TEST(Se3Manifold, JacobiansMatchCentralDifferences) {
 TEST(Se3Manifold, SatisfiesCeresManifoldInvariants) {
   using namespace ceres;  // the matchers and the macro of manifold_test_utils.h are unqualified
   std::mt19937 rng(5);
-  const Se3Manifold manifold;
+  const internal::Se3Manifold manifold;
   constexpr double kTolerance = 1e-9;
   const double angles[] = {0.0, 1e-6, 0.5, 2.0, 3.0};
   for (const double angle : angles) {
@@ -192,7 +198,7 @@ TEST(Se3Manifold, SatisfiesCeresManifoldInvariants) {
 
 // r = T p - q with the kernels' Jacobian d r(exp(delta) T) / d delta = [I, -[T p]x], given to
 // Ceres in ambient coordinates through AmbientJacobianFromTangent, as the compressed cost does.
-class PointToPointCost final : public ceres::SizedCostFunction<3, kPoseAmbientSize> {
+class PointToPointCost final : public ceres::SizedCostFunction<3, internal::kPoseAmbientSize> {
  public:
   // `right_perturbation` returns the Jacobian for T exp(delta) instead, which must be caught.
   PointToPointCost(const Vector3d& p, const Vector3d& q, bool right_perturbation = false)
@@ -200,20 +206,20 @@ class PointToPointCost final : public ceres::SizedCostFunction<3, kPoseAmbientSi
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    const Isometry3d T = IsometryFromPoseParameters(parameters[0]);
+    const Isometry3d T = internal::IsometryFromPoseParameters(parameters[0]);
     const Vector3d p_current = T * p_;
     Eigen::Map<Vector3d> r(residuals);
     r = p_current - q_;
     if (jacobians != nullptr && jacobians[0] != nullptr) {
-      Eigen::Matrix<double, 3, kPoseTangentSize> J;
+      Eigen::Matrix<double, 3, internal::kPoseTangentSize> J;
       if (right_perturbation_) {
         J << T.linear(), -T.linear() * Hat(p_);
       } else {
         J << Matrix3d::Identity(), -Hat(p_current);
       }
-      Eigen::Map<Eigen::Matrix<double, 3, kPoseAmbientSize, Eigen::RowMajor>> J_ambient(
+      Eigen::Map<Eigen::Matrix<double, 3, internal::kPoseAmbientSize, Eigen::RowMajor>> J_ambient(
           jacobians[0]);
-      J_ambient = AmbientJacobianFromTangent<3>(parameters[0], J);
+      J_ambient = internal::AmbientJacobianFromTangent<3>(parameters[0], J);
     }
     return true;
   }
@@ -226,10 +232,11 @@ class PointToPointCost final : public ceres::SizedCostFunction<3, kPoseAmbientSi
 TEST(Se3Manifold, PointJacobianInTheKernelConventionPassesGradientChecker) {
   VKSLAM_SKIP_GRADIENT_CHECKER_UNDER_ASAN();
   std::mt19937 rng(6);
-  const Se3Manifold manifold;
+  const internal::Se3Manifold manifold;
   const std::vector<const ceres::Manifold*> manifolds = {&manifold};
   for (int trial = 0; trial < 8; ++trial) {
-    const PoseParameters x = PoseParametersFromIsometry(RandomPose(rng, 2.0, 3.0));
+    const internal::PoseParameters x =
+        internal::PoseParametersFromIsometry(RandomPose(rng, 2.0, 3.0));
     const Vector3d p = 2.0 * RandomUnitVector(rng), q = RandomUnitVector(rng);
     const PointToPointCost left(p, q);
     const PointToPointCost right(p, q, /*right_perturbation=*/true);
@@ -252,13 +259,13 @@ TEST(Se3Manifold, PointJacobianInTheKernelConventionPassesGradientChecker) {
 // Normal equations of r(delta) = r0 + J delta for random J (N x 6), delta the tangent offset of
 // the evaluated pose from x0: linear in delta, so the compressed cost must reproduce it exactly.
 struct LinearTerm {
-  PoseParameters x0;
+  internal::PoseParameters x0;
   Eigen::MatrixXd J;
   Eigen::VectorXd r0;
 
   NormalEquations At(const double* pose) const {
     Tangent delta;
-    Se3Manifold().Minus(pose, x0.data(), delta.data());
+    internal::Se3Manifold().Minus(pose, x0.data(), delta.data());
     const Eigen::VectorXd r = r0 + J * delta;
     NormalEquations ne;
     ne.H = J.transpose() * J;
@@ -272,7 +279,7 @@ struct LinearTerm {
 LinearTerm RandomLinearTerm(std::mt19937& rng, int rank) {
   std::normal_distribution<double> normal;
   LinearTerm term;
-  term.x0 = PoseParametersFromIsometry(RandomPose(rng, 1.0, 1.0));
+  term.x0 = internal::PoseParametersFromIsometry(RandomPose(rng, 1.0, 1.0));
   const int n = 40;
   Eigen::MatrixXd A(n, rank), B(rank, 6);
   for (int i = 0; i < A.size(); ++i) A.data()[i] = normal(rng);
@@ -289,24 +296,26 @@ struct CeresEvaluation {
   Matrix6d gauss_newton_hessian;
 };
 
-CeresEvaluation EvaluateWithCeres(const LinearTerm& term, PoseParameters x) {
+CeresEvaluation EvaluateWithCeres(const LinearTerm& term, internal::PoseParameters x) {
   ceres::Problem problem;
-  problem.AddParameterBlock(x.data(), kPoseAmbientSize, new Se3Manifold);
+  problem.AddParameterBlock(x.data(), internal::kPoseAmbientSize, new internal::Se3Manifold);
   const auto normal_equations_at = [&term](const double* pose, NormalEquations* out) {
     *out = term.At(pose);
     return true;
   };
-  problem.AddResidualBlock(new CompressedDenseCost(normal_equations_at), nullptr, x.data());
+  problem.AddResidualBlock(new internal::CompressedDenseCost(normal_equations_at), nullptr,
+                           x.data());
   CeresEvaluation out;
   std::vector<double> gradient;
   ceres::CRSMatrix jacobian;
   EXPECT_TRUE(problem.Evaluate(ceres::Problem::EvaluateOptions(), &out.cost, nullptr, &gradient,
                                &jacobian));
   out.gradient = Eigen::Map<Eigen::VectorXd>(gradient.data(), Eigen::Index(gradient.size()));
-  Eigen::Matrix<double, kCompressedResiduals, kPoseTangentSize> J =
-      Eigen::Matrix<double, kCompressedResiduals, kPoseTangentSize>::Zero();
-  EXPECT_EQ(jacobian.num_rows, kCompressedResiduals);
-  EXPECT_EQ(jacobian.num_cols, kPoseTangentSize);  // Ceres reports it in tangent coordinates
+  Eigen::Matrix<double, internal::kCompressedResiduals, internal::kPoseTangentSize> J =
+      Eigen::Matrix<double, internal::kCompressedResiduals, internal::kPoseTangentSize>::Zero();
+  EXPECT_EQ(jacobian.num_rows, internal::kCompressedResiduals);
+  EXPECT_EQ(jacobian.num_cols,
+            internal::kPoseTangentSize);  // Ceres reports it in tangent coordinates
   for (int row = 0; row < jacobian.num_rows; ++row) {
     for (int k = jacobian.rows[row]; k < jacobian.rows[row + 1]; ++k) {
       J(row, jacobian.cols[k]) = jacobian.values[k];
@@ -323,10 +332,10 @@ TEST(CompressedDenseCost, HasTheDenseTermsCostGradientAndHessian) {
     for (int trial = 0; trial < 3; ++trial) {
       const LinearTerm term = RandomLinearTerm(rng, rank);
       // At x0 and at a pose away from it (where the normal equations change).
-      PoseParameters away;
+      internal::PoseParameters away;
       const Tangent step = RandomTangent(rng, 0.2, 0.3);
-      Se3Manifold().Plus(term.x0.data(), step.data(), away.data());
-      for (const PoseParameters& x : {term.x0, away}) {
+      internal::Se3Manifold().Plus(term.x0.data(), step.data(), away.data());
+      for (const internal::PoseParameters& x : {term.x0, away}) {
         const NormalEquations ne = term.At(x.data());
         const CeresEvaluation ceres_view = EvaluateWithCeres(term, x);
         SCOPED_TRACE(::testing::Message() << "rank " << rank << " trial " << trial);
@@ -340,24 +349,24 @@ TEST(CompressedDenseCost, HasTheDenseTermsCostGradientAndHessian) {
 }
 
 TEST(CompressedDenseCost, ZeroNormalEquationsGiveZeroResiduals) {
-  CompressedNormalEquations compressed;
-  ASSERT_TRUE(CompressNormalEquations(NormalEquations{}, &compressed));
+  internal::CompressedNormalEquations compressed;
+  ASSERT_TRUE(internal::CompressNormalEquations(NormalEquations{}, &compressed));
   EXPECT_EQ(compressed.residuals.norm(), 0.0);
   EXPECT_TRUE(compressed.tangent_jacobian.allFinite());
 }
 
 TEST(CompressedDenseCost, RefusesNonFiniteNormalEquations) {
-  CompressedNormalEquations compressed;
+  internal::CompressedNormalEquations compressed;
   NormalEquations ne;
   ne.H.setIdentity();
   ne.H(1, 2) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(CompressNormalEquations(ne, &compressed));
+  EXPECT_FALSE(internal::CompressNormalEquations(ne, &compressed));
   ne.H.setIdentity();
   ne.g(3) = std::numeric_limits<double>::infinity();
-  EXPECT_FALSE(CompressNormalEquations(ne, &compressed));
+  EXPECT_FALSE(internal::CompressNormalEquations(ne, &compressed));
   ne.g.setZero();
   ne.cost = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(CompressNormalEquations(ne, &compressed));
+  EXPECT_FALSE(internal::CompressNormalEquations(ne, &compressed));
 }
 
 // Host-side point-to-point alignment: per level a point set p_i (reference frame), targets q_i

@@ -35,20 +35,20 @@ TEST(FoldedGroups, CoverTheItemsWithAtMost65535GroupsAlongX) {
                           63,
                           64,
                           65,
-                          size_t(kMaxFoldedGroupsX) * g,
-                          size_t(kMaxFoldedGroupsX) * g + 1,
-                          size_t(3) * kMaxFoldedGroupsX * g + 17};
+                          size_t(internal::kMaxFoldedGroupsX) * g,
+                          size_t(internal::kMaxFoldedGroupsX) * g + 1,
+                          size_t(3) * internal::kMaxFoldedGroupsX * g + 17};
   for (size_t items : cases) {
-    const FoldedGroups f = FoldedGroupsFor(items, g);
+    const internal::FoldedGroups f = internal::FoldedGroupsFor(items, g);
     EXPECT_GE(f.x, 1u) << items;
-    EXPECT_LE(f.x, kMaxFoldedGroupsX) << items;
+    EXPECT_LE(f.x, internal::kMaxFoldedGroupsX) << items;
     const size_t groups = std::max<size_t>(1, (items + g - 1) / g);
     // Enough invocations, and the last row is needed (no idle row of groups).
     EXPECT_GE(size_t(f.x) * f.y, groups) << items;
     EXPECT_LT(size_t(f.x) * (f.y - 1), groups) << items;
   }
-  EXPECT_EQ(FoldedGroupsFor(size_t(kMaxFoldedGroupsX) * g, g).y, 1u);
-  EXPECT_EQ(FoldedGroupsFor(size_t(kMaxFoldedGroupsX) * g + 1, g).y, 2u);
+  EXPECT_EQ(internal::FoldedGroupsFor(size_t(internal::kMaxFoldedGroupsX) * g, g).y, 1u);
+  EXPECT_EQ(internal::FoldedGroupsFor(size_t(internal::kMaxFoldedGroupsX) * g + 1, g).y, 2u);
 }
 
 TEST(Se3Rows, TransformPointAndRotateVectorMatchEigen) {

@@ -35,7 +35,7 @@ Eigen::Vector2d ImageGradient(double u, double v) {
 
 constexpr double kFx = 517.3, kFy = 516.5, kCx = 318.6, kCy = 255.3;
 
-Eigen::Isometry3d Pose(const double* x) { return IsometryFromPoseParameters(x); }
+Eigen::Isometry3d Pose(const double* x) { return internal::IsometryFromPoseParameters(x); }
 
 shader::vec3 ToVec3(const Vector3d& p) { return shader::vec3(float(p.x()), float(p.y()), float(p.z())); }
 
@@ -47,7 +47,7 @@ Eigen::Matrix<double, 1, 6> Row(const shader::ResidualRow& row) {
 }
 
 // r = I(pi(T p)) - I_ref, Jacobian from PhotometricRow.
-class PhotometricPixelCost : public ceres::SizedCostFunction<1, kPoseAmbientSize> {
+class PhotometricPixelCost : public ceres::SizedCostFunction<1, internal::kPoseAmbientSize> {
  public:
   PhotometricPixelCost(const Vector3d& p, double reference) : p_(p), reference_(reference) {}
   bool Evaluate(double const* const* parameters, double* residuals,
@@ -61,8 +61,9 @@ class PhotometricPixelCost : public ceres::SizedCostFunction<1, kPoseAmbientSize
           ToVec3(q), float(Image(u, v)), shader::vec2(float(g.x()), float(g.y())),
           float(reference_),
           internal::PackCamera(PinholeIntrinsics{float(kFx), float(kFy), float(kCx), float(kCy)}));
-      Eigen::Map<Eigen::Matrix<double, 1, kPoseAmbientSize, Eigen::RowMajor>> J(jacobians[0]);
-      J = AmbientJacobianFromTangent<1>(parameters[0], Row(row));
+      Eigen::Map<Eigen::Matrix<double, 1, internal::kPoseAmbientSize, Eigen::RowMajor>> J(
+          jacobians[0]);
+      J = internal::AmbientJacobianFromTangent<1>(parameters[0], Row(row));
     }
     return true;
   }
@@ -73,7 +74,7 @@ class PhotometricPixelCost : public ceres::SizedCostFunction<1, kPoseAmbientSize
 };
 
 // r = n . (T p - s), Jacobian from PointToPlaneRow.
-class PointToPlanePixelCost : public ceres::SizedCostFunction<1, kPoseAmbientSize> {
+class PointToPlanePixelCost : public ceres::SizedCostFunction<1, internal::kPoseAmbientSize> {
  public:
   PointToPlanePixelCost(const Vector3d& p, const Vector3d& s, const Vector3d& n)
       : p_(p), s_(s), n_(n) {}
@@ -83,8 +84,9 @@ class PointToPlanePixelCost : public ceres::SizedCostFunction<1, kPoseAmbientSiz
     residuals[0] = n_.dot(q - s_);
     if (jacobians != nullptr && jacobians[0] != nullptr) {
       const shader::ResidualRow row = shader::PointToPlaneRow(ToVec3(q), ToVec3(s_), ToVec3(n_));
-      Eigen::Map<Eigen::Matrix<double, 1, kPoseAmbientSize, Eigen::RowMajor>> J(jacobians[0]);
-      J = AmbientJacobianFromTangent<1>(parameters[0], Row(row));
+      Eigen::Map<Eigen::Matrix<double, 1, internal::kPoseAmbientSize, Eigen::RowMajor>> J(
+          jacobians[0]);
+      J = internal::AmbientJacobianFromTangent<1>(parameters[0], Row(row));
     }
     return true;
   }
@@ -103,8 +105,9 @@ Eigen::Isometry3d SmallPose(std::mt19937& rng) {
 }
 
 template <typename Cost>
-void ExpectKernelJacobianMatches(const Cost& cost, const PoseParameters& x, const char* what) {
-  const Se3Manifold manifold;
+void ExpectKernelJacobianMatches(const Cost& cost, const internal::PoseParameters& x,
+                                 const char* what) {
+  const internal::Se3Manifold manifold;
   const std::vector<const ceres::Manifold*> manifolds = {&manifold};
   const double* parameters[] = {x.data()};
   // GradientChecker differentiates with Ridders' method from a first step of 1 % of each
@@ -129,7 +132,8 @@ TEST(RgbdKernelJacobians, PhotometricRowPassesGradientChecker) {
     const double z = depth(rng), u = pixel(rng), v = pixel(rng) * 0.75;
     const Vector3d p((u - kCx) * z / kFx, (v - kCy) * z / kFy, z);
     const PhotometricPixelCost cost(p, 0.4);
-    ExpectKernelJacobianMatches(cost, PoseParametersFromIsometry(SmallPose(rng)), "photometric");
+    ExpectKernelJacobianMatches(cost, internal::PoseParametersFromIsometry(SmallPose(rng)),
+                                "photometric");
   }
 }
 
@@ -141,7 +145,8 @@ TEST(RgbdKernelJacobians, PointToPlaneRowPassesGradientChecker) {
     const Vector3d p(normal(rng), normal(rng), 2.0 + 0.3 * normal(rng));
     const Vector3d n = Vector3d(normal(rng), normal(rng), -2.0).normalized();
     const PointToPlanePixelCost cost(p, p + 0.05 * Vector3d(normal(rng), normal(rng), normal(rng)), n);
-    ExpectKernelJacobianMatches(cost, PoseParametersFromIsometry(SmallPose(rng)), "point to plane");
+    ExpectKernelJacobianMatches(cost, internal::PoseParametersFromIsometry(SmallPose(rng)),
+                                "point to plane");
   }
 }
 

@@ -57,8 +57,8 @@ std::vector<Eigen::Vector3f> Surface(size_t n, std::mt19937* rng) {
 
 void ExpectSearchesMatch(const std::vector<Eigen::Vector3f>& points, float radius,
                          std::mt19937* rng) {
-  PointTree tree;
-  BuildPointTree(points, 2, &tree);
+  internal::PointTree tree;
+  internal::BuildPointTree(points, 2, &tree);
   std::uniform_real_distribution<float> u(-1.3f, 1.3f);
   std::uniform_int_distribution<int> pick(0, int(points.size()) - 1);
   const float radius2 = radius * radius;
@@ -81,7 +81,7 @@ void ExpectSearchesMatch(const std::vector<Eigen::Vector3f>& points, float radiu
         best = e.index;
         best_d2 = e.d2;
       }
-      NearestInTree(tree, q.x(), q.y(), q.z(), radius2, 1e-6f, &best, &best_d2, &others2);
+      internal::NearestInTree(tree, q.x(), q.y(), q.z(), radius2, 1e-6f, &best, &best_d2, &others2);
       ASSERT_EQ(best, e.index) << "query " << k << " start kind " << start_kind;
       EXPECT_EQ(best_d2, e.index >= 0 ? e.d2 : 0.f);
       // A lower bound of every other point's squared distance, and beyond the radius when no
@@ -95,7 +95,7 @@ void ExpectSearchesMatch(const std::vector<Eigen::Vector3f>& points, float radiu
 
 TEST(PointTreeTest, NearestMatchesBruteForceOnSurfaces) {
   std::mt19937 rng(7);
-  const size_t leaf = size_t(kPointTreeLeaf);
+  const size_t leaf = size_t(internal::kPointTreeLeaf);
   for (size_t n : {size_t(1), size_t(2), size_t(5), leaf, leaf + 1, size_t(1000), size_t(20000)}) {
     SCOPED_TRACE(n);
     const std::vector<Eigen::Vector3f> points = Surface(n, &rng);
@@ -107,8 +107,8 @@ TEST(PointTreeTest, NearestMatchesBruteForceOnSurfaces) {
 TEST(PointTreeTest, KNearestMatchesBruteForceFromAnyStart) {
   std::mt19937 rng(5);
   const std::vector<Eigen::Vector3f> points = Surface(6000, &rng);
-  PointTree tree;
-  BuildPointTree(points, 2, &tree);
+  internal::PointTree tree;
+  internal::BuildPointTree(points, 2, &tree);
   std::uniform_real_distribution<float> u(-1.2f, 1.2f);
   std::uniform_int_distribution<int> pick(0, int(points.size()) - 1);
   const float radius2 = 0.08f * 0.08f;
@@ -128,8 +128,8 @@ TEST(PointTreeTest, KNearestMatchesBruteForceFromAnyStart) {
       for (int start : {-1, pick(rng), want.empty() ? -1 : want.front().second}) {
         std::vector<int32_t> index(size_t(k), -2);
         std::vector<float> d2(size_t(k), -1.f);
-        const int found = KNearestInTree(tree, q.x(), q.y(), q.z(), radius2, 1e-6f, k, start,
-                                         index.data(), d2.data());
+        const int found = internal::KNearestInTree(tree, q.x(), q.y(), q.z(), radius2, 1e-6f, k,
+                                                   start, index.data(), d2.data());
         ASSERT_EQ(found, int(want.size())) << "k " << k << " query " << query;
         for (int m = 0; m < found; ++m) {
           EXPECT_EQ(index[size_t(m)], want[size_t(m)].second) << "k " << k << " rank " << m;
@@ -143,9 +143,9 @@ TEST(PointTreeTest, KNearestMatchesBruteForceFromAnyStart) {
 TEST(PointTreeTest, SameTreeOnAnyNumberOfThreads) {
   std::mt19937 rng(3);
   const std::vector<Eigen::Vector3f> points = Surface(50000, &rng);
-  PointTree one, two;
-  BuildPointTree(points, 1, &one);
-  BuildPointTree(points, 2, &two);
+  internal::PointTree one, two;
+  internal::BuildPointTree(points, 1, &one);
+  internal::BuildPointTree(points, 2, &two);
   EXPECT_EQ(one.order, two.order);
   ASSERT_EQ(one.nodes.size(), two.nodes.size());
   for (size_t k = 0; k < one.nodes.size(); ++k) {
@@ -164,11 +164,11 @@ TEST(PointTreeTest, NearestMatchesBruteForceInAVolumeAndOnOnePoint) {
   ExpectSearchesMatch(volume, 0.1f, &rng);
   // Every point the same: all ties, the answer index 0.
   const std::vector<Eigen::Vector3f> same(300, Eigen::Vector3f(0.5f, -0.25f, 2.f));
-  PointTree tree;
-  BuildPointTree(same, 1, &tree);
+  internal::PointTree tree;
+  internal::BuildPointTree(same, 1, &tree);
   int best = 17;
   float best_d2 = Distance2(same[17], Eigen::Vector3f(0.5f, -0.25f, 2.01f)), others2 = 0.f;
-  NearestInTree(tree, 0.5f, -0.25f, 2.01f, 1.f, 1e-6f, &best, &best_d2, &others2);
+  internal::NearestInTree(tree, 0.5f, -0.25f, 2.01f, 1.f, 1e-6f, &best, &best_d2, &others2);
   EXPECT_EQ(best, 0);
   EXPECT_GT(others2, 0.f);
   EXPECT_LE(others2, best_d2);  // the other points are exactly as far
