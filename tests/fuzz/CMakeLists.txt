@@ -40,7 +40,8 @@ add_library(vkslam_io_parsers STATIC
   ${io}/xyz_io.cpp ${io}/read_file.cpp ${io}/atomic_file.cpp ${io}/image_io.cpp
   ${io}/tum_dataset.cpp ${io}/trajectory.cpp ${io}/matrix_io.cpp
   ${VKSLAM_SOURCE_DIR}/kernels/core/point_cloud.cpp
-  ${VKSLAM_SOURCE_DIR}/engine/error.cpp)
+  ${VKSLAM_SOURCE_DIR}/engine/error.cpp ${VKSLAM_SOURCE_DIR}/engine/field_check.cpp
+  ${VKSLAM_SOURCE_DIR}/engine/enum_names.cpp)
 target_include_directories(vkslam_io_parsers PUBLIC ${CMAKE_BINARY_DIR}/include)
 target_link_libraries(vkslam_io_parsers PUBLIC Eigen3::Eigen PNG::PNG)
 target_compile_options(vkslam_io_parsers PUBLIC ${sanitizers} -fsanitize=fuzzer-no-link
