@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
-#include <memory>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <thread>
 #include <utility>
@@ -22,6 +22,7 @@
 #include "vkslam/host/io/atomic_file.h"
 #include "vkslam/host/io/image_io.h"
 #include "vkslam/kernels/core/camera.h"
+#include "wide_baseline_bench.h"
 
 namespace vkslam {
 namespace bench {
@@ -200,6 +201,7 @@ void Bench::WriteJson() const {
   out["plane_quality"] = plane_quality_;
   out["odometry"] = odometry_;
   out["registration"] = registration_;
+  out["wide_baseline"] = wide_baseline_;
   out["skipped"] = skipped_;
   std::string path = options_.json_path;
   if (path.empty()) {
@@ -263,6 +265,17 @@ int Bench::Run() {
     registration_ = RunRegistrationBench(r);
   } else {
     Skip("registration", "--no-registration");
+  }
+  if (options_.wide_baseline) {
+    WideBaselineBenchOptions w;
+    // The odometry folder and the 15 Hz part beside it (../shared/data).
+    const std::filesystem::path odometry = options_.odometry_folder;
+    w.folders = {odometry.string(), (odometry.parent_path() / "tum_fr1_rpy_mid_15hz").string()};
+    w.peers = options_.peers;
+    w.quick = options_.quick;
+    wide_baseline_ = RunWideBaselineBench(w);
+  } else {
+    Skip("wide-baseline", "--no-wide-baseline");
   }
 
   std::printf("\n== Results (times in ms; GB/s = bytes_moved / median; %%BW = GB/s / bandwidth "

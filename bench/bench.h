@@ -92,6 +92,7 @@ struct Options {
   bool planes = true;
   bool odometry = true;
   bool registration = true;
+  bool wide_baseline = true;  // wide_baseline_bench.h
   // The structure ICP's nearest search walks on the Vulkan backend (ContextOptions).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
   std::string odometry_folder = VKSLAM_BENCH_ODOMETRY_FOLDER;
@@ -237,6 +238,7 @@ class Bench {
   json plane_quality_ = json::array();
   json odometry_ = json::object();
   json registration_ = json::object();
+  json wide_baseline_ = json::object();
   std::vector<OdometryRow> odometry_rows_;
   // Plane label images kept for the quality comparison, keyed by "impl/kernel".
   std::map<std::string, PlaneOutput> plane_outputs_;

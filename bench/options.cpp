@@ -51,6 +51,9 @@ Options ParseArgs(int argc, char** argv) {
   app.add_flag(
       "--no-registration", [&](int64_t) { options.registration = false; },
       "skip the nearest-neighbour, registration and stage rows");
+  app.add_flag(
+      "--no-wide-baseline", [&](int64_t) { options.wide_baseline = false; },
+      "skip the wide-baseline RGB-D pairs (0.25-3 s apart, against Open3D when built in)");
   const std::map<std::string, DeviceNearestStructure> structures = {
       {"auto", DeviceNearestStructure::kAuto},
       {"grid", DeviceNearestStructure::kGrid},
