@@ -8,6 +8,7 @@
 // then EnumName(E), ParseEnum<E>(text) and EnumNameList<E>() work for it.
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,23 @@ template <typename E>
 std::vector<std::string> EnumNameList() {
   std::vector<std::string> names;
   for (const NamedValue<E>& entry : EnumNames<E>::kTable) names.emplace_back(entry.name);
+  return names;
+}
+
+// Whether `value` is in E's table (false for an integer cast from outside the enum).
+template <typename E>
+bool IsNamedValue(E value) {
+  for (const NamedValue<E>& entry : EnumNames<E>::kTable) {
+    if (entry.value == value) return true;
+  }
+  return false;
+}
+
+// The words of a subset of E's values (e.g. the losses one term implements), in its order.
+template <typename E, size_t N>
+std::vector<std::string> NamesOf(const E (&values)[N]) {
+  std::vector<std::string> names;
+  for (E value : values) names.emplace_back(EnumName(value));
   return names;
 }
 

@@ -72,6 +72,13 @@ FieldCheck& FieldCheck::InClosed(const char* field, double value, double lo, dou
               "must be in [" + FormatFieldValue(lo) + ", " + FormatFieldValue(hi) + "]");
 }
 
+FieldCheck& FieldCheck::Above(const char* field, double value, const char* lower_field,
+                              double lower) {
+  if (failed() || (std::isfinite(value) && value > lower)) return *this;
+  return Rule(false, field, value,
+              std::string("must be finite and > ") + lower_field + " = " + FormatFieldValue(lower));
+}
+
 FieldCheck& FieldCheck::Nested(const char* field, const std::string& nested_problem) {
   if (failed() || nested_problem.empty()) return *this;
   // "Inner::x = 1 must ..." -> "Owner::field.x = 1 must ..."

@@ -15,8 +15,7 @@ namespace vkslam {
 
 std::string TrajectoryEvaluationOptions::Validate() const {
   return FieldCheck("TrajectoryEvaluationOptions")
-      .Rule(EnumName(match) != std::string("?"), "match", double(int(match)),
-            "is not a GroundTruthMatch value")
+      .NamedValue("match", match, "GroundTruthMatch")
       .Positive("max_time_difference_s", max_time_difference_s)
       .problem();
 }

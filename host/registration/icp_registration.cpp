@@ -31,23 +31,20 @@ std::string RegistrationScale::Validate() const {
 
 std::string RegistrationOptions::Validate() const {
   FieldCheck check("RegistrationOptions");
-  check.Rule(EnumName(method) != std::string("?"), "method", double(int(method)),
-             "is not a RegistrationMethod value");
+  check.NamedValue("method", method, "RegistrationMethod");
   if (check.problem().empty() && scales.empty()) {
     return "RegistrationOptions::scales is empty (it needs at least one scale)";
   }
   for (size_t i = 0; i < scales.size(); ++i) {
-    check.Nested(("scales[" + std::to_string(i) + "]").c_str(), scales[i].Validate());
+    const std::string problem = scales[i].Validate();
+    if (!problem.empty()) check.Nested(("scales[" + std::to_string(i) + "]").c_str(), problem);
   }
   // The fields IcpScaleTermOptions passes to the ICP term, in IcpTermOptions' ranges; a
   // loss_scale <= 0 (or NaN) means the scale's default.
-  return check
-      .Rule(std::find(std::begin(kIcpLosses), std::end(kIcpLosses), loss) != std::end(kIcpLosses),
-            "loss", EnumName(loss), "is not one ICP implements (l2, huber, cauchy or tukey)")
+  return check.OneOf("loss", loss, kIcpLosses, "ICP implements")
       .Rule(!(loss_scale > 0.f) || std::isfinite(loss_scale), "loss_scale", loss_scale,
             "must be finite (<= 0: the scale's default)")
-      .Rule(EnumName(correspondence) != std::string("?"), "correspondence",
-            double(int(correspondence)), "is not a CorrespondenceMode value")
+      .NamedValue("correspondence", correspondence, "CorrespondenceMode")
       .InHalfOpenBelow("trim_fraction", trim_fraction, 0.0, 1.0)
       .Rule(std::isfinite(median_factor) && median_factor >= 0.f, "median_factor", median_factor,
             "must be 0 (off) or > 0")
@@ -66,8 +63,7 @@ std::string RegistrationOptions::Validate() const {
             "must be >= 0")
       .Rule(ceres_iterations >= 1, "ceres_iterations", std::to_string(ceres_iterations),
             "must be >= 1")
-      .Rule(EnumName(device_nearest) != std::string("?"), "device_nearest",
-            double(int(device_nearest)), "is not a DeviceNearestStructure value")
+      .NamedValue("device_nearest", device_nearest, "DeviceNearestStructure")
       .problem();
 }
 

@@ -29,9 +29,9 @@ std::string DenseSolverOptions::Validate() const {
   }
   FieldCheck check("DenseSolverOptions");
   for (size_t i = 0; i < max_iterations.size(); ++i) {
+    if (max_iterations[i] >= 0) continue;
     const std::string field = "max_iterations[" + std::to_string(i) + "]";
-    check.Rule(max_iterations[i] >= 0, field.c_str(), std::to_string(max_iterations[i]),
-               "must be >= 0");
+    check.Rule(false, field.c_str(), std::to_string(max_iterations[i]), "must be >= 0");
   }
   return check.NonNegative("function_tolerance", function_tolerance)
       .NonNegative("gradient_tolerance", gradient_tolerance)

@@ -455,10 +455,8 @@ std::string RenderOptions::Validate() const {
       .InRange("height", height, 1, kMaxImageSide)
       .Positive("depth_scale", depth_scale)
       .NonNegative("min_depth_m", min_depth_m)
-      .Rule(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, "max_depth_m", max_depth_m,
-            "must be finite and > min_depth_m = " + FormatFieldValue(min_depth_m))
-      .Rule(EnumName(depth_noise) != std::string("?"), "depth_noise", double(int(depth_noise)),
-            "is not a DepthNoise value")
+      .Above("max_depth_m", max_depth_m, "min_depth_m", min_depth_m)
+      .NamedValue("depth_noise", depth_noise, "DepthNoise")
       .Nested("kinect", depth_noise == DepthNoise::kKinect ? kinect.Validate() : std::string())
       .NonNegative("intensity_noise_sigma", intensity_noise_sigma)
       .Rule(light_direction_world.allFinite() && light_direction_world.norm() > 0.0,

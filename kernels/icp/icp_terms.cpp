@@ -103,10 +103,8 @@ IcpEvaluation Finish(const NormalEquations& e, double inlier_d2, size_t n) {
 
 std::string IcpTermOptions::Validate() const {
   return FieldCheck("IcpTermOptions")
-      .Rule(EnumName(metric) != std::string("?"), "metric", double(int(metric)),
-            "is not an IcpMetric value")
-      .Rule(std::find(std::begin(kIcpLosses), std::end(kIcpLosses), loss) != std::end(kIcpLosses),
-            "loss", EnumName(loss), "is not one ICP implements (l2, huber, cauchy or tukey)")
+      .NamedValue("metric", metric, "IcpMetric")
+      .OneOf("loss", loss, kIcpLosses, "ICP implements")
       .Positive("loss_scale", loss_scale)
       .Nested("search", search.Validate())
       .InHalfOpenBelow("trim_fraction", trim_fraction, 0.0, 1.0)
@@ -114,8 +112,7 @@ std::string IcpTermOptions::Validate() const {
             "must be 0 (off) or > 0")
       .InHalfOpenAbove("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
       .Rule(std::isfinite(unpaired_cost), "unpaired_cost", unpaired_cost, "must be finite")
-      .Rule(EnumName(device_nearest) != std::string("?"), "device_nearest",
-            double(int(device_nearest)), "is not a DeviceNearestStructure value")
+      .NamedValue("device_nearest", device_nearest, "DeviceNearestStructure")
       .problem();
 }
 

@@ -83,27 +83,25 @@ void Run(Context& context, const internal::RawDepth& raw, const PinholeIntrinsic
 
 std::string NormalOptions::Validate() const {
   FieldCheck check("NormalOptions");
-  check.Rule(EnumName(method) != std::string("?"), "method", double(int(method)),
-             "is not a NormalMethod value");
+  check.NamedValue("method", method, "NormalMethod");
   if (method == NormalMethod::kCovariance) {
     check.Rule(window == 3 || window == 5 || window == 7, "window", std::to_string(window),
                "must be 3, 5 or 7");
-    check.Rule(
-        min_neighbours == 0 || (min_neighbours > window && min_neighbours <= window * window),
-        "min_neighbours", std::to_string(min_neighbours),
-        "must be in [" + std::to_string(window + 1) + ", " + std::to_string(window * window) +
-            "] for a " + std::to_string(window) + "x" + std::to_string(window) +
-            " window (or 0 for the default)");
+    if (min_neighbours != 0 && !(min_neighbours > window && min_neighbours <= window * window)) {
+      const std::string w = std::to_string(window);
+      check.Rule(false, "min_neighbours", std::to_string(min_neighbours),
+                 "must be in [" + std::to_string(window + 1) + ", " +
+                     std::to_string(window * window) + "] for a " + w + "x" + w +
+                     " window (or 0 for the default)");
+    }
   }
   return check
       .Rule(max_depth_jump_ratio > 0.f && max_depth_jump_ratio < 1.f, "max_depth_jump_ratio",
             max_depth_jump_ratio, "must be in (0, 1)")
       .Positive("depth_scale", depth_scale)
       .Rule(min_depth_m >= 0.f, "min_depth_m", min_depth_m, "must be >= 0")
-      .Rule(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, "max_depth_m", max_depth_m,
-            "must be finite and > min_depth_m = " + FormatFieldValue(min_depth_m))
-      .Rule(EnumName(non_finite_depth) != std::string("?"), "non_finite_depth",
-            double(int(non_finite_depth)), "is not a NonFiniteDepth value")
+      .Above("max_depth_m", max_depth_m, "min_depth_m", min_depth_m)
+      .NamedValue("non_finite_depth", non_finite_depth, "NonFiniteDepth")
       .problem();
 }
 

@@ -74,13 +74,15 @@ void Run(Context& context, const std::vector<Eigen::Vector3f>& points, const Nei
 }  // namespace
 
 std::string PointNormalOptions::Validate() const {
-  std::ostringstream point;
-  point << "(" << viewpoint.x() << ", " << viewpoint.y() << ", " << viewpoint.z() << ")";
-  return FieldCheck("PointNormalOptions")
-      .Rule(min_neighbours >= 3, "min_neighbours", std::to_string(min_neighbours),
-            "must be >= 3 (and at most the neighbour lists' k)")
-      .Rule(viewpoint.allFinite(), "viewpoint", point.str(), "must be finite")
-      .problem();
+  FieldCheck check("PointNormalOptions");
+  check.Rule(min_neighbours >= 3, "min_neighbours", std::to_string(min_neighbours),
+             "must be >= 3 (and at most the neighbour lists' k)");
+  if (!viewpoint.allFinite()) {
+    std::ostringstream point;
+    point << "(" << viewpoint.x() << ", " << viewpoint.y() << ", " << viewpoint.z() << ")";
+    check.Rule(false, "viewpoint", point.str(), "must be finite");
+  }
+  return check.problem();
 }
 
 shader::PointNormalsPush internal::MakePointNormalsPush(size_t n, int k, int min_neighbours,

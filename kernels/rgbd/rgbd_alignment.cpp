@@ -28,9 +28,7 @@ shader::ReducePush ReduceFor(const RobustWeighting& w) {
 
 std::string RobustWeighting::Validate() const {
   return FieldCheck("RobustWeighting")
-      .Rule(
-          std::find(std::begin(kRgbdLosses), std::end(kRgbdLosses), loss) != std::end(kRgbdLosses),
-          "loss", EnumName(loss), "is not one the RGB-D terms implement (l2, huber or student-t)")
+      .OneOf("loss", loss, kRgbdLosses, "the RGB-D terms implement")
       .Positive("sigma", sigma)
       .Positive("huber_k", huber_k)
       .Positive("student_t_dof", student_t_dof)
@@ -41,8 +39,7 @@ std::string RobustWeighting::Validate() const {
 
 std::string RgbdAlignmentOptions::Validate() const {
   return FieldCheck("RgbdAlignmentOptions")
-      .Rule(EnumName(terms) != std::string("?"), "terms", double(int(terms)),
-            "is not an AlignmentTerms value")
+      .NamedValue("terms", terms, "AlignmentTerms")
       .Nested("photometric", photometric.Validate())
       .Nested("geometric", geometric.Validate())
       .Positive("max_distance_m", max_distance_m)

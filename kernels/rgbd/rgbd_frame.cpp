@@ -43,8 +43,7 @@ std::string RgbdFrameOptions::Validate() const {
       .InRange("levels", levels, 1, 12)
       .Positive("depth_scale", depth_scale)
       .Rule(min_depth_m >= 0.f, "min_depth_m", min_depth_m, "must be >= 0")
-      .Rule(std::isfinite(max_depth_m) && max_depth_m > min_depth_m, "max_depth_m", max_depth_m,
-            "must be finite and > min_depth_m = " + FormatFieldValue(min_depth_m))
+      .Above("max_depth_m", max_depth_m, "min_depth_m", min_depth_m)
       .Rule(max_depth_jump_ratio > 0.f && max_depth_jump_ratio < 1.f, "max_depth_jump_ratio",
             max_depth_jump_ratio, "must be in (0, 1)")
       .Nested("bilateral", bilateral.Validate())

@@ -30,8 +30,7 @@ std::vector<Eigen::Vector4f> Homogeneous(const std::vector<Eigen::Vector3f>& v, 
 
 std::string CorrespondenceOptions::Validate() const {
   return FieldCheck("CorrespondenceOptions")
-      .Rule(EnumName(mode) != std::string("?"), "mode", double(int(mode)),
-            "is not a CorrespondenceMode value")
+      .NamedValue("mode", mode, "CorrespondenceMode")
       .Positive("max_distance_m", max_distance_m)
       .InClosed("max_normal_angle_deg", max_normal_angle_deg, 0.0, 180.0)
       .Rule(max_intensity_difference >= 0.f, "max_intensity_difference", max_intensity_difference,

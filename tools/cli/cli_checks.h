@@ -20,14 +20,6 @@ std::string Alternatives() {
   return internal::JoinAlternatives(EnumNameList<E>());
 }
 
-// The words of a subset of an enum's values (e.g. the losses one term implements).
-template <typename E, size_t N>
-std::vector<std::string> NamesOf(const E (&values)[N]) {
-  std::vector<std::string> names;
-  for (E value : values) names.emplace_back(EnumName(value));
-  return names;
-}
-
 // An error's message without the "vkslam (<category>): " that what() starts with, for messages
 // that quote it (warnings, "unavailable (...)").
 std::string MessageOf(const Error& error);
