@@ -174,5 +174,23 @@ void PrintTable(const std::vector<Record>& records) {
   }
 }
 
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+PeerMatrix4 ToPeer(const Eigen::Isometry3d& T) {
+  PeerMatrix4 m{};
+  for (int i = 0; i < 16; ++i) m[size_t(i)] = T.matrix()(i / 4, i % 4);
+  return m;
+}
+
+Eigen::Isometry3d FromPeer(const PeerMatrix4& m) {
+  Eigen::Matrix4d e;
+  for (int i = 0; i < 16; ++i) e(i / 4, i % 4) = m[size_t(i)];
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() =
+      Eigen::Quaterniond(Eigen::Matrix3d(e.topLeftCorner<3, 3>())).normalized().toRotationMatrix();
+  T.translation() = e.topRightCorner<3, 1>();
+  return T;
+}
+#endif
+
 }  // namespace bench
 }  // namespace vkslam

@@ -5,13 +5,16 @@
 // device = Vulkan timestamp span of the call's last submit), bytes per call, GB = 1e9 bytes.
 #pragma once
 
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "vkslam/kernels/core/camera.h"
 #include "vkslam/kernels/core/image.h"
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+#include "peers/peers_odometry.h"  // PeerMatrix4
+#endif
 
 namespace vkslam {
 namespace bench {
@@ -77,6 +80,13 @@ void PrintTable(const std::vector<Record>& records);
 
 // Formats like printf into a std::string.
 std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
+
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+// A peer's row-major 4x4 and back. FromPeer re-orthonormalises the rotation: Open3D's chained
+// products drift off SO(3) by rounding, and the evaluations assume a rotation.
+PeerMatrix4 ToPeer(const Eigen::Isometry3d& T);
+Eigen::Isometry3d FromPeer(const PeerMatrix4& m);
+#endif
 
 }  // namespace bench
 }  // namespace vkslam

@@ -107,21 +107,6 @@ OdometryScore ScoreOdometry(const OdometryData& data, const OdometryRow& row) {
   return score;
 }
 
-#ifdef VKSLAM_BENCH_HAVE_PEERS
-Eigen::Isometry3d PeerToIsometry(const PeerMatrix4& m) {
-  Eigen::Matrix4d e;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) e(r, c) = m[size_t(4 * r + c)];
-  }
-  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
-  // Open3D's chained products drift off SO(3) by rounding; the evaluation assumes a rotation.
-  out.linear() =
-      Eigen::Quaterniond(Eigen::Matrix3d(e.block<3, 3>(0, 0))).normalized().toRotationMatrix();
-  out.translation() = e.block<3, 1>(0, 3);
-  return out;
-}
-#endif
-
 }  // namespace
 
 void Bench::MeasureOdometry() {
@@ -333,7 +318,7 @@ void Bench::MeasurePeerOdometry(const OdometryData& data) {
     row.total_ms = result.wall_ms;
     row.refused = result.failures;
     for (size_t i = 0; i < result.T_world_camera.size(); ++i) {
-      row.trajectory.push_back({result.timestamps_s[i], PeerToIsometry(result.T_world_camera[i])});
+      row.trajectory.push_back({result.timestamps_s[i], FromPeer(result.T_world_camera[i])});
     }
     row.settings["version"] = result.version;
     for (const auto& kv : result.settings) row.settings[kv.first] = kv.second;

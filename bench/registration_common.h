@@ -99,8 +99,6 @@ nlohmann::json RegistrationStages(const std::vector<BenchPair>& raw_pairs,
 
 #ifdef VKSLAM_BENCH_HAVE_PEERS
 std::vector<float> Flat(const std::vector<Eigen::Vector3f>& v);
-PeerMatrix4 ToPeer(const Eigen::Isometry3d& T);
-Eigen::Isometry3d FromPeer(const PeerMatrix4& m);
 #endif
 
 }  // namespace bench

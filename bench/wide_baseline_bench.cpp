@@ -146,14 +146,7 @@ std::vector<Outcome> RunOpen3d(const Folder& f, const std::vector<Pair>& pairs,
     const OdometryPairResult r =
         RunOpen3dRgbdOdometryPair(PeerFrame(f, p.reference), PeerFrame(f, p.current), options,
                                   /*warmup=*/0, /*runs=*/1);
-    Eigen::Matrix4d m;
-    for (int row = 0; row < 4; ++row) {
-      for (int col = 0; col < 4; ++col) m(row, col) = r.T_target_source[size_t(4 * row + col)];
-    }
-    Eigen::Isometry3d T_reference_current = Eigen::Isometry3d::Identity();
-    T_reference_current.linear() =
-        Eigen::Quaterniond(Eigen::Matrix3d(m.block<3, 3>(0, 0))).normalized().toRotationMatrix();
-    T_reference_current.translation() = m.block<3, 1>(0, 3);
+    const Eigen::Isometry3d T_reference_current = FromPeer(r.T_target_source);
     Outcome outcome;
     outcome.ms = r.wall_ms.empty() ? 0.0 : r.wall_ms.back();
     outcome.refused = !r.success;

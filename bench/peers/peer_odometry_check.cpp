@@ -7,6 +7,7 @@
 //
 // Not a peer library: it may use vkslam's readers and evaluation; Open3D stays behind the plain
 // interface header.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,31 +19,25 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
-
+#include "peers_common.h"
 #include "peers_odometry.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/host/evaluation/trajectory_evaluation.h"
 #include "vkslam/host/io/image_io.h"
 #include "vkslam/host/io/trajectory.h"
-#include "vkslam/host/evaluation/trajectory_evaluation.h"
 #include "vkslam/host/io/tum_dataset.h"
 
 namespace vkslam {
 namespace bench {
 namespace {
 
+using peers::Median;
+
 namespace fs = std::filesystem;
 
 struct Camera {
   float fx = 517.3f, fy = 516.5f, cx = 318.6f, cy = 255.3f;  // TUM fr1 colour camera
 };
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
 
 // Some copies of TUM files carry a header line without '#' ("timestamp filename"), which
 // vkslam's strict readers reject; these fallbacks skip any line that does not start with a

@@ -17,17 +17,15 @@
 #include <string>
 #include <tuple>
 
+#include "peers_common.h"
 #include "peers_odometry.h"
 
 namespace vkslam {
 namespace bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double Ms(Clock::time_point start, Clock::time_point stop) {
-  return std::chrono::duration<double, std::milli>(stop - start).count();
-}
+using peers::Clock;
+using peers::Ms;
 
 PeerMatrix4 ToRowMajor(const Eigen::Matrix4d& m) {
   PeerMatrix4 out{};

@@ -1,5 +1,6 @@
 // Open3D peer: legacy geometry::KDTreeFlann 1-NN queries and pipelines::registration ICP / GICP
 // (peers_registration.h). Built without -march=native into vkslam_bench_open3d.
+#include <omp.h>
 #include <open3d/Open3DConfig.h>
 #include <open3d/geometry/KDTreeFlann.h>
 #include <open3d/geometry/KDTreeSearchParam.h>
@@ -10,8 +11,6 @@
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 #include <open3d/utility/Logging.h>
 
-#include <omp.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,39 +19,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "peers_common.h"
 #include "peers_registration.h"
 
 namespace vkslam {
 namespace bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using peers::CheckCloud;
+using peers::Clock;
+using peers::Median;
+using peers::Ms;
 namespace reg = open3d::pipelines::registration;
-
-double Ms(Clock::time_point start, Clock::time_point stop) {
-  return std::chrono::duration<double, std::milli>(stop - start).count();
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
-void CheckCloud(const PeerCloud& c, const char* what, bool need_points) {
-  if (c.count > 0 && c.xyz == nullptr) {
-    throw std::invalid_argument(std::string(what) + ": xyz is null with count " +
-                                std::to_string(c.count));
-  }
-  if (need_points && c.count == 0) throw std::invalid_argument(std::string(what) + " is empty");
-  for (size_t i = 0; i < 3 * c.count; ++i) {
-    if (!std::isfinite(c.xyz[i])) {
-      throw std::invalid_argument(std::string(what) + ": point " + std::to_string(i / 3) +
-                                  " is not finite");
-    }
-  }
-}
 
 // The copy into Open3D's double points is outside every timed part (see the header).
 open3d::geometry::PointCloud ToOpen3d(const PeerCloud& c, bool with_normals) {

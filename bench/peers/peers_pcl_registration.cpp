@@ -1,6 +1,7 @@
 // PCL peer: pcl::KdTreeFLANN 1-NN queries, IterativeClosestPoint and
 // GeneralizedIterativeClosestPoint (peers_registration.h). Built without -march=native into
 // vkslam_bench_pcl.
+#include <omp.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/pcl_config.h>
@@ -8,8 +9,6 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
-
-#include <omp.h>
 
 #include <algorithm>
 #include <chrono>
@@ -20,39 +19,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "peers_common.h"
 #include "peers_registration.h"
 
 namespace vkslam {
 namespace bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using peers::CheckCloud;
+using peers::Clock;
+using peers::Median;
+using peers::Ms;
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
-
-double Ms(Clock::time_point start, Clock::time_point stop) {
-  return std::chrono::duration<double, std::milli>(stop - start).count();
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
-void CheckCloud(const PeerCloud& c, const char* what, bool need_points) {
-  if (c.count > 0 && c.xyz == nullptr) {
-    throw std::invalid_argument(std::string(what) + ": xyz is null with count " +
-                                std::to_string(c.count));
-  }
-  if (need_points && c.count == 0) throw std::invalid_argument(std::string(what) + " is empty");
-  for (size_t i = 0; i < 3 * c.count; ++i) {
-    if (!std::isfinite(c.xyz[i])) {
-      throw std::invalid_argument(std::string(what) + ": point " + std::to_string(i / 3) +
-                                  " is not finite");
-    }
-  }
-}
 
 std::string Number(double x) {
   char buffer[32];
