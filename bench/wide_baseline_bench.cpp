@@ -90,20 +90,18 @@ double Ms(std::chrono::steady_clock::time_point since) {
       .count();
 }
 
-// pair_solver false: the odometry's defaults (RgbdOdometryOptions, tuned for consecutive
-// frames: few iterations, updates beyond 0.3 m / 30 deg refused); true: DenseSolverOptions'
-// defaults (10 iterations per level) with no limit on the update, as a caller aligning a wide
-// pair would set it.
+// wide_preset false: the odometry's defaults (RgbdOdometryOptions, tuned for consecutive
+// frames: four levels, few iterations, updates beyond 0.3 m / 30 deg refused); true: the
+// library's presets for pairs far apart (WideBaselineFrameDefaults / WideBaselineSolverDefaults).
 std::vector<Outcome> RunVkslam(Context& context, const Folder& f, const std::vector<Pair>& pairs,
-                               AlignmentTerms terms, bool pair_solver) {
+                               AlignmentTerms terms, bool wide_preset) {
   const PinholeIntrinsics k = TumFreiburg1Intrinsics();
   RgbdOdometryOptions o;
   o.frame.depth_scale = kDepthScale;
   o.alignment.terms = terms;
-  if (pair_solver) {
-    o.solver = DenseSolverOptions();
-    o.solver.max_translation_m = INFINITY;
-    o.solver.max_rotation_deg = INFINITY;
+  if (wide_preset) {
+    o.frame = WideBaselineFrameDefaults(f.rgb.front().width, f.rgb.front().height, o.frame);
+    o.solver = WideBaselineSolverDefaults();
   }
   DenseRgbdAlignment alignment(context);
   std::vector<Outcome> out;
@@ -166,8 +164,8 @@ json RunWideBaselineBench(const WideBaselineBenchOptions& options) {
                                       100 * kSuccessTranslationM, kSuccessRotationDeg)},
               {"start",
                "identity; vkslam: RgbdOdometryOptions defaults through AlignRgbdFrames "
-               "(CPU backend), and 'pair solver': DenseSolverOptions defaults without "
-               "the update limit; Open3D: its OdometryOption defaults"},
+               "(CPU backend), and 'wide preset': WideBaselineFrameDefaults and "
+               "WideBaselineSolverDefaults; Open3D: its OdometryOption defaults"},
               {"rows", json::array()}};
   std::printf(
       "\n== wide-baseline RGB-D pairs (each aligned once from identity; recovered = "
@@ -211,10 +209,10 @@ json RunWideBaselineBench(const WideBaselineBenchOptions& options) {
       for (AlignmentTerms terms :
            {AlignmentTerms::kHybrid, AlignmentTerms::kPhotometric, AlignmentTerms::kGeometric}) {
         results[std::string("vkslam-cpu ") + EnumName(terms)] =
-            RunVkslam(context, f, pairs, terms, /*pair_solver=*/false);
+            RunVkslam(context, f, pairs, terms, /*wide_preset=*/false);
+        results[std::string("vkslam-cpu ") + EnumName(terms) + ", wide preset"] =
+            RunVkslam(context, f, pairs, terms, /*wide_preset=*/true);
       }
-      results["vkslam-cpu hybrid, pair solver"] =
-          RunVkslam(context, f, pairs, AlignmentTerms::kHybrid, /*pair_solver=*/true);
 #ifdef VKSLAM_BENCH_HAVE_PEERS
       if (options.peers) {
         results["open3d color"] = RunOpen3d(f, pairs, Open3dOdometryTerm::kColor);

@@ -6,7 +6,8 @@
 // identity, as loop verification, dropped frames and low frame rates need. A pair is recovered
 // when the estimate lies within 2 cm and 1 degree of the ground truth's relative pose
 // (ComputePoseError), and the solver did not refuse it. Success rates per folder and gap for
-// vkslam's three terms (CPU backend) beside Open3D's colour and hybrid odometry on the same pairs
+// vkslam's three terms (CPU backend; the odometry's defaults, and the wide-baseline presets of
+// host/odometry/rgbd_odometry.h) beside Open3D's colour and hybrid odometry on the same pairs
 // (when built with peers); the pair's true motion is printed with it.
 #pragma once
 

@@ -1,6 +1,7 @@
 // Frame-to-keyframe RGB-D odometry over DenseRgbdAlignment and SolveDenseAlignment.
 #include "vkslam/host/odometry/rgbd_odometry.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -107,6 +108,27 @@ std::string RgbdOdometryOptions::Validate() const {
             "must be > 0")
       .InClosed("keyframe_min_inlier_ratio", keyframe_min_inlier_ratio, 0.0, 1.0)
       .problem();
+}
+
+RgbdFrameOptions WideBaselineFrameDefaults(int width, int height, const RgbdFrameOptions& base) {
+  constexpr int kMaxLevels = 6;
+  constexpr int kMinCoarsestSide = 15;
+  RgbdFrameOptions o = base;
+  o.levels = 1;
+  int side = std::min(width, height);
+  while (o.levels < kMaxLevels && (side + 1) / 2 >= kMinCoarsestSide) {
+    side = (side + 1) / 2;
+    ++o.levels;
+  }
+  return o;
+}
+
+DenseSolverOptions WideBaselineSolverDefaults() {
+  DenseSolverOptions o;
+  o.max_iterations = {10};
+  o.max_translation_m = INFINITY;
+  o.max_rotation_deg = INFINITY;
+  return o;
 }
 
 DenseSolveResult AlignRgbdFrames(DenseRgbdAlignment& alignment, const RgbdFrame& reference,

@@ -41,6 +41,17 @@ inline DenseSolverOptions OdometrySolverDefaults() {
   return o;
 }
 
+// Presets for pairs far apart (loop candidates, dropped frames, low frame rates: frames a
+// second or more apart, aligned from a poor guess). The odometry's four levels and few
+// iterations are tuned for consecutive frames; a wide pair needs a coarser start and the
+// iterations to walk there. Pyramid: as many levels as keep the coarsest level's shorter side
+// at 15 pixels or more (six at VGA: 20 x 15), at most six; the rest as `base`.
+RgbdFrameOptions WideBaselineFrameDefaults(int width, int height,
+                                           const RgbdFrameOptions& base = {});
+// Ten iterations per level (more added nothing on the wide-baseline bench) and no limit on the
+// update (the odometry's 0.3 m / 30 degrees would refuse the motions it is meant for).
+DenseSolverOptions WideBaselineSolverDefaults();
+
 struct RgbdOdometryOptions {
   RgbdFrameOptions frame;
   RgbdAlignmentOptions alignment;
@@ -104,7 +115,8 @@ class RgbdOdometry {
 };
 
 // Solves T_current_reference between two frames (one pair, no keyframes): the building block of
-// RgbdOdometry::Track, for callers with their own frame management.
+// RgbdOdometry::Track, for callers with their own frame management. For frames far apart, build
+// them with WideBaselineFrameDefaults and solve with WideBaselineSolverDefaults.
 DenseSolveResult AlignRgbdFrames(DenseRgbdAlignment& alignment, const RgbdFrame& reference,
                                  const RgbdFrame& current, const Eigen::Isometry3d& T_initial,
                                  const RgbdAlignmentOptions& alignment_options,

@@ -1,9 +1,13 @@
 // RGB-D odometry: a synthetic textured sequence of known motion (Embree renderer), CPU vs
-// Vulkan trajectories, the real fr1/xyz pair against ground truth, fr1/rpy segment A against
-// Open3D's figures (when ../shared/data is present), and bad input.
+// Vulkan trajectories, the real fr1/xyz pair against ground truth, the wide-baseline presets on
+// real wide pairs, the shared TUM folders against each single term and Open3D's figures (when
+// ../shared/data is present), and bad input.
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "vkslam/tests/support/test_support.h"
 
@@ -241,6 +245,109 @@ TEST_P(RgbdOdometryTest, RefusesBadUpdatesAndRejectsBadInput) {
 
 VKSLAM_INSTANTIATE_BACKENDS(RgbdOdometryTest);
 
+// The wide-baseline presets: a pyramid down to a coarsest shorter side of 15 pixels or more (at
+// most six levels) that keeps the caller's other frame fields, and a solver without the
+// odometry's update limit; RgbdFrame accepts what the preset gives.
+TEST(WideBaselineDefaultsTest, PyramidReachesFifteenPixelsAndSolverHasNoUpdateLimit) {
+  RgbdFrameOptions base;
+  base.depth_scale = 1000.f;
+  base.max_depth_m = 5.f;
+  struct Case {
+    int width, height, levels;
+  };
+  for (const Case c : {Case{640, 480, 6}, Case{320, 240, 5}, Case{1280, 720, 6}, Case{64, 48, 2},
+                       Case{20, 20, 1}}) {
+    const RgbdFrameOptions o = WideBaselineFrameDefaults(c.width, c.height, base);
+    EXPECT_EQ(o.levels, c.levels) << c.width << "x" << c.height;
+    EXPECT_EQ(o.depth_scale, 1000.f);
+    EXPECT_EQ(o.max_depth_m, 5.f);
+  }
+  const DenseSolverOptions s = WideBaselineSolverDefaults();
+  EXPECT_EQ(s.Validate(), "");
+  EXPECT_TRUE(std::isinf(s.max_translation_m));
+  EXPECT_TRUE(std::isinf(s.max_rotation_deg));
+  EXPECT_EQ(s.max_iterations, std::vector<int>{10});
+
+  // A VGA frame with the preset's six levels builds, and its coarsest level is 20 x 15.
+  Context& context = SharedContext(Backend::kCpu);
+  const RgbdFrame frame(context, ReadRgbPng(DataPath("tum_fr1_xyz/rgb/1305031102.275326.png")),
+                        ReadDepthPng(DataPath("tum_fr1_xyz/depth/1305031102.262886.png")),
+                        TumFreiburg1Intrinsics(), WideBaselineFrameDefaults(640, 480));
+  EXPECT_EQ(frame.levels(), 6);
+}
+
+std::string SharedDataFolder(const std::string& name) {
+  const char* env = std::getenv("VKSLAM_SHARED_DATA");
+  return std::string(env != nullptr ? env : VKSLAM_SHARED_DATA_DIR) + "/" + name;
+}
+
+// The wide-baseline presets on real pairs, from identity, against ground truth at the colour
+// timestamps. The fr1/xyz pair (bundled, 5 cm / 2.4 deg apart) stays within the bars of
+// FrTumXyzPairMatchesGroundTruth; two pairs of ../shared/data/tum_fr1_rpy_mid_15hz that the
+// odometry's defaults miss by 8-15 deg (wide-baseline bench: 0.27 s apart, 2.8 cm / 15.6 deg;
+// 3 s apart, 6.2 cm / 10.4 deg) are recovered within the bench's 2 cm / 1 deg.
+TEST_P(RgbdOdometryTest, WideBaselinePresetsRecoverWidePairs) {
+  const PinholeIntrinsics k = TumFreiburg1Intrinsics();
+  const RgbdFrameOptions frame_options = WideBaselineFrameDefaults(640, 480);
+  const DenseSolverOptions solver = WideBaselineSolverDefaults();
+  DenseRgbdAlignment alignment(context());
+  const RgbdAlignmentOptions hybrid;  // the default terms
+  auto error_of = [&](const RgbdFrame& reference, const RgbdFrame& current,
+                      const Eigen::Isometry3d& truth) {
+    const DenseSolveResult r = AlignRgbdFrames(alignment, reference, current,
+                                               Eigen::Isometry3d::Identity(), hybrid, solver);
+    EXPECT_FALSE(r.failed) << r.message;
+    return Eigen::Isometry3d(truth.inverse() * r.T_current_reference);
+  };
+  {
+    const RgbdFrame ref(context(), ReadRgbPng(DataPath("tum_fr1_xyz/rgb/1305031102.275326.png")),
+                        ReadDepthPng(DataPath("tum_fr1_xyz/depth/1305031102.262886.png")), k,
+                        frame_options);
+    const RgbdFrame cur(context(), ReadRgbPng(DataPath("tum_fr1_xyz/rgb/1305031102.175304.png")),
+                        ReadDepthPng(DataPath("tum_fr1_xyz/depth/1305031102.160407.png")), k,
+                        frame_options);
+    const Trajectory gt = ReadTumTrajectory(DataPath("tum_fr1_xyz/groundtruth.txt"));
+    Eigen::Isometry3d T_w_ref, T_w_cur;
+    ASSERT_TRUE(InterpolatePose(gt, 1305031102.275326, 0.1, &T_w_ref));
+    ASSERT_TRUE(InterpolatePose(gt, 1305031102.175304, 0.1, &T_w_cur));
+    const Eigen::Isometry3d error = error_of(ref, cur, T_w_cur.inverse() * T_w_ref);
+    std::printf("[wide preset] fr1/xyz pair on %s: %.3f deg, %.2f mm\n", EnumName(GetParam()),
+                AngleDeg(error), 1e3 * error.translation().norm());
+    EXPECT_LT(error.translation().norm(), 3e-3);
+    EXPECT_LT(AngleDeg(error), 0.45);
+  }
+  const std::string folder = SharedDataFolder("tum_fr1_rpy_mid_15hz");
+  if (!std::ifstream(folder + "/associations.txt").good()) {
+    GTEST_SKIP() << folder << " is not here (set VKSLAM_SHARED_DATA to the shared data folder)";
+  }
+  const std::vector<TumFrame> frames = ReadTumRgbdFolder(folder, folder + "/associations.txt");
+  const Trajectory gt = ReadTumTrajectory(folder + "/groundtruth.txt");
+  auto frame_at = [&](double t, Eigen::Isometry3d* T_world) {
+    for (const TumFrame& f : frames) {
+      if (std::abs(f.rgb_timestamp_s - t) > 1e-4) continue;
+      EXPECT_TRUE(InterpolatePose(gt, f.rgb_timestamp_s, 0.02, T_world));
+      return RgbdFrame(context(), ReadRgbPng(f.rgb_path), ReadDepthPng(f.depth_path), k,
+                       frame_options);
+    }
+    throw std::runtime_error("no frame at " + std::to_string(t) + " in " + folder);
+  };
+  for (const auto& [t_ref, t_cur] : {std::pair{1305031242.861682, 1305031243.129686},
+                                     std::pair{1305031235.393686, 1305031238.393667}}) {
+    Eigen::Isometry3d T_w_ref, T_w_cur;
+    const RgbdFrame ref = frame_at(t_ref, &T_w_ref);
+    const RgbdFrame cur = frame_at(t_cur, &T_w_cur);
+    const Eigen::Isometry3d truth = T_w_cur.inverse() * T_w_ref;
+    const Eigen::Isometry3d error = error_of(ref, cur, truth);
+    std::printf(
+        "[wide preset] 15 Hz pair %.6f -> %.6f (%.1f cm, %.1f deg apart) on %s: %.3f deg, "
+        "%.2f mm\n",
+        t_ref, t_cur, 100 * truth.translation().norm(), AngleDeg(truth), EnumName(GetParam()),
+        AngleDeg(error), 1e3 * error.translation().norm());
+    EXPECT_LT(error.translation().norm(), 0.02) << t_ref;
+    EXPECT_LT(AngleDeg(error), 1.0) << t_ref;
+  }
+}
+
 class RgbdOdometryParityTest : public ParityTest {};
 
 // Whole trajectories over 20 frames (8 under the sanitizers): every pose within 1 mm and 0.05 deg
@@ -265,40 +372,80 @@ TEST_F(RgbdOdometryParityTest, SyntheticTrajectories) {
   }
 }
 
-// fr1/rpy segment A (80 frames, fast rotation and blur) from ../shared/data: ATE and RPE better
-// than Open3D's colour term on the same frames (issue 4: ATE 0.035 m, RPE 0.076 m/s, 2.9 deg/s;
-// its hybrid term does worse here). Ground truth interpolated at the colour timestamps.
-TEST(RgbdOdometryRealTest, FrTumRpySegmentABeatsOpen3d) {
-  // An accuracy test: under the sanitizers its 80 frames take 80 s on 2 cores, and the
-  // synthetic and fr1/xyz tests above run the same code there.
-  if (kSanitizerBuild) GTEST_SKIP() << "accuracy on 80 real frames: release build only";
-  const char* env = std::getenv("VKSLAM_SHARED_DATA");
-  const std::string folder = std::string(env != nullptr ? env : VKSLAM_SHARED_DATA_DIR) +
-                             "/tum_fr1_rpy_seg_a";
-  if (!std::ifstream(folder + "/associations.txt").good()) {
-    GTEST_SKIP() << folder << " is not here (set VKSLAM_SHARED_DATA to the shared data folder)";
-  }
-  const std::vector<TumFrame> frames = ReadTumRgbdFolder(folder, folder + "/associations.txt");
-  Context& context = SharedContext(Backend::kCpu);
-  RgbdOdometry odometry(context, TumFreiburg1Intrinsics());
+// Whole shared TUM folders, CPU backend (the Vulkan backend gives the same trajectories: bench
+// README): the default mode (hybrid) is no worse than the better single term on ATE and both
+// RPEs, and better than Open3D 0.16's colour odometry on the same frames (bench, peers on:
+// ATE m / RPE m/s / RPE deg/s). Segment A is where the weights were tuned; the 15 Hz part
+// (revisits, dropped frames) was not tuned on. Ground truth interpolated at the colour
+// timestamps.
+struct OdometryMetrics {
+  double ate_m = 0, rpe_m_per_s = 0, rpe_deg_per_s = 0;
   int refused = 0;
+};
+
+OdometryMetrics TrackFolder(const std::string& folder, AlignmentTerms terms) {
+  const std::vector<TumFrame> frames = ReadTumRgbdFolder(folder, folder + "/associations.txt");
+  RgbdOdometryOptions options;
+  options.alignment.terms = terms;
+  RgbdOdometry odometry(SharedContext(Backend::kCpu), TumFreiburg1Intrinsics(), options);
+  OdometryMetrics m;
   for (const TumFrame& f : frames) {
-    refused += odometry.Track(ReadRgbPng(f.rgb_path), ReadDepthPng(f.depth_path), f.rgb_timestamp_s)
-                       .tracked ? 0 : 1;
+    m.refused +=
+        odometry.Track(ReadRgbPng(f.rgb_path), ReadDepthPng(f.depth_path), f.rgb_timestamp_s)
+                .tracked
+            ? 0
+            : 1;
   }
   const Trajectory gt = ReadTumTrajectory(folder + "/groundtruth.txt");
   TrajectoryEvaluationOptions eval;
   eval.match = GroundTruthMatch::kInterpolated;
-  const AbsoluteTrajectoryError ate = ComputeAte(gt, odometry.trajectory(), eval);
+  m.ate_m = ComputeAte(gt, odometry.trajectory(), eval).translation_m.rmse;
   const RelativePoseError rpe = ComputeRpe(gt, odometry.trajectory(), 1.0, DeltaUnit::kSeconds, eval);
-  std::printf("[fr1/rpy seg A] hybrid, %zu frames, %d refused: ATE %.4f m, RPE %.4f m/s %.3f deg/s\n",
-              frames.size(), refused, ate.translation_m.rmse, rpe.translation_m.rmse,
-              rpe.rotation_deg.rmse);
-  EXPECT_EQ(refused, 0);
-  EXPECT_LT(ate.translation_m.rmse, 0.035);
-  EXPECT_LT(rpe.translation_m.rmse, 0.076);
-  EXPECT_LT(rpe.rotation_deg.rmse, 2.9);
+  m.rpe_m_per_s = rpe.translation_m.rmse;
+  m.rpe_deg_per_s = rpe.rotation_deg.rmse;
+  std::printf("[%s] %-11s %zu frames, %d refused: ATE %.4f m, RPE %.4f m/s %.3f deg/s\n",
+              folder.substr(folder.rfind('/') + 1).c_str(), EnumName(terms), frames.size(),
+              m.refused, m.ate_m, m.rpe_m_per_s, m.rpe_deg_per_s);
+  return m;
 }
+
+struct SharedFolderCase {
+  const char* folder;
+  OdometryMetrics open3d_color;  // the bench's Open3D colour row on the same frames
+};
+
+class RgbdOdometryRealTest : public ::testing::TestWithParam<SharedFolderCase> {};
+
+TEST_P(RgbdOdometryRealTest, DefaultModeBeatsEachTermAndOpen3d) {
+  // An accuracy test: under the sanitizers these frames take minutes on 2 cores, and the
+  // synthetic and fr1/xyz tests above run the same code there.
+  if (kSanitizerBuild) GTEST_SKIP() << "accuracy on real sequences: release build only";
+  const std::string folder = SharedDataFolder(GetParam().folder);
+  if (!std::ifstream(folder + "/associations.txt").good()) {
+    GTEST_SKIP() << folder << " is not here (set VKSLAM_SHARED_DATA to the shared data folder)";
+  }
+  const OdometryMetrics hybrid = TrackFolder(folder, AlignmentTerms::kHybrid);
+  const OdometryMetrics photometric = TrackFolder(folder, AlignmentTerms::kPhotometric);
+  const OdometryMetrics geometric = TrackFolder(folder, AlignmentTerms::kGeometric);
+  EXPECT_EQ(hybrid.refused, 0);
+  const OdometryMetrics& o3d = GetParam().open3d_color;
+  EXPECT_LT(hybrid.ate_m, o3d.ate_m);
+  EXPECT_LT(hybrid.rpe_m_per_s, o3d.rpe_m_per_s);
+  EXPECT_LT(hybrid.rpe_deg_per_s, o3d.rpe_deg_per_s);
+  for (const OdometryMetrics* single : {&photometric, &geometric}) {
+    EXPECT_LE(hybrid.ate_m, single->ate_m);
+    EXPECT_LE(hybrid.rpe_m_per_s, single->rpe_m_per_s);
+    EXPECT_LE(hybrid.rpe_deg_per_s, single->rpe_deg_per_s);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    SharedTumFolders, RgbdOdometryRealTest,
+    ::testing::Values(SharedFolderCase{"tum_fr1_rpy_seg_a", {0.0346, 0.0763, 2.79}},
+                      SharedFolderCase{"tum_fr1_rpy_mid_15hz", {6.20, 4.03, 21.9}}),
+    [](const ::testing::TestParamInfo<SharedFolderCase>& info) {
+      return std::string(info.param.folder);
+    });
 
 }  // namespace
 }  // namespace vkslam::testing
