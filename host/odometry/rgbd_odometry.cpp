@@ -107,6 +107,9 @@ std::string RgbdOdometryOptions::Validate() const {
       .Rule(keyframe_max_rotation_deg > 0.0, "keyframe_max_rotation_deg", keyframe_max_rotation_deg,
             "must be > 0")
       .InClosed("keyframe_min_inlier_ratio", keyframe_min_inlier_ratio, 0.0, 1.0)
+      .Rule(max_photometric_sigma > 0.0, "max_photometric_sigma", max_photometric_sigma,
+            "must be > 0 (infinity disables the check)")
+      .InClosed("min_geometric_inlier_ratio", min_geometric_inlier_ratio, 0.0, 1.0)
       .problem();
 }
 

@@ -63,8 +63,8 @@ struct RgbdOdometryOptions {
   // Overlap checks at the solution (finest level); failing one refuses the update as
   // kTooFewInliers. Photometric and hybrid: the Student-t scale of the intensity residuals
   // (intensity in [0, 1]); geometric and hybrid: associated / valid reference points.
-  double max_photometric_sigma = 0.1;
-  double min_geometric_inlier_ratio = 0.1;
+  double max_photometric_sigma = 0.1;       // > 0 (infinity disables)
+  double min_geometric_inlier_ratio = 0.1;  // [0, 1] (0 disables)
 
   // Empty when every field is in range, else the first broken rule naming the field (frame,
   // alignment and solver as "frame.field", ...).

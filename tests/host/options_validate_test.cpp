@@ -223,6 +223,17 @@ TEST(HostOptionsValidateTest, RgbdOdometryOptions) {
   o.solver.max_iterations = {};
   ExpectThrowsProblem([&] { RgbdOdometry odometry(Cpu(), kK, o); },
                       "RgbdOdometryOptions::solver.max_iterations is empty");
+  o = {};
+  o.max_photometric_sigma = kNan;
+  EXPECT_EQ(o.Validate(),
+            "RgbdOdometryOptions::max_photometric_sigma = nan must be > 0 "
+            "(infinity disables the check)");
+  o.max_photometric_sigma = INFINITY;
+  EXPECT_EQ(o.Validate(), "");
+  o.min_geometric_inlier_ratio = kNan;
+  EXPECT_EQ(o.Validate(),
+            "RgbdOdometryOptions::min_geometric_inlier_ratio = nan must be in [0, 1]");
+  ExpectThrowsProblem([&] { RgbdOdometry odometry(Cpu(), kK, o); }, o.Validate());
 }
 
 TEST(HostOptionsValidateTest, PngReadOptions) {
