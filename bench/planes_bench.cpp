@@ -19,6 +19,8 @@
 #include "vkslam/host/planes/plane_extraction.h"
 #include "vkslam/host/synthetic/synthetic_scene.h"
 #include "vkslam/kernels/core/camera.h"
+// The shared frames of the plane tests and their reader (header-only), for DumpPclPlanes.
+#include "../tests/support/shared_plane_frames.h"
 
 namespace vkslam {
 namespace bench {
@@ -508,9 +510,67 @@ void Bench::ReportPlanes(const std::vector<PlaneFrame>& frames) {
   }
 }
 
-// Fixtures for tests: PCL OrganizedMultiPlaneSegmentation on every bundled depth frame, with
+// Fixtures for tests: PCL OrganizedMultiPlaneSegmentation on every bundled depth frame and on
+// the shared frames of tests/support/shared_plane_frames.h (when ../shared/data is here), with
 // the PCL settings of the bench rows. Deterministic (PCL's classes here are single-threaded and
 // draw no random numbers); paths in the JSON are relative to the repository.
+#ifdef VKSLAM_BENCH_HAVE_PEERS
+namespace {
+// PCL on one frame -> <dir>/<stem>_labels.png and <dir>/<stem>.json; `source` names the frame.
+void DumpPclPlanesOf(const DepthFrame& frame, const std::string& source, const std::string& stem,
+                     const std::string& dir) {
+  namespace fs = std::filesystem;
+  const PclPlaneOptions options;
+  const PeerPlaneResult result =
+      RunPclOrganizedPlanes(ToPeerFrame(frame), options, /*include_normals=*/false, 0, 1);
+  const fs::path labels_path = fs::path(dir) / (stem + "_labels.png");
+  const fs::path json_path = fs::path(dir) / (stem + ".json");
+  DepthImageU16 labels(frame.depth.width, frame.depth.height);
+  labels.data = result.labels;
+  WriteDepthPng(labels_path.string(), labels);
+  nlohmann::ordered_json regions = nlohmann::ordered_json::array();
+  for (size_t k = 0; k < result.planes.size(); ++k) {
+    const PeerPlane& p = result.planes[k];
+    regions.push_back({{"label", k + 1},
+                       {"inliers", p.inliers},
+                       {"pcl_inlier_indices", p.peer_inliers},
+                       {"coefficients", {p.a, p.b, p.c, p.d}}});
+  }
+  nlohmann::ordered_json settings = nlohmann::ordered_json::object();
+  for (const auto& kv : result.settings) {
+    if (kv.first != "timed") settings[kv.first] = kv.second;
+  }
+  const nlohmann::ordered_json out = {
+      {"what", "PCL OrganizedMultiPlaneSegmentation output, as a test fixture"},
+      {"generator", "vkslam-bench --dump-pcl-planes (bench/planes_bench.cpp DumpPclPlanes)"},
+      {"peer", result.version},
+      {"source", source},
+      {"width", frame.depth.width},
+      {"height", frame.depth.height},
+      {"depth_scale", frame.depth_scale},
+      {"intrinsics",
+       {frame.intrinsics.fx, frame.intrinsics.fy, frame.intrinsics.cx, frame.intrinsics.cy}},
+      {"cloud",
+       "organized, x = (u - cx) z / fx, y = (v - cy) z / fy, z = d / depth_scale, "
+       "NaN where d = 0"},
+      {"settings", settings},
+      {"labels_png", labels_path.filename().string()},
+      {"labels",
+       "16-bit PNG, 0 = no region, k = regions[k - 1] in segmentAndRefine's order; "
+       "inliers = pixels with that label; pcl_inlier_indices = the size of PCL's "
+       "inlier list (refine can list a pixel twice)"},
+      {"coefficients", "a x + b y + c z + d = 0, camera frame, metres, as PCL returns them"},
+      {"regions", regions}};
+  std::ofstream file(json_path);
+  file << out.dump(2) << "\n";
+  file.close();
+  if (!file) throw std::runtime_error("cannot write '" + json_path.string() + "'");
+  std::printf("%s: %zu regions -> %s, %s\n", source.c_str(), result.planes.size(),
+              labels_path.string().c_str(), json_path.string().c_str());
+}
+}  // namespace
+#endif
+
 int DumpPclPlanes(const std::string& dir) {
 #ifdef VKSLAM_BENCH_HAVE_PEERS
   namespace fs = std::filesystem;
@@ -529,58 +589,35 @@ int DumpPclPlanes(const std::string& dir) {
                              "/*/depth/");
   }
   fs::create_directories(dir);
-  const PclPlaneOptions options;
   for (const fs::path& path : depth_files) {
     DepthFrame frame;
     frame.depth = ReadDepthPng(path.string());
     frame.intrinsics = TumFreiburg1Intrinsics();
     frame.depth_scale = 5000.f;
-    const PeerPlaneResult result =
-        RunPclOrganizedPlanes(ToPeerFrame(frame), options, /*include_normals=*/false, 0, 1);
     const std::string sequence = path.parent_path().parent_path().filename().string();
-    const std::string stem = sequence + "_" + path.stem().string() + "_pcl_omps";
-    const fs::path labels_path = fs::path(dir) / (stem + "_labels.png");
-    const fs::path json_path = fs::path(dir) / (stem + ".json");
-    DepthImageU16 labels(frame.depth.width, frame.depth.height);
-    labels.data = result.labels;
-    WriteDepthPng(labels_path.string(), labels);
-    nlohmann::ordered_json regions = nlohmann::ordered_json::array();
-    for (size_t k = 0; k < result.planes.size(); ++k) {
-      const PeerPlane& p = result.planes[k];
-      regions.push_back({{"label", k + 1},
-                         {"inliers", p.inliers},
-                         {"pcl_inlier_indices", p.peer_inliers},
-                         {"coefficients", {p.a, p.b, p.c, p.d}}});
+    DumpPclPlanesOf(frame, "tests/data/" + sequence + "/depth/" + path.filename().string(),
+                    sequence + "_" + path.stem().string() + "_pcl_omps", dir);
+  }
+  // The shared frames, read as the test reads them; as 16-bit depth for PCL at each frame's
+  // depth_scale (exact for TUM and the grabber clouds).
+  const fs::path shared = fs::path(VKSLAM_BENCH_ODOMETRY_FOLDER).parent_path();
+  for (const testing::SharedPlaneFrame& shared_frame : testing::SharedPlaneFrames()) {
+    const std::string source = "../shared/data/" + shared_frame.sequence + "/" + shared_frame.file;
+    if (!fs::exists(shared / shared_frame.sequence / shared_frame.file)) {
+      std::printf("%s: not here, skipped\n", source.c_str());
+      continue;
     }
-    nlohmann::ordered_json settings = nlohmann::ordered_json::object();
-    for (const auto& kv : result.settings) {
-      if (kv.first != "timed") settings[kv.first] = kv.second;
+    const testing::LoadedDepthFrame loaded =
+        testing::LoadSharedPlaneFrame(shared.string(), shared_frame);
+    DepthFrame frame;
+    frame.depth = DepthImageU16(loaded.depth_m.width, loaded.depth_m.height, 0);
+    for (size_t i = 0; i < loaded.depth_m.data.size(); ++i) {
+      const float d = std::round(loaded.depth_m.data[i] * shared_frame.depth_scale);
+      frame.depth.data[i] = uint16_t(std::min(d, 65535.f));
     }
-    const nlohmann::ordered_json out = {
-        {"what", "PCL OrganizedMultiPlaneSegmentation output, as a test fixture"},
-        {"generator", "vkslam-bench --dump-pcl-planes (bench/bench_main.cpp DumpPclPlanes)"},
-        {"peer", result.version},
-        {"source", "tests/data/" + sequence + "/depth/" + path.filename().string()},
-        {"width", frame.depth.width},
-        {"height", frame.depth.height},
-        {"depth_scale", frame.depth_scale},
-        {"intrinsics", {frame.intrinsics.fx, frame.intrinsics.fy, frame.intrinsics.cx,
-                        frame.intrinsics.cy}},
-        {"cloud", "organized, x = (u - cx) z / fx, y = (v - cy) z / fy, z = d / depth_scale, "
-                  "NaN where d = 0"},
-        {"settings", settings},
-        {"labels_png", labels_path.filename().string()},
-        {"labels", "16-bit PNG, 0 = no region, k = regions[k - 1] in segmentAndRefine's order; "
-                   "inliers = pixels with that label; pcl_inlier_indices = the size of PCL's "
-                   "inlier list (refine can list a pixel twice)"},
-        {"coefficients", "a x + b y + c z + d = 0, camera frame, metres, as PCL returns them"},
-        {"regions", regions}};
-    std::ofstream file(json_path);
-    file << out.dump(2) << "\n";
-    file.close();
-    if (!file) throw std::runtime_error("cannot write '" + json_path.string() + "'");
-    std::printf("%s: %zu regions -> %s, %s\n", path.string().c_str(), result.planes.size(),
-                labels_path.string().c_str(), json_path.string().c_str());
+    frame.intrinsics = loaded.intrinsics;
+    frame.depth_scale = shared_frame.depth_scale;
+    DumpPclPlanesOf(frame, source, shared_frame.FixtureStem(), dir);
   }
   return 0;
 #else

@@ -197,6 +197,39 @@ void Extract(Context& context, int width, int height, const RefineStep& refine,
   clock.Lap("statistics");
 }
 
+// The curvature (surface variation l0 / (l0 + l1 + l2) of the covariance window) that depth noise
+// alone gives a flat patch on the clustering level at depth z: the normal-direction variance
+// s_n^2 over the in-plane spread of a k x k window of pixel spacing p = 2^level z / f, each axis
+// p^2 (k^2 - 1) / 12, so about 6 s_n^2 / (p^2 (k^2 - 1)). s_n^2 = sigma(z)^2 / 4^level (the
+// pyramid averages the noise) + step(z)^2 / 12 (a quantisation staircase is spatially
+// correlated: averaging does not remove it). Far and quantised (Kinect v1 past ~4 m: 0.09 at
+// 5 m), it exceeds edge_min_curvature on flat walls, which then look like edges.
+//
+// Step 7's edge test asks whether a clustering cell's curvature (at least edge_min_curvature)
+// says it straddles an edge; a curvature below the noise's says nothing of the kind, so it is
+// set to 0: a flat far wall keeps its cells' normal check (or none) instead of its noisy
+// per-pixel normals, which left it full of holes. Where the noise's curvature is below
+// edge_min_curvature (near range) nothing changes. Runs after steps 2-6, which read the
+// curvature as it was; step 7 only compares it. One serial pass without divisions
+// (w z^2 < K (...)): 19200 cells at level 2 for VGA, less than a thread team's start-up.
+void DiscountNoiseCurvature(const PlaneExtractionOptions& o, const PinholeIntrinsics& k, int level,
+                            NormalMap* coarse) {
+  const DepthTolerance& t = o.tolerance;
+  const float focal = 0.5f * (k.fx + k.fy);
+  const int window = o.cluster_normals.window;
+  const float inv_cells = 1.f / float(1 << (2 * level));  // 1 / 4^level
+  const float scale = 6.f * focal * focal * inv_cells / float(window * window - 1);
+  const float step2_12 = t.step_per_z2 * t.step_per_z2 / 12.f;
+  for (size_t i = 0; i < coarse->normals.size(); ++i) {
+    float& w = coarse->normals[i].w();
+    if (!coarse->valid[i] || w == 0.f) continue;
+    const float z = coarse->points[i].z(), z2 = z * z, dz = z - t.c;
+    const float sigma = t.a + t.b * dz * dz;
+    const float var_n = sigma * sigma * inv_cells + step2_12 * z2 * z2;
+    if (w * z2 < scale * var_n) w = 0.f;
+  }
+}
+
 // Step 7's thresholds from the pipeline's options.
 RefineParams RefineParamsOf(const PlaneExtractionOptions& o) {
   RefineParams p;
@@ -316,6 +349,7 @@ void PlaneExtractor::ExtractChecked(const DepthImageF32& depth_m, PlaneSegmentat
                                     const std::vector<Eigen::Vector4f>& planes,
                                     Image<uint16_t>* labels, std::vector<SegmentMoments>* moments) {
     const RefineParams params = RefineParamsOf(options_);
+    DiscountNoiseCurvature(options_, intrinsics_, level, &coarse_);
     full_mask_.level = level;
     RefineNormalCells(coarse_, coarse_labels, planes, params, &full_mask_.cells,
                       context_.cpu_threads());

@@ -12,7 +12,8 @@
 //  3. assign each pixel to the nearest mode within mode_angle, vote its offset d = -m . p;
 //  4. split each mode by offset: peaks of its 1-D offset histogram separated by at least twice
 //     the depth tolerance; assign pixels to the nearest peak within their own tolerance
-//     (DepthTolerance: k sigma(z), structured-light noise grows with z^2);
+//     (DepthTolerance: k sigma(z) plus half a disparity-quantisation step, both growing with
+//     z^2 on a structured-light sensor, so one far plane stays one class);
 //  5. 4-connected components per (mode, offset) class, so coplanar but separate surfaces
 //     stay apart;
 //  6. least-squares refit of each component (centroid, covariance, smallest eigenvector),
@@ -20,7 +21,9 @@
 //     touching planes that one plane explains (union fit), a final refit;
 //  7. every full-resolution pixel takes the best plane around its clustering cell
 //     (RefinePlaneLabels: distance within the membership tolerance, normal check by the cell's
-//     normal, or by the pixel's own at edges), so borders are pixel-accurate; planes that meet
+//     normal, or by the pixel's own at edges; a cell counts as an edge only if its curvature
+//     also exceeds what depth noise alone gives a flat patch at its depth, so far noisy walls
+//     keep no per-pixel normal holes), so borders are pixel-accurate; planes that meet
 //     at full resolution merge, thin segments lying on a larger plane join it (absorb_*),
 //     statistics come from the full-resolution points, and planes under min_plane_pixels /
 //     min_plane_area_m2 are dropped.
@@ -78,12 +81,16 @@ struct PlaneExtractionOptions {
   float mode_angle_deg = 15.f;        // pixel normal to its mode, (0, 90]
   float mode_merge_angle_deg = 4.f;   // modes closer than this are one, [0, 90]
   OffsetHistogramRange offsets;
-  // Noise model that splits a normal cluster by offset and decides merges (k sigma(z)).
+  // Noise model that splits a normal cluster by offset and decides merges (k sigma(z) + half a
+  // quantisation step, kernels/image/planes.h). Its a, b, c and step_per_z2 also give the depth
+  // noise that step 7's edge test discounts (edge_min_curvature). Rules: DepthTolerance.
   DepthTolerance tolerance;
   // Distance within which a pixel may join a fitted plane (reassignment and full-resolution
-  // labelling). The same curve with a 1 cm floor: Kinect-class sensors add a systematic depth
-  // distortion of up to about +-1.5 cm across the image at 1 m on top of the axial noise, so
-  // a real desk bends by more than 3 sigma; the offset split keeps the tighter curve.
+  // labelling). The same curve (quantisation step included: a far plane's staircase must stay
+  // inside its own band, or it comes out in stripes and holes) with a 1.5 cm floor:
+  // Kinect-class sensors add a systematic depth distortion of up to about +-1.5 cm across the
+  // image at 1 m on top of the axial noise, so a real desk bends by more than 3 sigma; the
+  // offset split keeps the tighter curve.
   DepthTolerance membership = [] {
     DepthTolerance t;
     t.min_m = 0.015f;
@@ -94,8 +101,10 @@ struct PlaneExtractionOptions {
   // agrees with it within normal_agreement_deg; where they disagree (edges and thin faces,
   // where the clustering normal mixes two surfaces) the pixel's own normal is checked within
   // edge_angle_deg instead, but only in clustering cells whose curvature (the coarse normal's
-  // surface variation) is at least edge_min_curvature, i.e. that straddle an edge; in flat
-  // cells a disagreeing pixel normal is noise (far pixels) and distance decides.
+  // surface variation) is at least edge_min_curvature and at least the curvature that the depth
+  // noise of `tolerance` (its sigma and quantisation step) gives a flat patch at the cell's depth
+  // on the clustering level, i.e. that straddle an edge; in flat cells a disagreeing pixel
+  // normal is noise (far pixels) and distance decides. (Level 0 runs skip the noise part.)
   float reassign_angle_deg = 45.f;    // (0, 90]
   float normal_agreement_deg = 30.f;  // (0, 90]
   float edge_angle_deg = 60.f;        // (0, 90]

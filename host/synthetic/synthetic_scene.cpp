@@ -449,7 +449,17 @@ std::string KinectNoiseModel::Validate() const {
       .problem();
 }
 
+std::string KinectDisparity::Validate() const {
+  return FieldCheck("KinectDisparity")
+      .Positive("focal_px", focal_px)
+      .Positive("baseline_m", baseline_m)
+      .Positive("subpixels", subpixels)
+      .problem();
+}
+
 std::string RenderOptions::Validate() const {
+  const bool kinect =
+      depth_noise == DepthNoise::kKinect || depth_noise == DepthNoise::kKinectQuantised;
   return FieldCheck("RenderOptions")
       .InRange("width", width, 1, kMaxImageSide)
       .InRange("height", height, 1, kMaxImageSide)
@@ -457,7 +467,9 @@ std::string RenderOptions::Validate() const {
       .NonNegative("min_depth_m", min_depth_m)
       .Above("max_depth_m", max_depth_m, "min_depth_m", min_depth_m)
       .NamedValue("depth_noise", depth_noise, "DepthNoise")
-      .Nested("kinect", depth_noise == DepthNoise::kKinect ? kinect.Validate() : std::string())
+      .Nested("kinect", kinect ? this->kinect.Validate() : std::string())
+      .Nested("disparity",
+              depth_noise == DepthNoise::kKinectQuantised ? disparity.Validate() : std::string())
       .NonNegative("intensity_noise_sigma", intensity_noise_sigma)
       .Rule(light_direction_world.allFinite() && light_direction_world.norm() > 0.0,
             "light_direction_world", Str(light_direction_world), "must be finite and non-zero")
@@ -500,7 +512,8 @@ RenderedFrame Render(const SyntheticScene& scene, const Eigen::Isometry3d& T_wor
   const Eigen::Vector3d origin = T_world_camera.translation();
   const Eigen::Vector3d light = options.light_direction_world.normalized();
   const double fx = intrinsics.fx, fy = intrinsics.fy, cx = intrinsics.cx, cy = intrinsics.cy;
-  const bool kinect = options.depth_noise == DepthNoise::kKinect;
+  const bool quantised = options.depth_noise == DepthNoise::kKinectQuantised;
+  const bool kinect = options.depth_noise == DepthNoise::kKinect || quantised;
   const bool intensity_noise = options.intensity_noise_sigma > 0.0;
 
   // Tiny images (1x1 probes) are traced serially: waking a thread team costs more than them.
@@ -546,7 +559,8 @@ RenderedFrame Render(const SyntheticScene& scene, const Eigen::Isometry3d& T_wor
         shade = std::clamp(TextureAlbedo(x, id) * (0.4 + 0.6 * std::abs(n.dot(light))), 0.0, 1.0);
 
         if (z >= options.min_depth_m && z <= options.max_depth_m) {
-          const double z_meas = kinect ? z + options.kinect.SigmaM(z) * depth_noise : z;
+          double z_meas = kinect ? z + options.kinect.SigmaM(z) * depth_noise : z;
+          if (quantised && z_meas > 0.0) z_meas = options.disparity.Quantise(z_meas);
           const double units = std::round(z_meas * options.depth_scale);
           if (units >= 1.0 && units <= 65535.0) f.depth.data[i] = uint16_t(units);
         }

@@ -35,7 +35,9 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -72,12 +74,17 @@ struct StaircasePlaneIds {
 enum class DepthNoise {
   kNone,    // depth = round(z * depth_scale)
   kKinect,  // axial Gaussian noise (KinectNoiseModel), then rounding to sensor units
+  // As kKinect, then Kinect v1's disparity quantisation (KinectDisparity): depth comes in
+  // steps of about z^2 / (subpixels f b), 3.5 cm at 3.5 m, so a far oblique wall is a staircase.
+  kKinectQuantised,
 };
 template <>
 struct EnumNames<DepthNoise> {
   static constexpr const char* kWhat = "depth noise";
-  static constexpr NamedValue<DepthNoise> kTable[] = {{DepthNoise::kNone, "none"},
-                                                      {DepthNoise::kKinect, "kinect"}};
+  static constexpr NamedValue<DepthNoise> kTable[] = {
+      {DepthNoise::kNone, "none"},
+      {DepthNoise::kKinect, "kinect"},
+      {DepthNoise::kKinectQuantised, "kinect-quantised"}};
 };
 
 // Axial noise of a structured-light sensor, sigma_z(z) = a + b (z - c)^2 metres: the axial
@@ -95,6 +102,25 @@ struct KinectNoiseModel {
   std::string Validate() const;
 };
 
+// Kinect v1's depth from disparity: the sensor matches in 1 / subpixels pixel steps, so depth
+// takes the values z = subpixels f b / k for integers k (Khoshelham and Elberink, Sensors
+// 2012: f about 580 px, baseline about 7.5 cm, 1/8 pixel), a step of about
+// z^2 / (subpixels f b) = 2.87e-3 z^2 m with the defaults.
+struct KinectDisparity {
+  double focal_px = 580.0;    // > 0
+  double baseline_m = 0.075;  // > 0
+  double subpixels = 8.0;     // disparity steps per pixel, > 0
+  // The quantised depth nearest to z_m in disparity (z_m > 0).
+  double Quantise(double z_m) const {
+    const double fb = subpixels * focal_px * baseline_m;
+    const double k = std::max(1.0, std::round(fb / z_m));
+    return fb / k;
+  }
+
+  // Empty when every field is in range, else the first broken rule naming the field.
+  std::string Validate() const;
+};
+
 struct RenderOptions {
   int width = 640;   // pixels, 1..16384
   int height = 480;  // pixels, 1..16384
@@ -105,7 +131,8 @@ struct RenderOptions {
   double min_depth_m = 0.1;
   double max_depth_m = 10.0;
   DepthNoise depth_noise = DepthNoise::kNone;
-  KinectNoiseModel kinect;  // used when depth_noise == kKinect; a, b >= 0 and finite
+  KinectNoiseModel kinect;    // used when depth_noise is kKinect or kKinectQuantised; a, b >= 0
+  KinectDisparity disparity;  // used when depth_noise == kKinectQuantised
   // Standard deviation of additive Gaussian noise on intensity (then clamped to [0, 1]);
   // 0 = none. Finite, >= 0.
   double intensity_noise_sigma = 0.0;
@@ -118,7 +145,7 @@ struct RenderOptions {
   Eigen::Vector3d light_direction_world = Eigen::Vector3d(0.3, -0.4, 0.866);
 
   // Empty when every field is in range, else the first broken rule naming the field (kinect
-  // only when depth_noise is kKinect).
+  // only when depth_noise is kKinect or kKinectQuantised, disparity only with the latter).
   std::string Validate() const;
 };
 

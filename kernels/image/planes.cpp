@@ -123,6 +123,7 @@ std::string DepthTolerance::Validate() const {
       .NonNegative("b", b)
       .Rule(std::isfinite(c), "c", c, "must be finite")
       .NonNegative("k_sigma", k_sigma)
+      .NonNegative("step_per_z2", step_per_z2)
       .Rule(std::isfinite(min_m) && min_m > 0.f, "min_m", min_m,
             "must be finite and > 0 (a zero tolerance divides by zero)")
       .problem();
@@ -238,7 +239,7 @@ Image<uint16_t> AssignOffsetClasses(Context& context, const NormalMap& normals,
   shader::OffsetClassPush push{};
   push.size_peaks = shader::ivec4(normals.width, normals.height, int(p.size()), 0);
   push.tolerance = ToleranceModel(tolerance);
-  push.tolerance_min = shader::vec4(tolerance.min_m, 0.f, 0.f, 0.f);
+  push.tolerance_min = shader::vec4(tolerance.min_m, tolerance.step_per_z2, 0.f, 0.f);
   Image<uint16_t> classes;
   if (OnVulkan(context)) {
     internal::AssignOffsetClassesVulkan(*context.vulkan(), normals, mode, m, p, push, &classes);
@@ -430,7 +431,7 @@ Image<uint16_t> ReassignToPlanes(Context& context, const NormalMap& normals,
   shader::ReassignPush push{};
   push.size_planes = shader::ivec4(normals.width, normals.height, int(p.size()), radius);
   push.tolerance = ToleranceModel(tolerance);
-  push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad), 0.f, 0.f);
+  push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad), tolerance.step_per_z2, 0.f);
   Image<uint16_t> out;
   if (OnVulkan(context)) {
     internal::ReassignToPlanesVulkan(*context.vulkan(), normals, labels, p, push, &out);
@@ -535,7 +536,7 @@ shader::RefinePush PrepareRefine(int w, int h, const NormalMap& coarse,
   push.tolerance = ToleranceModel(tolerance);
   push.limits = shader::vec4(tolerance.min_m, std::cos(max_angle_rad),
                              std::cos(max_disagreement_rad), std::cos(max_edge_angle_rad));
-  push.edge = shader::vec4(edge_min_curvature, 0.f, 0.f, 0.f);
+  push.edge = shader::vec4(edge_min_curvature, tolerance.step_per_z2, 0.f, 0.f);
   return push;
 }
 

@@ -85,18 +85,26 @@ void AssignNormalModes(Context& context, const NormalMap& normals,
                        const std::vector<Eigen::Vector3f>& modes, float max_angle_rad,
                        const OffsetHistogramRange& range, ModeAssignment* out);
 
-// Point-to-plane tolerance at depth z: max(min_m, k_sigma (a + b (z - c)^2)). The default noise
-// curve is Kinect v1's axial noise (Nguyen, Izadi, Lovell, 3DIMPVT 2012, eq. 6); set a, b, c
-// for another sensor. All finite, a, b, k_sigma >= 0, min_m > 0.
+// Point-to-plane tolerance at depth z:
+//   max(min_m, k_sigma (a + b (z - c)^2) + step_per_z2 z^2 / 2).
+// The first term is Kinect v1's axial noise (Nguyen, Izadi, Lovell, 3DIMPVT 2012, eq. 6); the
+// second half a depth-quantisation step: a structured-light sensor measures disparity in
+// 1/8 pixel units, so depth comes in steps of z^2 / (8 f b) (Kinect v1: f ~ 580 px, b ~
+// 7.5 cm: 2.87e-3 z^2 m, 3.5 cm at 3.5 m), and a far oblique plane is a staircase whose points
+// lie up to half a step off the plane before any noise. Set a, b, c, step_per_z2 for another
+// sensor (0: no quantisation, e.g. float depth from stereo). All finite, a, b, k_sigma,
+// step_per_z2 >= 0, min_m > 0.
 struct DepthTolerance {
   float a = 0.0012f;   // m
   float b = 0.0019f;   // 1 / m
   float c = 0.4f;      // m
   float k_sigma = 3.0f;
   float min_m = 0.004f;
+  float step_per_z2 = 0.00285f;  // depth step / z^2, 1 / m
+  // The same float operations as shaders/common/planes.glsl, DepthToleranceM.
   float AtDepth(float z_m) const {
     const float dz = z_m - c;
-    const float t = k_sigma * (a + b * dz * dz);
+    const float t = k_sigma * (a + b * dz * dz) + 0.5f * step_per_z2 * z_m * z_m;
     return t > min_m ? t : min_m;
   }
 

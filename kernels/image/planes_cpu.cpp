@@ -216,7 +216,7 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
                             Image<uint16_t>* classes) {
   const int num_peaks = p.size_peaks.z;
   const vec4 model = p.tolerance;
-  const float min_m = p.tolerance_min.x;
+  const float min_m = p.tolerance_min.x, step_per_z2 = p.tolerance_min.y;
   const int64_t n = int64_t(normals.valid.size());
   *classes = Image<uint16_t>(normals.width, normals.height, 0);
   // peaks: (mode, offset, 0, 0). The shader scans the whole list and skips other modes' peaks;
@@ -232,7 +232,7 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
     if (m == 0) continue;
     const vec3 point = Xyz(normals.points[i]);
     const float d = shader::PlaneOffset(Xyz(modes[m - 1]), point);
-    const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+    const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
     float best = -1.0f;
     int best_j = -1;
     for (const int j : mode_peaks[size_t(m)]) {
@@ -251,7 +251,7 @@ void ReassignSliding(const NormalMap& normals, const Image<uint16_t>& labels,
                      Image<uint16_t>* out) {
   const int w = p.size_planes.x, h = p.size_planes.y, radius = p.size_planes.w;
   const vec4 model = p.tolerance;
-  const float min_m = p.limits.x, cos_max = p.limits.y;
+  const float min_m = p.limits.x, cos_max = p.limits.y, step_per_z2 = p.limits.z;
   *out = Image<uint16_t>(w, h, 0);
   const size_t labels_n = planes.size() + 1;
 #pragma omp parallel num_threads(threads)
@@ -293,7 +293,7 @@ void ReassignSliding(const NormalMap& normals, const Image<uint16_t>& labels,
         const vec3 point = Xyz(normals.points[i]);
         const vec3 normal = Xyz(normals.normals[i]);
         const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
-        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
         if (present.size() == 1) {
           // One candidate (interior pixels, and pixels beside unlabelled ones): acceptance
           // alone decides, as the full loop would.
@@ -326,7 +326,7 @@ void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
   using Set = std::array<uint64_t, kWords>;
   const int w = p.size_planes.x, h = p.size_planes.y, radius = p.size_planes.w;
   const vec4 model = p.tolerance;
-  const float min_m = p.limits.x, cos_max = p.limits.y;
+  const float min_m = p.limits.x, cos_max = p.limits.y, step_per_z2 = p.limits.z;
   *out = Image<uint16_t>(w, h, 0);
 #pragma omp parallel num_threads(threads)
   {
@@ -363,7 +363,7 @@ void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
         const vec3 point = Xyz(normals.points[i]);
         const vec3 normal = Xyz(normals.normals[i]);
         const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
-        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
         float best = -1.0f;
         int best_label = 0;
         for (int k = 0; k < kWords; ++k) {
@@ -458,6 +458,7 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
   const int level = p.shape.x;
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
+  const float step_per_z2 = p.edge.y;
   const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
   {
     const int cv = std::min(v >> level, ch - 1);
@@ -495,7 +496,7 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
         uint16_t* span = out->data.data() + size_t(v) * size_t(w);
         for (int u = u_begin; u < u_end; ++u) {
           const vec3 point = full.Point(u);
-          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
           const bool ok = full.HasPoint(u) && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
           span[u] = ok ? label : uint16_t(0);
         }
@@ -516,7 +517,7 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
         for (int u = u_begin; u < u_end; ++u) {
           const size_t i = size_t(v) * size_t(w) + size_t(u);
           const vec3 point = full.Point(u);
-          const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+          const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
           if (!full.HasPoint(u) || !(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) {
             label_pixel(u, i, 0);
             continue;
@@ -542,7 +543,7 @@ inline void RefineRow(const RefineRows& job, int v, const Source& full,
         const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
                                                      coarse_valid, cos_agree, cos_max, cos_edge,
                                                      edge_min_curvature);
-        const float tolerance = shader::DepthToleranceM(point.z, model, min_m);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
         float best = -1.0f;
         int best_label = 0;
         for (int k = 0; k < count; ++k) {

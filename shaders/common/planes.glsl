@@ -38,10 +38,11 @@ int OffsetBin(float d, float lowest_m, float bin_m, int bins) {
 uint DepthCentimetres(float z) { return uint(clamp(z * 100.0f + 0.5f, 0.0f, 6553.0f)); }
 
 // Distance tolerance at depth z for a structured-light sensor: k sigma(z) with
-// sigma(z) = a + b (z - c)^2 (kernels/image/planes.h, DepthTolerance), never below min_m.
-float DepthToleranceM(float z, vec4 model, float min_m) {
+// sigma(z) = a + b (z - c)^2, plus half the sensor's depth-quantisation step step_per_z2 z^2
+// (kernels/image/planes.h, DepthTolerance), never below min_m.
+float DepthToleranceM(float z, vec4 model, float min_m, float step_per_z2) {
   float dz = z - model.z;
-  return max(model.w * (model.x + model.y * dz * dz), min_m);
+  return max(model.w * (model.x + model.y * dz * dz) + 0.5f * step_per_z2 * z * z, min_m);
 }
 
 // Score of a candidate for a pixel: larger is better, negative means "not acceptable".

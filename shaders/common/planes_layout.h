@@ -18,14 +18,15 @@ struct ClusterPush {
 struct OffsetClassPush {
   ivec4 size_peaks;   // image width, height, number of peaks, unused
   vec4 tolerance;     // noise a (m), b (1/m), c (m), sigma multiple k (see DepthTolerance)
-  vec4 tolerance_min;  // smallest tolerance m, unused x3
+  vec4 tolerance_min;  // smallest tolerance m, depth step per z^2 (1/m), unused x2
 };
 
 // Reassignment of pixels to fitted planes by distance and normal angle.
 struct ReassignPush {
   ivec4 size_planes;   // image width, height, number of planes, search radius (pixels)
   vec4 tolerance;      // as OffsetClassPush
-  vec4 limits;         // smallest tolerance m, cos(max normal angle), unused x2
+  vec4 limits;         // smallest tolerance m, cos(max normal angle), depth step per z^2
+                       // (1/m), unused
 };
 
 // Full-resolution labels from the clustering level's labels (RefinePlaneLabels).
@@ -36,7 +37,8 @@ struct RefinePush {
   vec4 tolerance;  // as OffsetClassPush
   vec4 limits;     // smallest tolerance m, cos(max normal angle), cos(max disagreement),
                    // cos(max edge angle): see RefineNormalCheck
-  vec4 edge;       // smallest coarse curvature where a pixel's own normal is checked, unused x3
+  vec4 edge;       // smallest coarse curvature where a pixel's own normal is checked, depth
+                   // step per z^2 (1/m), unused x2
 };
 
 // Connected components of the class image (LabelConnectedComponents, planes_components.comp).

@@ -32,7 +32,7 @@ void main() {
     if (m == 0) continue;
     vec3 point = points[i].xyz;
     float d = PlaneOffset(modes[m - 1].xyz, point);
-    float tolerance = DepthToleranceM(point.z, p.tolerance, p.tolerance_min.x);
+    float tolerance = DepthToleranceM(point.z, p.tolerance, p.tolerance_min.x, p.tolerance_min.y);
     float best = -1.0f;
     int best_j = -1;
     for (int j = 0; j < p.size_peaks.z; ++j) {

@@ -32,7 +32,7 @@ int Reassign(int i) {
   vec3 point = point4.xyz;
   vec3 normal = normals[i].xyz;
   float has_normal = ((valid_words[i >> 2] >> (8 * (i & 3))) & 0xffu) != 0u ? 1.0f : 0.0f;
-  float tolerance = DepthToleranceM(point.z, p.tolerance, p.limits.x);
+  float tolerance = DepthToleranceM(point.z, p.tolerance, p.limits.x, p.limits.z);
   float best = -1.0f;
   int best_label = 0;
   for (int dv = -radius; dv <= radius; ++dv) {

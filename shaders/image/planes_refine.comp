@@ -40,7 +40,7 @@ int Refine(int i) {
   vec4 check = RefineNormalCheck(normals[i].xyz, ByteFlag(valid_words[i >> 2], i),
                                  coarse_normals[c], ByteFlag(coarse_valid_words[c >> 2], c),
                                  p.limits.z, p.limits.y, p.limits.w, p.edge.x);
-  float tolerance = DepthToleranceM(point.z, p.tolerance, p.limits.x);
+  float tolerance = DepthToleranceM(point.z, p.tolerance, p.limits.x, p.edge.y);
   float best = -1.0f;
   int best_label = 0;
   for (int dv = -radius; dv <= radius; ++dv) {

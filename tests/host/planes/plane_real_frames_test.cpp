@@ -8,22 +8,34 @@
 // (the left half of the fr1/xyz desk), so IoU-p, the IoU over the pixels PCL assigns to some
 // region, carries the bar: our pixels where PCL gives no verdict are not counted either way.
 // Both IoUs are printed.
+//
+// The shared frames (tests/support/shared_plane_frames.h: TUM fr1/rpy frames with walls at
+// 3-4 m, the PCL test clouds of a stereo table top and a Kinect office), read from
+// ../shared/data, skipped without it: every PCL region of >= 5000 pixels is covered >= 80% by
+// one of our planes and not split (no second plane of ours holds >= 10% of it), both over the
+// region's pixels less those of our planes that are clearly other surfaces (kOtherSurfaceDeg).
+// Coverage, not IoU, is the bar there: PCL stops regions at its curvature and connectivity
+// limits (it cuts one floor into several regions), so where ours is larger PCL gives no verdict.
+// VKSLAM_PLANES_DUMP_DIR=DIR writes our label images there (<fixture stem>_ours.png) to compare
+// with the fixtures' PNGs.
 #include <gtest/gtest.h>
-
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vkslam/host/io/image_io.h"
 #include "vkslam/host/planes/plane_extraction.h"
+#include "vkslam/tests/support/shared_plane_frames.h"
 #include "vkslam/tests/support/test_support.h"
 
 namespace vkslam {
@@ -37,6 +49,17 @@ constexpr float kTumDepthScale = 5000.f;    // TUM depth PNG units per metre
 constexpr int64_t kMinRegionPixels = 5000;
 constexpr double kMinIou = 0.8;
 constexpr double kFragmentFraction = 0.1;  // one of our planes holding >= 10% of a region
+constexpr double kMinCover = 0.8;          // shared frames: one plane covers >= 80% of a region
+// Shared frames: where one of our planes is tilted by more than kOtherSurfaceDeg from PCL's
+// region and the region's pixels it holds lie at least kOtherSurfaceFit times closer (RMS) to it
+// than to PCL's plane, they are another surface (a box side, the wall past a corner, a slanted
+// object on the floor) that PCL's 2 cm refinement band took into the region: not judged. A split
+// of one plane (the stripes) gives labels whose pixels fit PCL's plane as well.
+constexpr double kOtherSurfaceDeg = 10.0;
+constexpr double kOtherSurfaceFit = 2.0;
+// PCL's band reaches a few pixels past its plane's border: more than this share of a region on
+// other surfaces would be our mistake, not PCL's (observed: up to 0.19, thin walls at corners).
+constexpr double kMaxOtherSurface = 0.25;
 
 struct PclRegion {
   int label = 0;
@@ -50,12 +73,8 @@ struct PclFixture {
   std::vector<PclRegion> regions;
 };
 
-// tests/data/<sequence>/depth/<stamp>.png -> tests/data/pcl_omps/<sequence>_<stamp>_pcl_omps*.
-PclFixture ReadPclFixture(const std::string& depth_path) {
-  namespace fs = std::filesystem;
-  const fs::path path(depth_path);
-  const std::string sequence = path.parent_path().parent_path().filename().string();
-  const std::string stem = sequence + "_" + path.stem().string() + "_pcl_omps";
+// tests/data/pcl_omps/<stem>.json and its label PNG; `source` must be the frame the JSON names.
+PclFixture ReadPclFixture(const std::string& stem, const std::string& source) {
   const std::string json_path = testing::DataPath("pcl_omps/" + stem + ".json");
   std::ifstream file(json_path);
   if (!file) throw std::runtime_error("missing fixture '" + json_path + "'");
@@ -63,7 +82,6 @@ PclFixture ReadPclFixture(const std::string& depth_path) {
   PclFixture fixture;
   fixture.labels =
       ReadDepthPng(testing::DataPath("pcl_omps/" + json.at("labels_png").get<std::string>()));
-  const std::string source = "tests/data/" + sequence + "/depth/" + path.filename().string();
   if (json.at("source").get<std::string>() != source) {
     throw std::runtime_error("fixture '" + json_path + "' is for another frame");
   }
@@ -81,6 +99,14 @@ PclFixture ReadPclFixture(const std::string& depth_path) {
   return fixture;
 }
 
+// tests/data/<sequence>/depth/<stamp>.png -> tests/data/pcl_omps/<sequence>_<stamp>_pcl_omps*.
+PclFixture ReadBundledPclFixture(const std::string& depth_path) {
+  const std::filesystem::path path(depth_path);
+  const std::string sequence = path.parent_path().parent_path().filename().string();
+  return ReadPclFixture(sequence + "_" + path.stem().string() + "_pcl_omps",
+                        "tests/data/" + sequence + "/depth/" + path.filename().string());
+}
+
 struct RegionScore {
   double iou = 0;             // best |R & P| / |R | P| over our planes P
   // The same over the pixels PCL assigns to some region: where PCL stops short of a surface (it
@@ -88,72 +114,103 @@ struct RegionScore {
   double iou_on_pcl_plane = 0;
   int best_plane = 0;         // our label with the best iou_on_pcl_plane, 0 if none overlaps
   double largest_cover = 0;   // largest fraction of the region's pixels one plane of ours holds
+  double second_cover = 0;    // the next largest
   int fragments = 0;          // our planes holding >= kFragmentFraction of the region's pixels
 };
+
+// Pixel counts of one frame's two label images.
+struct LabelOverlap {
+  std::map<int, int64_t> pcl_count, our_count, our_unlabelled_by_pcl;
+  std::map<std::pair<int, int>, int64_t> both;  // (PCL label, our label) -> pixels
+};
+
+LabelOverlap CountOverlap(const Image<uint16_t>& pcl, const Image<uint16_t>& ours) {
+  LabelOverlap o;
+  for (size_t i = 0; i < pcl.data.size(); ++i) {
+    const int p = pcl.data[i], q = ours.data[i];
+    if (p != 0) ++o.pcl_count[p];
+    if (q != 0) ++o.our_count[q];
+    if (q != 0 && p == 0) ++o.our_unlabelled_by_pcl[q];
+    if (p != 0 && q != 0) ++o.both[{p, q}];
+  }
+  return o;
+}
+
+RegionScore ScoreRegion(const LabelOverlap& o, const PclRegion& region) {
+  RegionScore score;
+  for (const auto& [key, shared] : o.both) {
+    if (key.first != region.label) continue;
+    const int64_t ours = o.our_count.at(key.second);
+    const double iou = double(shared) / double(region.pixels + ours - shared);
+    score.iou = std::max(score.iou, iou);
+    // Our pixels that PCL assigned to no region are not judged (PCL gives no verdict there).
+    const auto unjudged = o.our_unlabelled_by_pcl.find(key.second);
+    const int64_t judged =
+        ours - (unjudged == o.our_unlabelled_by_pcl.end() ? 0 : unjudged->second);
+    const double iou_on_plane = double(shared) / double(region.pixels + judged - shared);
+    if (iou_on_plane > score.iou_on_pcl_plane) {
+      score.iou_on_pcl_plane = iou_on_plane;
+      score.best_plane = key.second;
+    }
+    const double cover = double(shared) / double(region.pixels);
+    score.second_cover = std::max(score.second_cover, std::min(cover, score.largest_cover));
+    score.largest_cover = std::max(score.largest_cover, cover);
+    score.fragments += cover >= kFragmentFraction;
+  }
+  return score;
+}
+
+// One printed row per region: PCL's plane, our best one (by IoU-p) and the angle between them.
+void PrintRegion(const std::string& frame, const PclRegion& region, const RegionScore& score,
+                 const PlaneSegmentation& ours) {
+  char pcl_text[64], our_text[64] = "none";
+  std::snprintf(pcl_text, sizeof(pcl_text), "(%+.3f %+.3f %+.3f) %.3f", region.normal.x(),
+                region.normal.y(), region.normal.z(), region.offset_m);
+  if (score.best_plane != 0) {
+    const Plane& p = ours.planes[score.best_plane - 1];
+    const double angle = std::acos(std::min(1.0, p.normal.dot(region.normal))) * kRadToDeg;
+    std::snprintf(our_text, sizeof(our_text), "%d: (%+.3f %+.3f %+.3f) %.3f, %.1f deg", p.label,
+                  p.normal.x(), p.normal.y(), p.normal.z(), p.offset_m, angle);
+  }
+  std::printf("[real] %-42s %3d %6lld %-28s %5.3f %5.3f %-40s %5.2f %5.2f %5d\n", frame.c_str(),
+              region.label, static_cast<long long>(region.pixels), pcl_text, score.iou,
+              score.iou_on_pcl_plane, our_text, score.largest_cover, score.second_cover,
+              score.fragments);
+}
+
+void PrintHeader() {
+  std::printf("[real] %-42s %3s %6s %-28s %5s %5s %-40s %5s %5s %5s\n", "frame", "pcl", "pixels",
+              "PCL normal, d (m)", "IoU", "IoU-p", "our best plane: label, normal, d, angle",
+              "cover", "2nd", "frags");
+}
 
 class PlaneRealFramesTest : public BackendTest {};
 
 TEST_P(PlaneRealFramesTest, PclOmpsRegionsAreFoundWhole) {
   const PinholeIntrinsics k = TumFreiburg1Intrinsics();  // 517.3, 516.5, 318.6, 255.3
   int regions_checked = 0;
-  std::printf("[real] %-29s %3s %6s %-28s %5s %5s %-40s %5s %5s\n", "frame", "pcl", "pixels",
-              "PCL normal, d (m)", "IoU", "IoU-p", "our best plane: label, normal, d, angle",
-              "cover", "frags");
+  PrintHeader();
   for (const std::string& depth_path : testing::BundledTumDepthFrames()) {
     const DepthImageU16 depth = ReadDepthPng(depth_path);
-    const PclFixture pcl = ReadPclFixture(depth_path);
+    const PclFixture pcl = ReadBundledPclFixture(depth_path);
     ASSERT_EQ(pcl.labels.width, depth.width) << depth_path;
     ASSERT_EQ(pcl.labels.height, depth.height) << depth_path;
     PlaneExtractionOptions options;  // defaults, but the TUM depth unit stated
     options.normals.depth_scale = kTumDepthScale;
     const PlaneSegmentation ours = ExtractPlanes(context(), depth, k, options);
     ASSERT_EQ(ours.labels.data.size(), depth.data.size());
-
-    std::map<int, int64_t> pcl_count, our_count, our_unlabelled_by_pcl;
-    std::map<std::pair<int, int>, int64_t> both;
-    for (size_t i = 0; i < depth.data.size(); ++i) {
-      const int p = pcl.labels.data[i], q = ours.labels.data[i];
-      if (p != 0) ++pcl_count[p];
-      if (q != 0) ++our_count[q];
-      if (q != 0 && p == 0) ++our_unlabelled_by_pcl[q];
-      if (p != 0 && q != 0) ++both[{p, q}];
-    }
+    const LabelOverlap overlap = CountOverlap(pcl.labels, ours.labels);
     const std::filesystem::path path(depth_path);
     const std::string frame =
         path.parent_path().parent_path().filename().string() + "/" + path.stem().string();
     for (const PclRegion& region : pcl.regions) {
-      ASSERT_EQ(pcl_count[region.label], region.pixels)
+      const auto count = overlap.pcl_count.find(region.label);
+      ASSERT_EQ(count == overlap.pcl_count.end() ? 0 : count->second, region.pixels)
           << frame << ": the fixture's PNG and JSON disagree on region " << region.label;
       if (region.pixels < kMinRegionPixels) continue;
       ++regions_checked;
-      RegionScore score;
-      for (const auto& [key, shared] : both) {
-        if (key.first != region.label) continue;
-        const double iou = double(shared) / double(region.pixels + our_count[key.second] - shared);
-        score.iou = std::max(score.iou, iou);
-        // Our pixels that PCL assigned to no region are not judged (PCL gives no verdict there).
-        const int64_t judged = our_count[key.second] - our_unlabelled_by_pcl[key.second];
-        const double iou_on_plane = double(shared) / double(region.pixels + judged - shared);
-        if (iou_on_plane > score.iou_on_pcl_plane) {
-          score.iou_on_pcl_plane = iou_on_plane;
-          score.best_plane = key.second;
-        }
-        const double cover = double(shared) / double(region.pixels);
-        score.largest_cover = std::max(score.largest_cover, cover);
-        score.fragments += cover >= kFragmentFraction;
-      }
-      char pcl_text[64], our_text[64] = "none";
-      std::snprintf(pcl_text, sizeof(pcl_text), "(%+.3f %+.3f %+.3f) %.3f", region.normal.x(),
-                    region.normal.y(), region.normal.z(), region.offset_m);
-      if (score.best_plane != 0) {
-        const Plane& p = ours.planes[score.best_plane - 1];
-        const double angle = std::acos(std::min(1.0, p.normal.dot(region.normal))) * kRadToDeg;
-        std::snprintf(our_text, sizeof(our_text), "%d: (%+.3f %+.3f %+.3f) %.3f, %.1f deg",
-                      p.label, p.normal.x(), p.normal.y(), p.normal.z(), p.offset_m, angle);
-      }
-      std::printf("[real] %-29s %3d %6lld %-28s %5.3f %5.3f %-40s %5.2f %5d\n", frame.c_str(),
-                  region.label, static_cast<long long>(region.pixels), pcl_text, score.iou,
-                  score.iou_on_pcl_plane, our_text, score.largest_cover, score.fragments);
+      const RegionScore score = ScoreRegion(overlap, region);
+      PrintRegion(frame, region, score, ours);
       EXPECT_GE(score.iou_on_pcl_plane, kMinIou)
           << frame << ", PCL region " << region.label << " (" << region.pixels << " px)";
       EXPECT_EQ(score.fragments, 1)
@@ -161,6 +218,91 @@ TEST_P(PlaneRealFramesTest, PclOmpsRegionsAreFoundWhole) {
           << " of our planes each hold >= " << kFragmentFraction * 100 << "% of it";
     }
   }
+  EXPECT_GT(regions_checked, 0) << "the fixtures hold no PCL region of >= " << kMinRegionPixels
+                                << " pixels";
+}
+
+std::string SharedDataDir() {
+  const char* env = std::getenv("VKSLAM_SHARED_DATA");
+  return env != nullptr ? env : VKSLAM_SHARED_DATA_DIR;
+}
+
+TEST_P(PlaneRealFramesTest, SharedFramesPclRegionsAreCoveredByOnePlane) {
+  const std::string shared = SharedDataDir();
+  int frames = 0, regions_checked = 0;
+  PrintHeader();
+  for (const testing::SharedPlaneFrame& frame : testing::SharedPlaneFrames()) {
+    const std::string path = shared + "/" + frame.sequence + "/" + frame.file;
+    if (!std::ifstream(path).good()) continue;
+    ++frames;
+    const testing::LoadedDepthFrame loaded = testing::LoadSharedPlaneFrame(shared, frame);
+    const PclFixture pcl =
+        ReadPclFixture(frame.FixtureStem(), "../shared/data/" + frame.sequence + "/" + frame.file);
+    ASSERT_EQ(pcl.labels.width, loaded.depth_m.width) << path;
+    ASSERT_EQ(pcl.labels.height, loaded.depth_m.height) << path;
+    const PlaneSegmentation ours = ExtractPlanes(context(), loaded.depth_m, loaded.intrinsics);
+    const LabelOverlap overlap = CountOverlap(pcl.labels, ours.labels);
+    const std::string name = frame.sequence + "/" + frame.file;
+    if (const char* dir = std::getenv("VKSLAM_PLANES_DUMP_DIR")) {  // labels, for diagnosis
+      WriteDepthPng(std::string(dir) + "/" + frame.FixtureStem() + "_ours.png", ours.labels);
+    }
+    for (const PclRegion& region : pcl.regions) {
+      const auto count = overlap.pcl_count.find(region.label);
+      ASSERT_EQ(count == overlap.pcl_count.end() ? 0 : count->second, region.pixels)
+          << name << ": the fixture's PNG and JSON disagree on region " << region.label;
+      if (region.pixels < kMinRegionPixels) continue;
+      ++regions_checked;
+      const RegionScore score = ScoreRegion(overlap, region);
+      PrintRegion(name, region, score, ours);
+      // Our planes in the region, largest share first, with the other surfaces set apart.
+      std::vector<std::pair<int64_t, int>> shares;  // (pixels in the region, our label)
+      // RMS distance of the region's pixels held by each of our planes to that plane and to PCL's.
+      std::map<int, double> sq_ours, sq_pcl;
+      const PinholeIntrinsics& k = loaded.intrinsics;
+      for (size_t i = 0; i < pcl.labels.data.size(); ++i) {
+        const int q = ours.labels.data[i];
+        if (pcl.labels.data[i] != region.label || q == 0) continue;
+        const int u = int(i % size_t(pcl.labels.width)), v = int(i / size_t(pcl.labels.width));
+        const double z = loaded.depth_m.data[i];
+        const Eigen::Vector3d p((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z);
+        const Plane& plane = ours.planes[size_t(q) - 1];
+        sq_ours[q] += std::pow(plane.normal.dot(p) + plane.offset_m, 2);
+        sq_pcl[q] += std::pow(region.normal.dot(p) + region.offset_m, 2);
+      }
+      int64_t other_surface = 0;
+      for (const auto& [key, shared] : overlap.both) {
+        if (key.first != region.label) continue;
+        const Plane& plane = ours.planes[size_t(key.second) - 1];
+        const double tilt_deg =
+            std::acos(std::min(1.0, std::abs(plane.normal.dot(region.normal)))) * kRadToDeg;
+        const double rms_ours = std::sqrt(sq_ours[key.second] / double(shared));
+        const double rms_pcl = std::sqrt(sq_pcl[key.second] / double(shared));
+        if (tilt_deg > kOtherSurfaceDeg && rms_pcl >= kOtherSurfaceFit * rms_ours) {
+          other_surface += shared;
+        } else {
+          shares.push_back({shared, key.second});
+        }
+      }
+      std::sort(shares.rbegin(), shares.rend());
+      const double judged = double(region.pixels - other_surface);
+      const double cover = shares.empty() ? 0.0 : double(shares[0].first) / judged;
+      const double second = shares.size() < 2 ? 0.0 : double(shares[1].first) / judged;
+      std::printf(
+          "[cover] %-42s %3d %6lld: judged %6lld px (other surfaces %5.2f), cover %5.3f, "
+          "second %5.3f\n",
+          name.c_str(), region.label, static_cast<long long>(region.pixels),
+          static_cast<long long>(judged), double(other_surface) / double(region.pixels), cover,
+          second);
+      EXPECT_LE(double(other_surface), kMaxOtherSurface * double(region.pixels))
+          << name << ", PCL region " << region.label << ": most of it on other planes of ours";
+      EXPECT_GE(cover, kMinCover) << name << ", PCL region " << region.label << " ("
+                                  << region.pixels << " px)";
+      EXPECT_LT(second, kFragmentFraction)
+          << name << ", PCL region " << region.label << " is split: a second plane of ours "
+          << "holds " << second * 100 << "% of it";
+    }
+  }
+  if (frames == 0) GTEST_SKIP() << shared << " holds none of the shared plane frames";
   EXPECT_GT(regions_checked, 0) << "the fixtures hold no PCL region of >= " << kMinRegionPixels
                                 << " pixels";
 }

@@ -232,6 +232,32 @@ TEST(SyntheticScene, DepthIsQuantisedToSensorUnitsAndCutToRange) {
   EXPECT_GT(in_range, 100);
 }
 
+// Kinect v1 disparity quantisation: every depth lies on the grid fb / k (fb = 8 f b), within
+// rounding to sensor units, and a far slanted wall shows steps of about 2.9e-3 z^2.
+TEST(SyntheticScene, KinectQuantisedDepthLiesOnTheDisparityGrid) {
+  SyntheticScene scene;
+  scene.AddQuad({-20, 3, -10}, {20, 6, -10}, {20, 6, 10}, {-20, 3, 10});  // slanted, 3-6 m
+  const Eigen::Isometry3d T = LookAt({0, 0, 0}, {0, 1, 0});
+  RenderOptions options = SmallOptions();
+  options.depth_noise = DepthNoise::kKinectQuantised;
+  const RenderedFrame f = Render(scene, T, SmallIntrinsics(), options);
+  const KinectDisparity& q = options.disparity;
+  const double fb = q.subpixels * q.focal_px * q.baseline_m;
+  int checked = 0;
+  for (size_t i = 0; i < f.depth.size(); ++i) {
+    if (f.depth.data[i] == 0) continue;
+    const double z = f.depth.data[i] / options.depth_scale;
+    const double k = std::round(fb / z);
+    // One sensor unit of rounding moves fb / z by about fb / z^2 / depth_scale.
+    ASSERT_NEAR(fb / z, k, fb / (z * z) / options.depth_scale + 1e-9) << "pixel " << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_NEAR(q.Quantise(4.0) - fb / (std::round(fb / 4.0) + 1), 2.87e-3 * 16, 2e-3)
+      << "a step at 4 m is about 4.6 cm";
+  EXPECT_EQ(Render(scene, T, SmallIntrinsics(), options).depth.data, f.depth.data);
+}
+
 TEST(SyntheticScene, IntensityOfAWorldPointDoesNotDependOnTheView) {
   // Pure translation by an integer-pixel shift in front of a wall: u' = u - fx tx / Z.
   {
@@ -483,6 +509,14 @@ TEST(SyntheticScene, BadInputThrowsNamingTheProblem) {
                }));
       },
       "kinect");
+  ExpectInvalid(
+      [&] {
+        Render(scene, T, k, with([](RenderOptions& o) {
+                 o.depth_noise = DepthNoise::kKinectQuantised;
+                 o.disparity.baseline_m = 0;
+               }));
+      },
+      "RenderOptions::disparity.baseline_m");
   ExpectInvalid(
       [&] {
         Render(scene, T, k, with([](RenderOptions& o) { o.light_direction_world.setZero(); }));

@@ -45,6 +45,10 @@ TEST_P(PlaneStagesTest, BadInputIsRejectedWithAClearMessage) {
   negative.k_sigma = -1.f;
   ExpectInvalid([&] { AssignOffsetClasses(c, s.map, mode, modes, {}, negative); },
                 "DepthTolerance::k_sigma = -1 must be finite and >= 0");
+  DepthTolerance negative_step;
+  negative_step.step_per_z2 = -1e-3f;
+  ExpectInvalid([&] { AssignOffsetClasses(c, s.map, mode, modes, {}, negative_step); },
+                "DepthTolerance::step_per_z2 = -0.001 must be finite and >= 0");
   const std::vector<Eigen::Vector4f> planes = {{0, 0, -1, 1.5f}, {0, 0, -1, 2.f}};
   ExpectInvalid([&] { ReassignToPlanes(c, s.map, Image<uint16_t>(8, 6, 5), planes, tol, 0.3f, 1); },
                 "label image holds label 5 but only 2 planes");

@@ -1,0 +1,191 @@
+// The real depth frames of ../shared/data that the plane tests score against PCL (fixtures in
+// tests/data/pcl_omps, written by `vkslam-bench --dump-pcl-planes`), and how to read them.
+// Header-only, with no GoogleTest: bench/planes_bench.cpp (DumpPclPlanes) includes it too, so
+// the fixtures and the test read the same pixels with the same intrinsics.
+//
+// Sources: TUM fr1/rpy depth PNGs (depth / 5000 m, fr1 intrinsics), and the organized PCL test
+// clouds (binary_compressed PCD, x y z float fields first): their z is the depth image, and
+// their intrinsics are recovered by least squares from u = fx x / z + cx, v = fy y / z + cy
+// over the valid points (exact to about 0.02 px, ../shared/data/pcl_test_clouds/README.md).
+// host/io's PCD reader does not decode binary_compressed (LZF), hence the small decoder here.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "vkslam/host/io/image_io.h"
+#include "vkslam/kernels/core/camera.h"
+#include "vkslam/kernels/core/image.h"
+
+namespace vkslam::testing {
+
+struct SharedPlaneFrame {
+  std::string sequence;        // folder under the shared data folder
+  std::string file;            // path under the sequence folder
+  bool organized_pcd = false;  // else a TUM depth PNG
+  // Depth units per metre when the frame goes to PCL as 16-bit depth (DumpPclPlanes): TUM's
+  // 5000, the grabber clouds' millimetres (their z is mm / 1000 exactly), 0.1 mm for the
+  // stereo cloud (below a thousandth of its noise).
+  float depth_scale = 5000.f;
+  // The fixture's stem in tests/data/pcl_omps: <sequence>_<file's stem>_pcl_omps.
+  std::string FixtureStem() const {
+    const size_t slash = file.find_last_of('/');
+    const std::string name = slash == std::string::npos ? file : file.substr(slash + 1);
+    return sequence + "_" + name.substr(0, name.find_last_of('.')) + "_pcl_omps";
+  }
+};
+
+// Spread over the two fr1/rpy parts, with the frames whose depth has the most pixels at 3-4 m
+// (a far wall: .865542, .134711, .537650, .743958), and the PCL clouds: the textured-stereo
+// table and the three grabber frames (an office, Kinect-class noise).
+inline const std::vector<SharedPlaneFrame>& SharedPlaneFrames() {
+  static const std::vector<SharedPlaneFrame> frames = {
+      {"tum_fr1_rpy_seg_a", "depth/1305031229.796923.png", false, 5000.f},
+      {"tum_fr1_rpy_seg_a", "depth/1305031230.598843.png", false, 5000.f},
+      {"tum_fr1_rpy_seg_a", "depth/1305031230.865542.png", false, 5000.f},
+      {"tum_fr1_rpy_seg_a", "depth/1305031231.134711.png", false, 5000.f},
+      {"tum_fr1_rpy_mid_15hz", "depth/1305031233.268468.png", false, 5000.f},
+      {"tum_fr1_rpy_mid_15hz", "depth/1305031235.406016.png", false, 5000.f},
+      {"tum_fr1_rpy_mid_15hz", "depth/1305031237.537650.png", false, 5000.f},
+      {"tum_fr1_rpy_mid_15hz", "depth/1305031240.743958.png", false, 5000.f},
+      {"pcl_test_clouds", "table_scene_mug_stereo_textured.pcd", true, 10000.f},
+      {"pcl_test_clouds", "grabber_sequences/frame_20121214T142255.814212.pcd", true, 1000.f},
+      {"pcl_test_clouds", "grabber_sequences/frame_20121214T142256.068683.pcd", true, 1000.f},
+      {"pcl_test_clouds", "grabber_sequences/frame_20121214T142256.332395.pcd", true, 1000.f},
+  };
+  return frames;
+}
+
+struct LoadedDepthFrame {
+  DepthImageF32 depth_m;  // 0 where there is no measurement
+  PinholeIntrinsics intrinsics;
+};
+
+// LZF (liblzf's format, as PCL writes it): a control byte c < 32 copies c + 1 literal bytes;
+// otherwise a back reference of length (c >> 5) + 2 (7 -> plus the next byte) at distance
+// ((c & 31) << 8) + next byte + 1.
+inline std::vector<uint8_t> LzfDecompress(const uint8_t* in, size_t in_size, size_t out_size) {
+  std::vector<uint8_t> out;
+  out.reserve(out_size);
+  size_t i = 0;
+  while (i < in_size) {
+    const unsigned c = in[i++];
+    if (c < 32) {
+      if (i + c + 1 > in_size) throw std::runtime_error("LZF: literal run past the end");
+      out.insert(out.end(), in + i, in + i + c + 1);
+      i += c + 1;
+      continue;
+    }
+    size_t length = c >> 5;
+    if (length == 7) {
+      if (i >= in_size) throw std::runtime_error("LZF: truncated length");
+      length += in[i++];
+    }
+    if (i >= in_size) throw std::runtime_error("LZF: truncated reference");
+    const size_t distance = ((c & 31u) << 8) + in[i++] + 1;
+    if (distance > out.size()) throw std::runtime_error("LZF: reference before the start");
+    size_t from = out.size() - distance;
+    for (size_t k = 0; k < length + 2; ++k) out.push_back(out[from++]);
+  }
+  if (out.size() != out_size) throw std::runtime_error("LZF: wrong decompressed size");
+  return out;
+}
+
+// An organized binary_compressed PCD whose fields start with float x y z (as PCL's grabbers
+// and test clouds write them): z as depth (NaN -> 0), intrinsics fitted to the points.
+inline LoadedDepthFrame ReadOrganizedPcdDepth(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw std::runtime_error("cannot open '" + path + "'");
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(file)), {});
+  size_t pos = 0;
+  int width = 0, height = 0;
+  std::vector<int> sizes;
+  std::string fields, data;
+  while (pos < bytes.size() && data.empty()) {
+    const size_t end = std::find(bytes.begin() + pos, bytes.end(), '\n') - bytes.begin();
+    std::istringstream line(std::string(bytes.begin() + pos, bytes.begin() + end));
+    pos = end + 1;
+    std::string key;
+    line >> key;
+    if (key == "FIELDS") std::getline(line, fields);
+    if (key == "SIZE")
+      for (int s; line >> s;) sizes.push_back(s);
+    if (key == "WIDTH") line >> width;
+    if (key == "HEIGHT") line >> height;
+    if (key == "DATA") line >> data;
+  }
+  if (data != "binary_compressed" || width <= 0 || height <= 1 || fields.find("x y z") != 1 ||
+      sizes.size() < 3 || sizes[0] != 4 || sizes[1] != 4 || sizes[2] != 4 ||
+      pos + 8 > bytes.size()) {
+    throw std::runtime_error("'" + path + "' is not an organized binary_compressed x y z PCD");
+  }
+  uint32_t packed = 0, raw = 0;
+  std::memcpy(&packed, &bytes[pos], 4);
+  std::memcpy(&raw, &bytes[pos + 4], 4);
+  if (pos + 8 + packed > bytes.size()) throw std::runtime_error("'" + path + "' is truncated");
+  const std::vector<uint8_t> soa = LzfDecompress(&bytes[pos + 8], packed, raw);
+  const size_t n = size_t(width) * size_t(height);
+  if (soa.size() < 12 * n) throw std::runtime_error("'" + path + "': too little data");
+  // Fields are stored one after the other (x for all points, then y, then z).
+  std::vector<float> x(n), y(n), z(n);
+  std::memcpy(x.data(), &soa[0], 4 * n);
+  std::memcpy(y.data(), &soa[4 * n], 4 * n);
+  std::memcpy(z.data(), &soa[8 * n], 4 * n);
+  LoadedDepthFrame out;
+  out.depth_m = DepthImageF32(width, height, 0.f);
+  // Least squares u = fx (x / z) + cx and v = fy (y / z) + cy, in double.
+  double su[5] = {0, 0, 0, 0, 0}, sv[5] = {0, 0, 0, 0, 0};  // n, sum a, sum a^2, sum t, sum a t
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) {
+      const size_t i = size_t(v) * width + u;
+      if (!(std::isfinite(z[i]) && z[i] > 0.f && std::isfinite(x[i]) && std::isfinite(y[i]))) {
+        continue;
+      }
+      out.depth_m.data[i] = z[i];
+      const double a = double(x[i]) / z[i], b = double(y[i]) / z[i];
+      const double s[2][3] = {{a, double(u), 0}, {b, double(v), 0}};
+      double* acc[2] = {su, sv};
+      for (int k = 0; k < 2; ++k) {
+        acc[k][0] += 1;
+        acc[k][1] += s[k][0];
+        acc[k][2] += s[k][0] * s[k][0];
+        acc[k][3] += s[k][1];
+        acc[k][4] += s[k][0] * s[k][1];
+      }
+    }
+  }
+  auto fit = [&](const double* s, float* f, float* c) {
+    const double det = s[0] * s[2] - s[1] * s[1];
+    if (!(det > 0)) throw std::runtime_error("'" + path + "': cannot fit intrinsics");
+    *f = float((s[0] * s[4] - s[1] * s[3]) / det);
+    *c = float((s[3] - double(*f) * s[1]) / s[0]);
+  };
+  fit(su, &out.intrinsics.fx, &out.intrinsics.cx);
+  fit(sv, &out.intrinsics.fy, &out.intrinsics.cy);
+  return out;
+}
+
+inline LoadedDepthFrame LoadSharedPlaneFrame(const std::string& shared_dir,
+                                             const SharedPlaneFrame& frame) {
+  const std::string path = shared_dir + "/" + frame.sequence + "/" + frame.file;
+  if (frame.organized_pcd) return ReadOrganizedPcdDepth(path);
+  const DepthImageU16 raw = ReadDepthPng(path);
+  LoadedDepthFrame out;
+  out.depth_m = DepthImageF32(raw.width, raw.height, 0.f);
+  for (size_t i = 0; i < raw.data.size(); ++i)
+    out.depth_m.data[i] = float(raw.data[i]) * (1.f / 5000.f);  // as ExtractPlanes does
+  out.intrinsics = TumFreiburg1Intrinsics();
+  return out;
+}
+
+}  // namespace vkslam::testing
