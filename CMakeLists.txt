@@ -25,6 +25,7 @@ vkslam_require(Vulkan libvulkan-dev)  # headers only: the loader is opened at ru
 vkslam_require(Eigen3 libeigen3-dev 3.3 NO_MODULE)
 vkslam_require(OpenMP libgomp1)
 vkslam_require(PNG libpng-dev)
+vkslam_require(liblzf liblzf-dev CONFIG)  # PCD binary_compressed, as PCL writes it
 vkslam_require(glm libglm-dev CONFIG)
 vkslam_require(embree libembree-dev 3)
 vkslam_require(Ceres libceres-dev 2.1)
@@ -103,7 +104,7 @@ target_include_directories(vkslam PUBLIC
 target_compile_features(vkslam PUBLIC cxx_std_17)
 target_link_libraries(vkslam
   PUBLIC Eigen3::Eigen
-  PRIVATE OpenMP::OpenMP_CXX PNG::PNG embree Ceres::ceres Threads::Threads ${CMAKE_DL_LIBS})
+  PRIVATE OpenMP::OpenMP_CXX PNG::PNG liblzf::liblzf embree Ceres::ceres Threads::Threads ${CMAKE_DL_LIBS})
 
 if(VKSLAM_BUILD_TOOLS)
   add_subdirectory(tools)

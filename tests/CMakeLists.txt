@@ -25,7 +25,7 @@ target_precompile_headers(vkslam_tests PRIVATE <gtest/gtest.h> <gmock/gmock.h> <
                           <Eigen/Geometry> <string> <vector>)
 target_include_directories(vkslam_tests PRIVATE ${VKSLAM_INCLUDE_ROOT}/tests ${VKSLAM_INCLUDE_ROOT}/shaders)
 target_link_libraries(vkslam_tests PRIVATE vkslam::vkslam Vulkan::Headers glm::glm nlohmann_json::nlohmann_json
-                      GTest::gmock GTest::gtest_main)
+                      liblzf::liblzf GTest::gmock GTest::gtest_main)  # liblzf: PCD test bodies
 # Real data beyond the bundled fixtures (accuracy tests skip without it; VKSLAM_SHARED_DATA
 # overrides the path at run time).
 target_compile_definitions(vkslam_tests PRIVATE VKSLAM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -10,7 +10,7 @@ VKSLAM_PACKAGES=(
   build-essential cmake pkg-config
   mesa-vulkan-drivers libvulkan-dev glslang-tools
   libglm-dev libeigen3-dev libembree-dev libceres-dev
-  libcli11-dev nlohmann-json3-dev libpng-dev
+  libcli11-dev nlohmann-json3-dev libpng-dev liblzf-dev
 )
 VKSLAM_PEER_PACKAGES=(libpcl-dev libopen3d-dev)
 # Only the test suite's (tools/test.sh) extra checks use these.

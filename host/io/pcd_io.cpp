@@ -1,7 +1,10 @@
 #include "vkslam/host/io/pcd_io.h"
 
+#include <liblzf/lzf.h>
+
 #include <array>
 #include <string_view>
+#include <vector>
 
 #include "vkslam/engine/error.h"
 #include "vkslam/host/io/point_cloud_io_internal.h"
@@ -51,6 +54,42 @@ std::string UpperCase(std::string_view text) {
 
 float PackedColourChannel(uint32_t packed, int shift) {
   return float((packed >> shift) & 0xffu) / 255.f;
+}
+
+// The raw bytes of a binary_compressed body that starts at `body`: points * stride of them, or
+// a named error. LZF turns at most 3 input bytes into 264 output bytes, so a raw size beyond
+// 88 times the compressed size is refused before anything is allocated.
+std::vector<uint8_t> DecompressPcdBody(const uint8_t* data, size_t size, size_t body,
+                                       uint64_t points, uint64_t stride, const Source& source) {
+  constexpr uint64_t kLzfMaxRatio = 88;
+  if (size - body < 8) {
+    source.FailByte(body, "binary_compressed body is shorter than its 8-byte size header");
+  }
+  const uint32_t compressed = Load<uint32_t>(data + body, !kHostLittleEndian);
+  const uint32_t raw_size = Load<uint32_t>(data + body + 4, !kHostLittleEndian);
+  if (compressed > size - body - 8) {
+    source.FailByte(body, "binary_compressed block of " + Str(compressed) + " bytes, but only " +
+                              Str(size - body - 8) + " follow its size header");
+  }
+  if (uint64_t(raw_size) != points * stride) {
+    source.FailByte(body + 4, "binary_compressed raw size " + Str(raw_size) + " is not POINTS " +
+                                  Str(points) + " x " + Str(stride) + " bytes per point");
+  }
+  if (uint64_t(raw_size) > kLzfMaxRatio * uint64_t(compressed)) {
+    source.FailByte(body + 4, "binary_compressed raw size " + Str(raw_size) +
+                                  " is more than LZF can expand " + Str(compressed) + " bytes to");
+  }
+  std::vector<uint8_t> raw(raw_size);
+  if (raw_size == 0) return raw;
+  const unsigned int got = lzf_decompress(data + body + 8, compressed, raw.data(), raw_size);
+  if (got != raw_size) {
+    source.FailByte(body + 8, "binary_compressed block is not LZF data of " + Str(raw_size) +
+                                  " bytes (" +
+                                  (got == 0 ? std::string("corrupt, or it expands further")
+                                            : "it expands to " + Str(got)) +
+                                  ")");
+  }
+  return raw;
 }
 
 PointCloud ParsePcdImpl(const uint8_t* data, size_t size, const Source& source) {
@@ -247,11 +286,6 @@ PointCloud ParsePcdImpl(const uint8_t* data, size_t size, const Source& source) 
     source.FailLine(fields_line, "FIELDS has only " + Str(normals) +
                                      " of normal_x normal_y normal_z (all or none)");
   }
-  if (encoding == PcdData::kBinaryCompressed) {
-    source.Fail(Category::kUnsupported,
-                "binary_compressed PCD (LZF) is not supported; re-save as binary");
-  }
-
   const bool organized = height > 1;
   const int out_width = organized ? int(width) : int(points);
   const int out_height = organized ? int(height) : 1;
@@ -266,15 +300,24 @@ PointCloud ParsePcdImpl(const uint8_t* data, size_t size, const Source& source) 
     }
   };
 
-  if (encoding == PcdData::kBinary) {
-    if (points > remaining / stride) {
+  if (encoding != PcdData::kAscii) {
+    // binary: records of `stride` bytes, fields interleaved. binary_compressed (PCL's writer):
+    // uint32 compressed size, uint32 raw size, then an LZF block whose raw bytes hold each
+    // field for all points before the next field (x x x ... y y y ...).
+    const uint8_t* records = data + body;
+    std::vector<uint8_t> raw;
+    if (encoding == PcdData::kBinaryCompressed) {
+      raw = DecompressPcdBody(data, size, body, points, stride, source);
+      records = raw.data();
+    } else if (points > remaining / stride) {
       source.FailByte(body, TruncatedBody(points, stride, "point data (" + Str(points) +
                                                               " points)", body, size));
     }
     CloudBuilder builder(size_t(points), normals == 3, have_packed_colour,
                          taken[kIntensity] != 0);
     struct Take {
-      size_t offset;
+      size_t offset;  // of point 0's value
+      size_t step;    // from one point's value to the next
       ScalarType type;
       int slot;
       bool packed;
@@ -282,20 +325,28 @@ PointCloud ParsePcdImpl(const uint8_t* data, size_t size, const Source& source) 
     std::vector<Take> takes;
     size_t offset = 0;
     for (const PcdField& field : fields) {
+      const size_t field_bytes = size_t(field.size * field.count);
       ScalarType type = ScalarType::kUint32;
       if (field.slot >= 0 && !field.packed_colour) PcdScalarType(field.type, field.size, &type);
-      if (field.slot >= 0) takes.push_back({offset, type, field.slot, field.packed_colour});
-      offset += size_t(field.size * field.count);
+      if (field.slot >= 0) {
+        if (encoding == PcdData::kBinary) {
+          takes.push_back({offset, size_t(stride), type, field.slot, field.packed_colour});
+        } else {
+          takes.push_back(
+              {offset * size_t(points), field_bytes, type, field.slot, field.packed_colour});
+        }
+      }
+      offset += field_bytes;
     }
     const bool swap = !kHostLittleEndian;
     for (uint64_t p = 0; p < points; ++p) {
-      const uint8_t* record = data + body + size_t(p * stride);
       uint32_t packed = 0;
       for (const Take& take : takes) {
+        const uint8_t* value = records + take.offset + size_t(p) * take.step;
         if (take.packed) {
-          packed = Load<uint32_t>(record + take.offset, swap);
+          packed = Load<uint32_t>(value, swap);
         } else {
-          values[size_t(take.slot)] = LoadAsFloat(record + take.offset, take.type, swap);
+          values[size_t(take.slot)] = LoadAsFloat(value, take.type, swap);
         }
       }
       finish_point(&values, packed);

@@ -25,8 +25,9 @@ namespace vkslam {
 // DATA ascii: one point per line, sum(COUNT) tokens; blank lines are skipped; exactly POINTS
 // point lines. DATA binary: POINTS records of sum(SIZE * COUNT) bytes right after the DATA
 // line, little-endian, fields interleaved; bytes after the last record are ignored.
-// DATA binary_compressed: the header is checked, then Error kUnsupported ("binary_compressed
-// PCD (LZF) is not supported; re-save as binary"). HEIGHT > 1 gives an organized cloud (width,
+// DATA binary_compressed (PCL's default for saved clouds): uint32 compressed size, uint32 raw
+// size (must be POINTS x the record size), an LZF block (liblzf) of the fields one after the
+// other, each for every point. HEIGHT > 1 gives an organized cloud (width,
 // height kept; NaN points kept as NaN). VIEWPOINT is checked for 7 numbers and not applied.
 PointCloud ReadPcd(const std::string& path);
 PointCloud ParsePcd(const uint8_t* data, size_t size, const std::string& name_for_messages);

@@ -34,6 +34,11 @@ if(NOT PNG_FOUND)
   message(FATAL_ERROR "the PNG fuzz target needs libpng: apt-get install libpng-dev")
 endif()
 
+find_package(liblzf CONFIG QUIET)
+if(NOT liblzf_FOUND)
+  message(FATAL_ERROR "the PCD fuzz target needs liblzf: apt-get install liblzf-dev")
+endif()
+
 set(io ${VKSLAM_SOURCE_DIR}/host/io)
 add_library(vkslam_io_parsers STATIC
   ${io}/point_cloud_io.cpp ${io}/ply_io.cpp ${io}/pcd_io.cpp ${io}/kitti_bin_io.cpp
@@ -43,7 +48,7 @@ add_library(vkslam_io_parsers STATIC
   ${VKSLAM_SOURCE_DIR}/engine/error.cpp ${VKSLAM_SOURCE_DIR}/engine/field_check.cpp
   ${VKSLAM_SOURCE_DIR}/engine/enum_names.cpp)
 target_include_directories(vkslam_io_parsers PUBLIC ${CMAKE_BINARY_DIR}/include)
-target_link_libraries(vkslam_io_parsers PUBLIC Eigen3::Eigen PNG::PNG)
+target_link_libraries(vkslam_io_parsers PUBLIC Eigen3::Eigen PNG::PNG liblzf::liblzf)
 target_compile_options(vkslam_io_parsers PUBLIC ${sanitizers} -fsanitize=fuzzer-no-link
                        -Wall -Wextra)
 target_link_options(vkslam_io_parsers PUBLIC ${sanitizers})

@@ -4,26 +4,20 @@
 // the fixtures and the test read the same pixels with the same intrinsics.
 //
 // Sources: TUM fr1/rpy depth PNGs (depth / 5000 m, fr1 intrinsics), and the organized PCL test
-// clouds (binary_compressed PCD, x y z float fields first): their z is the depth image, and
+// clouds (binary_compressed PCD, read by host/io's ReadPcd): their z is the depth image, and
 // their intrinsics are recovered by least squares from u = fx x / z + cx, v = fy y / z + cy
 // over the valid points (exact to about 0.02 px, ../shared/data/pcl_test_clouds/README.md).
-// host/io's PCD reader does not decode binary_compressed (LZF), hence the small decoder here.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <cstdlib>
-#include <cstring>
-#include <fstream>
-#include <iterator>
-#include <limits>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "vkslam/host/io/image_io.h"
+#include "vkslam/host/io/pcd_io.h"
 #include "vkslam/kernels/core/camera.h"
 #include "vkslam/kernels/core/image.h"
 
@@ -71,76 +65,12 @@ struct LoadedDepthFrame {
   PinholeIntrinsics intrinsics;
 };
 
-// LZF (liblzf's format, as PCL writes it): a control byte c < 32 copies c + 1 literal bytes;
-// otherwise a back reference of length (c >> 5) + 2 (7 -> plus the next byte) at distance
-// ((c & 31) << 8) + next byte + 1.
-inline std::vector<uint8_t> LzfDecompress(const uint8_t* in, size_t in_size, size_t out_size) {
-  std::vector<uint8_t> out;
-  out.reserve(out_size);
-  size_t i = 0;
-  while (i < in_size) {
-    const unsigned c = in[i++];
-    if (c < 32) {
-      if (i + c + 1 > in_size) throw std::runtime_error("LZF: literal run past the end");
-      out.insert(out.end(), in + i, in + i + c + 1);
-      i += c + 1;
-      continue;
-    }
-    size_t length = c >> 5;
-    if (length == 7) {
-      if (i >= in_size) throw std::runtime_error("LZF: truncated length");
-      length += in[i++];
-    }
-    if (i >= in_size) throw std::runtime_error("LZF: truncated reference");
-    const size_t distance = ((c & 31u) << 8) + in[i++] + 1;
-    if (distance > out.size()) throw std::runtime_error("LZF: reference before the start");
-    size_t from = out.size() - distance;
-    for (size_t k = 0; k < length + 2; ++k) out.push_back(out[from++]);
-  }
-  if (out.size() != out_size) throw std::runtime_error("LZF: wrong decompressed size");
-  return out;
-}
-
-// An organized binary_compressed PCD whose fields start with float x y z (as PCL's grabbers
-// and test clouds write them): z as depth (NaN -> 0), intrinsics fitted to the points.
+// An organized PCD whose points are in the camera frame (as PCL's grabbers and test clouds write
+// them; binary_compressed included): z as depth (NaN -> 0), intrinsics fitted to the points.
 inline LoadedDepthFrame ReadOrganizedPcdDepth(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw std::runtime_error("cannot open '" + path + "'");
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(file)), {});
-  size_t pos = 0;
-  int width = 0, height = 0;
-  std::vector<int> sizes;
-  std::string fields, data;
-  while (pos < bytes.size() && data.empty()) {
-    const size_t end = std::find(bytes.begin() + pos, bytes.end(), '\n') - bytes.begin();
-    std::istringstream line(std::string(bytes.begin() + pos, bytes.begin() + end));
-    pos = end + 1;
-    std::string key;
-    line >> key;
-    if (key == "FIELDS") std::getline(line, fields);
-    if (key == "SIZE")
-      for (int s; line >> s;) sizes.push_back(s);
-    if (key == "WIDTH") line >> width;
-    if (key == "HEIGHT") line >> height;
-    if (key == "DATA") line >> data;
-  }
-  if (data != "binary_compressed" || width <= 0 || height <= 1 || fields.find("x y z") != 1 ||
-      sizes.size() < 3 || sizes[0] != 4 || sizes[1] != 4 || sizes[2] != 4 ||
-      pos + 8 > bytes.size()) {
-    throw std::runtime_error("'" + path + "' is not an organized binary_compressed x y z PCD");
-  }
-  uint32_t packed = 0, raw = 0;
-  std::memcpy(&packed, &bytes[pos], 4);
-  std::memcpy(&raw, &bytes[pos + 4], 4);
-  if (pos + 8 + packed > bytes.size()) throw std::runtime_error("'" + path + "' is truncated");
-  const std::vector<uint8_t> soa = LzfDecompress(&bytes[pos + 8], packed, raw);
-  const size_t n = size_t(width) * size_t(height);
-  if (soa.size() < 12 * n) throw std::runtime_error("'" + path + "': too little data");
-  // Fields are stored one after the other (x for all points, then y, then z).
-  std::vector<float> x(n), y(n), z(n);
-  std::memcpy(x.data(), &soa[0], 4 * n);
-  std::memcpy(y.data(), &soa[4 * n], 4 * n);
-  std::memcpy(z.data(), &soa[8 * n], 4 * n);
+  const PointCloud cloud = ReadPcd(path);
+  if (cloud.height <= 1) throw std::runtime_error("'" + path + "' is not an organized cloud");
+  const int width = cloud.width, height = cloud.height;
   LoadedDepthFrame out;
   out.depth_m = DepthImageF32(width, height, 0.f);
   // Least squares u = fx (x / z) + cx and v = fy (y / z) + cy, in double.
@@ -148,11 +78,10 @@ inline LoadedDepthFrame ReadOrganizedPcdDepth(const std::string& path) {
   for (int v = 0; v < height; ++v) {
     for (int u = 0; u < width; ++u) {
       const size_t i = size_t(v) * width + u;
-      if (!(std::isfinite(z[i]) && z[i] > 0.f && std::isfinite(x[i]) && std::isfinite(y[i]))) {
-        continue;
-      }
-      out.depth_m.data[i] = z[i];
-      const double a = double(x[i]) / z[i], b = double(y[i]) / z[i];
+      const Eigen::Vector3f& p = cloud.points[i];
+      if (!(p.allFinite() && p.z() > 0.f)) continue;
+      out.depth_m.data[i] = p.z();
+      const double a = double(p.x()) / p.z(), b = double(p.y()) / p.z();
       const double s[2][3] = {{a, double(u), 0}, {b, double(v), 0}};
       double* acc[2] = {su, sv};
       for (int k = 0; k < 2; ++k) {

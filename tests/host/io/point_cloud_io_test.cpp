@@ -6,6 +6,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <liblzf/lzf.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -223,14 +224,101 @@ TEST(PointCloudIoPcdTest, OrganizedAsciiOldHeaderAndIntegerRgb) {
   EXPECT_EQ(cloud.colours[3], Eigen::Vector3f(1.f, 1.f, 1.f));  // alpha byte ignored
 }
 
-TEST(PointCloudIoPcdTest, BinaryCompressedIsRefusedAfterItsHeader) {
-  const Error error = ErrorOf([] {
-    ParseString(ParsePcd, "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\n"
-                          "HEIGHT 1\nPOINTS 3\nDATA binary_compressed\n\x10\0\0\0");
+// binary_compressed as PCL writes it: the same organized 2x2 cloud (x y z, a 3-byte padding
+// field, packed rgb; one NaN point) as binary records and as LZF-compressed fields one after
+// the other read the same.
+std::string CompressedPcdHeader() {
+  return "VERSION 0.7\nFIELDS x y z _ rgb\nSIZE 4 4 4 1 4\nTYPE F F F U U\nCOUNT 1 1 1 3 1\n"
+         "WIDTH 2\nHEIGHT 2\nPOINTS 4\n";
+}
+
+struct CompressedPcdBody {
+  std::string binary_records;  // interleaved, for DATA binary
+  std::string raw_fields;      // x x x x y y y y ..., what LZF compresses
+};
+
+CompressedPcdBody TwoByTwoBody() {
+  const float xyz[4][3] = {{1, 2, 3}, {NAN, NAN, NAN}, {-1, -2, -3}, {4, 5, 6}};
+  const uint32_t rgb[4] = {0xff0000u, 0x00ff00u, 0x0000ffu, 0x102030u};
+  CompressedPcdBody body;
+  auto bytes = [](const void* p, size_t n) { return std::string(static_cast<const char*>(p), n); };
+  for (int i = 0; i < 4; ++i) {
+    body.binary_records += bytes(xyz[i], 12) + std::string("\x07\x08\x09", 3) + bytes(&rgb[i], 4);
+  }
+  for (int f = 0; f < 3; ++f) {
+    for (int i = 0; i < 4; ++i) body.raw_fields += bytes(&xyz[i][f], 4);
+  }
+  for (int i = 0; i < 4; ++i) body.raw_fields += std::string("\x07\x08\x09", 3);
+  for (int i = 0; i < 4; ++i) body.raw_fields += bytes(&rgb[i], 4);
+  return body;
+}
+
+std::string Lzf(const std::string& raw) {
+  std::string out(raw.size() + 64, '\0');
+  const unsigned int n =
+      lzf_compress(raw.data(), unsigned(raw.size()), out.data(), unsigned(out.size()));
+  EXPECT_GT(n, 0u);
+  out.resize(n);
+  return out;
+}
+
+std::string U32(uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+
+TEST(PointCloudIoPcdTest, BinaryCompressedReadsAsBinary) {
+  const CompressedPcdBody body = TwoByTwoBody();
+  const PointCloud binary =
+      ParseString(ParsePcd, CompressedPcdHeader() + "DATA binary\n" + body.binary_records);
+  const std::string packed = Lzf(body.raw_fields);
+  const PointCloud compressed = ParseString(
+      ParsePcd, CompressedPcdHeader() + "DATA binary_compressed\n" + U32(uint32_t(packed.size())) +
+                    U32(uint32_t(body.raw_fields.size())) + packed);
+  ASSERT_EQ(compressed.size(), 4u);
+  EXPECT_EQ(compressed.width, 2);
+  EXPECT_EQ(compressed.height, 2);
+  for (size_t i = 0; i < 4; ++i) {
+    SCOPED_TRACE(i);
+    if (i == 1) {
+      EXPECT_TRUE(compressed.points[i].array().isNaN().all());
+    } else {
+      EXPECT_EQ(compressed.points[i], binary.points[i]);
+    }
+    EXPECT_EQ(compressed.colours[i], binary.colours[i]);
+  }
+  EXPECT_EQ(compressed.points[3], Eigen::Vector3f(4, 5, 6));
+  EXPECT_EQ(compressed.colours[0], Eigen::Vector3f(1, 0, 0));
+}
+
+TEST(PointCloudIoPcdTest, BinaryCompressedBadBodiesAreNamed) {
+  const CompressedPcdBody body = TwoByTwoBody();
+  const std::string packed = Lzf(body.raw_fields);
+  const std::string head = CompressedPcdHeader() + "DATA binary_compressed\n";
+  const uint32_t raw = uint32_t(body.raw_fields.size()), size = uint32_t(packed.size());
+  struct Case {
+    const char* what;
+    std::string text;
+    const char* message;
+  };
+  std::string corrupt = packed;
+  corrupt[0] = char(0xe0);  // a back reference before any output
+  const Case cases[] = {
+      {"no size header", head + "\x10\0", "shorter than its 8-byte size header"},
+      {"block past the end", head + U32(size + 1) + U32(raw) + packed, "bytes, but only"},
+      {"raw size", head + U32(size) + U32(raw + 4) + packed, "is not POINTS 4 x 19 bytes"},
+      {"corrupt", head + U32(size) + U32(raw) + corrupt, "is not LZF data of 76 bytes"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const Error error = ErrorOf([&] { ParseString(ParsePcd, c.text); });
+    EXPECT_EQ(error.category(), Error::Category::kInvalidArgument);
+    EXPECT_THAT(error.what(), HasSubstr(c.message));
+  }
+  // A raw size no LZF block of this length can expand to is refused before it is allocated.
+  const std::string huge_header =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 100000\nHEIGHT 100\nDATA binary_compressed\n";
+  const Error huge = ErrorOf([&] {
+    ParseString(ParsePcd, huge_header + U32(4) + U32(120000000) + std::string("\0\0\0\0", 4));
   });
-  EXPECT_EQ(error.category(), Error::Category::kUnsupported);
-  EXPECT_THAT(error.what(), HasSubstr("binary_compressed PCD (LZF) is not supported; re-save as "
-                                      "binary"));
+  EXPECT_THAT(huge.what(), HasSubstr("more than LZF can expand 4 bytes to"));
   // A broken header is still reported as such.
   const Error broken = ErrorOf([] {
     ParseString(ParsePcd, "FIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 3\nDATA binary_compressed\n");
@@ -681,9 +769,14 @@ TEST(PointCloudIoRealDataTest, PclTestClouds) {
   const PointCloud bun4 = ReadPcd(folder + "/bun4.pcd");  // "VERSION .5"
   ASSERT_EQ(bun4.size(), 361u);
   EXPECT_EQ(bun4.points[0], Eigen::Vector3f(0.053026f, 0.11349f, 0.077131f));
-  const Error table = ErrorOf([&] { ReadPcd(folder + "/table_scene_mug_stereo_textured.pcd"); });
-  EXPECT_EQ(table.category(), Error::Category::kUnsupported);
-  EXPECT_THAT(table.what(), HasSubstr("binary_compressed"));
+  // binary_compressed, organized 640x480 x y z rgba; its README counts 209280 valid points.
+  const PointCloud table = ReadPcd(folder + "/table_scene_mug_stereo_textured.pcd");
+  EXPECT_EQ(table.width, 640);
+  EXPECT_EQ(table.height, 480);
+  ASSERT_TRUE(table.has_colours());
+  size_t finite = 0;
+  for (const Eigen::Vector3f& p : table.points) finite += p.allFinite() ? 1 : 0;
+  EXPECT_EQ(finite, 209280u);
 }
 
 
