@@ -49,6 +49,21 @@ Eigen::Vector4d MeanShiftSums(const std::vector<SphereBinVotes>& near, const Eig
   return Eigen::Vector4d(sum.x(), sum.y(), sum.z(), density);
 }
 
+// Every bin's centre (SphereBinCentre, in double), computed once per thread and grid size:
+// each frame needs those of all its non-empty bins.
+const std::vector<Eigen::Vector3d>& SphereBinCentres(const SphereGrid& grid) {
+  thread_local int rows = 0, cols = 0;
+  thread_local std::vector<Eigen::Vector3d> centres;
+  if (rows != grid.rows || cols != grid.cols) {
+    centres.resize(size_t(grid.bins()));
+    for (int b = 0; b < grid.bins(); ++b) {
+      centres[size_t(b)] = SphereBinCentre(grid, b).cast<double>();
+    }
+    rows = grid.rows, cols = grid.cols;
+  }
+  return centres;
+}
+
 }  // namespace
 
 std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts,
@@ -60,7 +75,10 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
                          " counts for a grid of " + std::to_string(grid.bins()) + " bins");
   }
   using Bin = SphereBinVotes;
+  const std::vector<Eigen::Vector3d>& centres = SphereBinCentres(grid);
   std::vector<Bin> bins;
+  bins.reserve(
+      size_t(std::count_if(counts.begin(), counts.end(), [](uint32_t c) { return c > 0; })));
   // Seeds are the local maxima of the histogram smoothed over 3x3 bins (azimuth wraps around):
   // the raw counts have many single-bin maxima in the noise around every mode.
   const int rows = grid.rows, cols = grid.cols;
@@ -91,7 +109,7 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
   for (int b = 0; b < grid.bins(); ++b) {
     if (counts[b] == 0) continue;
     row_begin[size_t(b / cols) + 1] = bins.size() + 1;
-    bins.push_back({SphereBinCentre(grid, b).cast<double>(), double(counts[b])});
+    bins.push_back({centres[size_t(b)], double(counts[b])});
     // Equal smoothed values are broken by the raw count, then by bin index, so a plateau gives
     // one seed (a lone bin's neighbours all share its smoothed value).
     const int row = b / cols, col = b % cols;
@@ -171,7 +189,7 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
     std::vector<Bin> near;  // the bins within window + margin of the climb's anchor
 #pragma omp for schedule(dynamic, 1)
     for (int s = 0; s < int(seeds.size()); ++s) {
-      Eigen::Vector3d m = SphereBinCentre(grid, seeds[size_t(s)]).cast<double>();
+      Eigen::Vector3d m = centres[size_t(seeds[size_t(s)])];
       Eigen::Vector3d anchor = m;
       // Gathers the bins near the anchor and returns the support (votes within
       // support_angle) there.

@@ -225,31 +225,30 @@ inline void PixelRow(const PointRow* rows, int u_begin, int u_end, const Normals
 }
 
 // Normals of the wanted pixels of row v under a cell mask (wanted[u] != 0), zero elsewhere.
-// The row is computed in whole aligned blocks of 16 pixels (a vector of the widest clone): a
-// block with any wanted pixel is computed whole, consecutive ones as one span (short or
-// unaligned spans fall to the scalar remainder loop, measured 5x slower per pixel), then the
-// pixels not wanted are cleared.
+// Each run of wanted pixels is computed as one span of a whole number of kBlock pixels (a
+// vector of the widest clone: shorter spans fall to the scalar remainder loop, measured 5x
+// slower per pixel), moved left where it would pass the row's end; a run that starts inside the
+// previous span continues after it. Then the pixels not wanted are cleared. (Spans need not be
+// aligned: a pixel's normal does not depend on the span it is computed in.)
 template <NormalMethod kMethod, int kRadius>
 inline void MaskedPixelRow(const PointRow* rows, const uint8_t* wanted, int w,
                            const NormalsPush& p, ResultRow& results) {
   constexpr int kBlock = 16;
   float* c[4] = {results.Component(0), results.Component(1), results.Component(2),
                  results.Component(3)};
-  auto block_wanted = [&](int b) {
-    uint8_t any = 0;
-    for (int u = b * kBlock; u < std::min(w, (b + 1) * kBlock); ++u) any |= wanted[u];
-    return any != 0;
-  };
-  const int blocks = (w + kBlock - 1) / kBlock;
-  for (int b = 0; b < blocks;) {
-    if (!block_wanted(b)) {
-      ++b;
+  int computed_end = 0;  // pixels before it are computed
+  for (int u = 0; u < w;) {
+    if (!wanted[u]) {
+      ++u;
       continue;
     }
-    const int first = b;
-    while (b < blocks && block_wanted(b)) ++b;
-    PixelRow<kMethod, kRadius>(rows, first * kBlock, std::min(w, b * kBlock), p, c[0], c[1],
-                               c[2], c[3]);
+    int run_end = u + 1;
+    while (run_end < w && wanted[run_end]) ++run_end;
+    const int length = (run_end - u + kBlock - 1) / kBlock * kBlock;
+    int begin = u, end = u + length;
+    if (end > w) end = w, begin = std::max(computed_end, w - length);
+    PixelRow<kMethod, kRadius>(rows, begin, end, p, c[0], c[1], c[2], c[3]);
+    computed_end = u = end;
   }
   for (int k = 0; k < 4; ++k) {
     for (int x = 0; x < w; ++x) c[k][x] = wanted[x] ? c[k][x] : 0.0f;
