@@ -24,29 +24,55 @@ struct SphereBinVotes {
   double weight;
 };
 
-// One mean-shift step's sums over the bins near m: for those within the window
-// (m . b >= c_window), k = weight exp(kappa (m . b - 1)) from the table (kernel[j] at
-// 1 - c = j step, linear in between, j at most steps), summed as (sum of k b, sum of k).
+// The bins near a climb's anchor, as float arrays (structure of arrays) padded with empty bins
+// (weight 0, centre 0) to a multiple of kMeanShiftLanes, so one step's sums vectorize.
+constexpr int kMeanShiftLanes = 8;
+struct NearBins {
+  std::vector<float> x, y, z, weight;
+  void clear() { x.clear(), y.clear(), z.clear(), weight.clear(); }
+  void push(const Eigen::Vector3d& c, double w) {
+    x.push_back(float(c.x())), y.push_back(float(c.y())), z.push_back(float(c.z()));
+    weight.push_back(float(w));
+  }
+  void pad() {
+    while (x.size() % kMeanShiftLanes != 0) push(Eigen::Vector3d::Zero(), 0.0);
+  }
+};
+
+// One mean-shift step's sums over the bins near m: k = weight exp(kappa (m . b - 1)) from the
+// table (kernel[j] at 1 - c = j step, linear in between, 0 from j = steps + 1 on: the window's
+// edge, without a branch), summed as (sum of k b, sum of k). In float, kMeanShiftLanes
+// partial sums (bin i in lane i % lanes) added in double in lane order, so the result does not
+// depend on the thread count. 1 - m . b is taken as |m - b|^2 / 2 (equal for unit
+// vectors), which has no cancellation near the mode: float then keeps the kernel to ~1e-5
+// relative, far below what moves a mode (the bins are 2 degrees wide). The climbs evaluate it
+// ~4e5 times a frame; float and the branch-free loop let it run 8 bins at a time.
 // Compiled for AVX-512, AVX2 and baseline x86-64 (FMA where there is one), picked at load time.
 VKSLAM_CPU_CLONES
-Eigen::Vector4d MeanShiftSums(const std::vector<SphereBinVotes>& near, const Eigen::Vector3d& m,
-                              double c_window, const std::vector<double>& kernel,
-                              double kernel_step, int steps) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  double density = 0.0;
-  const double per_step = 1.0 / kernel_step;  // a multiply in the loop, not a division
-  for (const SphereBinVotes& b : near) {
-    const double c = m.dot(b.centre);
-    if (c < c_window) continue;
-    const double x = std::max(0.0, 1.0 - c) * per_step;
-    const int j = std::min(int(x), steps);
-    const double f = x - j;
-    const double k =
-        b.weight * (kernel[size_t(j)] + f * (kernel[size_t(j) + 1] - kernel[size_t(j)]));
-    sum += k * b.centre;
-    density += k;
+Eigen::Vector4d MeanShiftSums(const NearBins& near, const Eigen::Vector3d& m,
+                              const std::vector<float>& kernel, float per_step, int steps) {
+  constexpr int L = kMeanShiftLanes;
+  float sx[L] = {}, sy[L] = {}, sz[L] = {}, sd[L] = {};
+  const float mx = float(m.x()), my = float(m.y()), mz = float(m.z());
+  const float top = float(steps + 1);
+  const float* kt = kernel.data();
+  const size_t n = near.x.size();  // a multiple of L (NearBins::pad)
+  for (size_t i = 0; i < n; i += L) {
+    for (int l = 0; l < L; ++l) {
+      const float bx = near.x[i + l], by = near.y[i + l], bz = near.z[i + l];
+      const float dx = mx - bx, dy = my - by, dz = mz - bz;
+      const float q = 0.5f * (dx * dx + dy * dy + dz * dz);
+      const float t = std::min(q * per_step, top);
+      const int j = int(t);
+      const float f = t - float(j);
+      const float k0 = kt[j], k1 = kt[j + 1];
+      const float k = near.weight[i + l] * (k0 + f * (k1 - k0));
+      sx[l] += k * bx, sy[l] += k * by, sz[l] += k * bz, sd[l] += k;
+    }
   }
-  return Eigen::Vector4d(sum.x(), sum.y(), sum.z(), density);
+  Eigen::Vector4d sums = Eigen::Vector4d::Zero();
+  for (int l = 0; l < L; ++l) sums += Eigen::Vector4d(sx[l], sy[l], sz[l], sd[l]);
+  return sums;
 }
 
 // Every bin's centre (SphereBinCentre, in double), computed once per thread and grid size:
@@ -168,9 +194,14 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
   const double c_window = std::cos(window);
   constexpr int kKernelSteps = 1024;
   const double kernel_step = std::max(1.0 - c_window, 1e-12) / kKernelSteps;
-  std::vector<double> kernel(kKernelSteps + 2);
-  for (int j = 0; j < kKernelSteps + 2; ++j)
-    kernel[size_t(j)] = std::exp(-double(kappa) * j * kernel_step);
+  // Past the window (j > kKernelSteps) the kernel is 0: the last step ramps down to it, and
+  // bins farther out (their index clamped to kKernelSteps + 1) add nothing.
+  std::vector<float> kernel(kKernelSteps + 3, 0.f);
+  for (int j = 0; j <= kKernelSteps; ++j)
+    kernel[size_t(j)] = float(std::exp(-double(kappa) * j * kernel_step));
+  const float per_step = float(1.0 / kernel_step);
+  const double cos_margin = std::cos(margin);
+  const double cos_converged = std::cos(1e-5);
   struct Mode {
     Eigen::Vector3d direction;
     double density;
@@ -186,7 +217,7 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
   std::vector<Climb> climbs(seeds.size());
 #pragma omp parallel num_threads(std::max(1, threads))
   {
-    std::vector<Bin> near;  // the bins within window + margin of the climb's anchor
+    NearBins near;  // the bins within window + margin of the climb's anchor
 #pragma omp for schedule(dynamic, 1)
     for (int s = 0; s < int(seeds.size()); ++s) {
       Eigen::Vector3d m = centres[size_t(seeds[size_t(s)])];
@@ -202,9 +233,10 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
         for (size_t i = first; i < last; ++i) {
           const Bin& b = bins[i];
           const double d = b.centre.dot(anchor);
-          if (d >= c) near.push_back(b);
+          if (d >= c) near.push(b.centre, b.weight);
           if (d >= c_support) support += b.weight;
         }
+        near.pad();
         return support;
       };
       // A seed without min_support votes around it lies in sparse territory: the mode it
@@ -212,19 +244,22 @@ std::vector<Eigen::Vector3f> FindSphereModes(const std::vector<uint32_t>& counts
       if (collect() < double(min_support)) continue;
       double density = 0.0;
       for (int it = 0; it < 50; ++it) {
-        if (std::acos(std::clamp(m.dot(anchor), -1.0, 1.0)) > margin) {
+        if (m.dot(anchor) < cos_margin) {  // moved more than margin
           anchor = m;
           collect();
         }
-        const Eigen::Vector4d sums =
-            MeanShiftSums(near, m, c_window, kernel, kernel_step, kKernelSteps);
+        const Eigen::Vector4d sums = MeanShiftSums(near, m, kernel, per_step, kKernelSteps);
         const Eigen::Vector3d sum = sums.head<3>();
         density = sums.w();
         if (!(sum.norm() > 0.0)) break;
         const Eigen::Vector3d next = sum.normalized();
-        const double step = std::acos(std::clamp(next.dot(m), -1.0, 1.0));
+        // Converged when the step is below 1e-5 rad: next . m > cos(1e-5), the test that
+        // acos(clamp(next . m)) < 1e-5 makes, without the acos. (The seed m is a float bin
+        // centre whose norm may exceed 1 by ~1e-7, so a first step below ~4e-4 rad also
+        // counts as converged, as it always has.)
+        const bool converged = next.dot(m) > cos_converged;
         m = next;
-        if (step < 1e-5) break;
+        if (converged) break;
       }
       climbs[size_t(s)] = {m, density, true};
     }
