@@ -76,7 +76,8 @@ Options ParseArgs(int argc, char** argv) {
       ->default_str("");
   app.add_option("--dump-pcl-planes", options.dump_pcl_planes_dir,
                  "only write PCL OrganizedMultiPlaneSegmentation labels (16-bit PNG) and regions "
-                 "(JSON) for each " VKSLAM_BENCH_TEST_DATA "/*/depth/*.png into DIR, then exit");
+                 "(JSON) for each " VKSLAM_BENCH_TEST_DATA "/*/depth/*.png and each shared frame "
+                 "of tests/support/shared_plane_frames.h into DIR, then exit");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
