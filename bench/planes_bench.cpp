@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <unordered_map>
@@ -15,6 +14,7 @@
 
 #include "bench.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/host/io/atomic_file.h"
 #include "vkslam/host/io/image_io.h"
 #include "vkslam/host/planes/plane_extraction.h"
 #include "vkslam/host/synthetic/synthetic_scene.h"
@@ -561,10 +561,7 @@ void DumpPclPlanesOf(const DepthFrame& frame, const std::string& source, const s
        "inlier list (refine can list a pixel twice)"},
       {"coefficients", "a x + b y + c z + d = 0, camera frame, metres, as PCL returns them"},
       {"regions", regions}};
-  std::ofstream file(json_path);
-  file << out.dump(2) << "\n";
-  file.close();
-  if (!file) throw std::runtime_error("cannot write '" + json_path.string() + "'");
+  WriteFileAtomically(json_path.string(), [&](std::ostream& file) { file << out.dump(2) << "\n"; });
   std::printf("%s: %zu regions -> %s, %s\n", source.c_str(), result.planes.size(),
               labels_path.string().c_str(), json_path.string().c_str());
 }
