@@ -17,6 +17,7 @@
 
 #include "busy.h"
 #include "machine_limits.h"
+#include "plane_cover_bench.h"
 #include "registration_bench.h"
 #include "vkslam/engine/probe/diagnostics.h"
 #include "vkslam/host/io/atomic_file.h"
@@ -202,6 +203,7 @@ void Bench::WriteJson() const {
   out["odometry"] = odometry_;
   out["registration"] = registration_;
   out["wide_baseline"] = wide_baseline_;
+  out["plane_cover"] = plane_cover_;
   out["skipped"] = skipped_;
   std::string path = options_.json_path;
   if (path.empty()) {
@@ -251,6 +253,13 @@ int Bench::Run() {
 
   MeasurePeers();
   MeasurePlanes();
+  if (options_.planes && options_.run_cpu) {
+    PlaneCoverBenchOptions c;
+    c.shared_dir = std::filesystem::path(options_.odometry_folder).parent_path().string();
+    c.fixture_dir = std::string(VKSLAM_BENCH_TEST_DATA) + "/pcl_omps";
+    c.cpu_threads = options_.cpu_threads;
+    plane_cover_ = RunPlaneCoverBench(c);
+  }
   MeasureOdometry();
   if (options_.registration) {
     RegistrationBenchOptions r;

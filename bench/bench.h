@@ -4,6 +4,7 @@
 //   engine_bench.cpp    engine overhead (empty dispatch round trip)
 //   normals_bench.cpp   normals and pyramid kernels, PCL / Open3D normals, ratios, accuracy
 //   planes_bench.cpp    plane extraction (and the PCL plane fixtures)
+//   plane_cover_bench.cpp  plane coverage of PCL's regions on every shared frame
 //   odometry_bench.cpp  RGB-D odometry over a TUM folder
 //   registration_bench.cpp, nearest_bench.cpp, registration_stages_bench.cpp  (free functions,
 //                       registration_bench.h)
@@ -239,6 +240,7 @@ class Bench {
   json odometry_ = json::object();
   json registration_ = json::object();
   json wide_baseline_ = json::object();
+  json plane_cover_ = json::object();
   std::vector<OdometryRow> odometry_rows_;
   // Plane label images kept for the quality comparison, keyed by "impl/kernel".
   std::map<std::string, PlaneOutput> plane_outputs_;

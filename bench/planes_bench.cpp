@@ -598,12 +598,9 @@ int DumpPclPlanes(const std::string& dir) {
   // The shared frames, read as the test reads them; as 16-bit depth for PCL at each frame's
   // depth_scale (exact for TUM and the grabber clouds).
   const fs::path shared = fs::path(VKSLAM_BENCH_ODOMETRY_FOLDER).parent_path();
-  for (const testing::SharedPlaneFrame& shared_frame : testing::SharedPlaneFrames()) {
+  for (const testing::SharedPlaneFrame& shared_frame :
+       testing::SharedPlaneFrames(shared.string())) {
     const std::string source = "../shared/data/" + shared_frame.sequence + "/" + shared_frame.file;
-    if (!fs::exists(shared / shared_frame.sequence / shared_frame.file)) {
-      std::printf("%s: not here, skipped\n", source.c_str());
-      continue;
-    }
     const testing::LoadedDepthFrame loaded =
         testing::LoadSharedPlaneFrame(shared.string(), shared_frame);
     DepthFrame frame;

@@ -1,7 +1,8 @@
 // The real depth frames of ../shared/data that the plane tests score against PCL (fixtures in
 // tests/data/pcl_omps, written by `vkslam-bench --dump-pcl-planes`), and how to read them.
-// Header-only, with no GoogleTest: bench/planes_bench.cpp (DumpPclPlanes) includes it too, so
-// the fixtures and the test read the same pixels with the same intrinsics.
+// Header-only, with no GoogleTest: bench/planes_bench.cpp (DumpPclPlanes and the coverage rows)
+// includes it too, so the fixtures, the bench and the test read the same pixels with the same
+// intrinsics.
 //
 // Sources: TUM fr1/rpy depth PNGs (depth / 5000 m, fr1 intrinsics), and the organized PCL test
 // clouds (binary_compressed PCD, read by host/io's ReadPcd): their z is the depth image, and
@@ -12,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -39,10 +41,39 @@ struct SharedPlaneFrame {
   }
 };
 
-// Spread over the two fr1/rpy parts, with the frames whose depth has the most pixels at 3-4 m
-// (a far wall: .865542, .134711, .537650, .743958), and the PCL clouds: the textured-stereo
-// table and the three grabber frames (an office, Kinect-class noise).
-inline const std::vector<SharedPlaneFrame>& SharedPlaneFrames() {
+// Every depth frame of the shared TUM folders (both fr1/rpy parts and the fr1/xyz pair, sorted
+// by name) and the organized PCL clouds (the textured-stereo table top and the three grabber
+// frames of an office, Kinect-class noise); empty when `shared_dir` is not there.
+inline std::vector<SharedPlaneFrame> SharedPlaneFrames(const std::string& shared_dir) {
+  namespace fs = std::filesystem;
+  std::vector<SharedPlaneFrame> frames;
+  for (const char* sequence : {"tum_fr1_rpy_seg_a", "tum_fr1_rpy_mid_15hz", "tum_fr1_xyz_pair"}) {
+    const fs::path depth_dir = fs::path(shared_dir) / sequence / "depth";
+    if (!fs::is_directory(depth_dir)) continue;
+    std::vector<std::string> files;
+    for (const fs::directory_entry& entry : fs::directory_iterator(depth_dir)) {
+      if (entry.path().extension() == ".png") files.push_back(entry.path().filename().string());
+    }
+    std::sort(files.begin(), files.end());
+    for (const std::string& file : files)
+      frames.push_back({sequence, "depth/" + file, false, 5000.f});
+  }
+  const SharedPlaneFrame clouds[] = {
+      {"pcl_test_clouds", "table_scene_mug_stereo_textured.pcd", true, 10000.f},
+      {"pcl_test_clouds", "grabber_sequences/frame_20121214T142255.814212.pcd", true, 1000.f},
+      {"pcl_test_clouds", "grabber_sequences/frame_20121214T142256.068683.pcd", true, 1000.f},
+      {"pcl_test_clouds", "grabber_sequences/frame_20121214T142256.332395.pcd", true, 1000.f},
+  };
+  for (const SharedPlaneFrame& cloud : clouds) {
+    if (fs::exists(fs::path(shared_dir) / cloud.sequence / cloud.file)) frames.push_back(cloud);
+  }
+  return frames;
+}
+
+// The shared frames the plane test asserts the coverage bar on (the bench reports it over all of
+// SharedPlaneFrames): spread over the two fr1/rpy parts, with the frames whose depth has the most
+// pixels at 3-4 m (a far wall: .865542, .134711, .537650, .743958), and the PCL clouds.
+inline const std::vector<SharedPlaneFrame>& AssertedSharedPlaneFrames() {
   static const std::vector<SharedPlaneFrame> frames = {
       {"tum_fr1_rpy_seg_a", "depth/1305031229.796923.png", false, 5000.f},
       {"tum_fr1_rpy_seg_a", "depth/1305031230.598843.png", false, 5000.f},

@@ -9,13 +9,11 @@
 // region, carries the bar: our pixels where PCL gives no verdict are not counted either way.
 // Both IoUs are printed.
 //
-// The shared frames (tests/support/shared_plane_frames.h: TUM fr1/rpy frames with walls at
-// 3-4 m, the PCL test clouds of a stereo table top and a Kinect office), read from
-// ../shared/data, skipped without it: every PCL region of >= 5000 pixels is covered >= 80% by
-// one of our planes and not split (no second plane of ours holds >= 10% of it), both over the
-// region's pixels less those of our planes that are clearly other surfaces (kOtherSurfaceDeg).
-// Coverage, not IoU, is the bar there: PCL stops regions at its curvature and connectivity
-// limits (it cuts one floor into several regions), so where ours is larger PCL gives no verdict.
+// The shared frames (tests/support/shared_plane_frames.h AssertedSharedPlaneFrames: TUM fr1/rpy
+// frames with walls at 3-4 m, the PCL test clouds of a stereo table top and a Kinect office),
+// read from ../shared/data, skipped without it: every PCL region of >= 5000 pixels covered >= 80%
+// by one of our planes and not split, as tests/support/pcl_region_cover.h judges it (the bench
+// reports the same judgement over every shared frame).
 // VKSLAM_PLANES_DUMP_DIR=DIR writes our label images there (<fixture stem>_ours.png) to compare
 // with the fixtures' PNGs.
 #include <gtest/gtest.h>
@@ -35,6 +33,7 @@
 
 #include "vkslam/host/io/image_io.h"
 #include "vkslam/host/planes/plane_extraction.h"
+#include "vkslam/tests/support/pcl_region_cover.h"
 #include "vkslam/tests/support/shared_plane_frames.h"
 #include "vkslam/tests/support/test_support.h"
 
@@ -45,66 +44,23 @@ using testing::BackendTest;
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr float kTumDepthScale = 5000.f;    // TUM depth PNG units per metre
-// The issue's bars: PCL regions of >= 5000 pixels, IoU >= 0.8, not fragmented.
-constexpr int64_t kMinRegionPixels = 5000;
+// The bundled frames' bar (from the issue): IoU >= 0.8, not fragmented.
 constexpr double kMinIou = 0.8;
-constexpr double kFragmentFraction = 0.1;  // one of our planes holding >= 10% of a region
-constexpr double kMinCover = 0.8;          // shared frames: one plane covers >= 80% of a region
-// Shared frames: where one of our planes is tilted by more than kOtherSurfaceDeg from PCL's
-// region and the region's pixels it holds lie at least kOtherSurfaceFit times closer (RMS) to it
-// than to PCL's plane, they are another surface (a box side, the wall past a corner, a slanted
-// object on the floor) that PCL's 2 cm refinement band took into the region: not judged. A split
-// of one plane (the issue's stripes) gives labels whose pixels fit PCL's plane as well.
-constexpr double kOtherSurfaceDeg = 10.0;
-constexpr double kOtherSurfaceFit = 2.0;
-// PCL's band reaches a few pixels past its plane's border: more than this share of a region on
-// other surfaces would be our mistake, not PCL's (observed: up to 0.19, thin walls at corners).
-constexpr double kMaxOtherSurface = 0.25;
 
-struct PclRegion {
-  int label = 0;
-  int64_t pixels = 0;                                 // pixels with the label in the PNG
-  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit, facing the camera, as Plane::normal
-  double offset_m = 0;                                // n . x + d = 0, d >= 0
-};
-
-struct PclFixture {
-  Image<uint16_t> labels;
-  std::vector<PclRegion> regions;
-};
-
-// tests/data/pcl_omps/<stem>.json and its label PNG; `source` must be the frame the JSON names.
-PclFixture ReadPclFixture(const std::string& stem, const std::string& source) {
-  const std::string json_path = testing::DataPath("pcl_omps/" + stem + ".json");
-  std::ifstream file(json_path);
-  if (!file) throw std::runtime_error("missing fixture '" + json_path + "'");
-  const nlohmann::json json = nlohmann::json::parse(file);
-  PclFixture fixture;
-  fixture.labels =
-      ReadDepthPng(testing::DataPath("pcl_omps/" + json.at("labels_png").get<std::string>()));
-  if (json.at("source").get<std::string>() != source) {
-    throw std::runtime_error("fixture '" + json_path + "' is for another frame");
-  }
-  for (const nlohmann::json& r : json.at("regions")) {
-    PclRegion region;
-    region.label = r.at("label").get<int>();
-    region.pixels = r.at("inliers").get<int64_t>();
-    const std::vector<double> c = r.at("coefficients").get<std::vector<double>>();
-    const Eigen::Vector3d n(c.at(0), c.at(1), c.at(2));
-    const double sign = c.at(3) >= 0 ? 1.0 : -1.0;
-    region.normal = sign * n / n.norm();
-    region.offset_m = sign * c.at(3) / n.norm();
-    fixture.regions.push_back(region);
-  }
-  return fixture;
-}
+using testing::CountOverlap;
+using testing::kMinRegionPixels;
+using testing::kSplitFraction;
+using testing::LabelOverlap;
+using testing::PclFixture;
+using testing::PclRegion;
 
 // tests/data/<sequence>/depth/<stamp>.png -> tests/data/pcl_omps/<sequence>_<stamp>_pcl_omps*.
 PclFixture ReadBundledPclFixture(const std::string& depth_path) {
   const std::filesystem::path path(depth_path);
   const std::string sequence = path.parent_path().parent_path().filename().string();
-  return ReadPclFixture(sequence + "_" + path.stem().string() + "_pcl_omps",
-                        "tests/data/" + sequence + "/depth/" + path.filename().string());
+  return testing::ReadPclFixture(testing::DataPath("pcl_omps"),
+                                 sequence + "_" + path.stem().string() + "_pcl_omps",
+                                 "tests/data/" + sequence + "/depth/" + path.filename().string());
 }
 
 struct RegionScore {
@@ -115,26 +71,8 @@ struct RegionScore {
   int best_plane = 0;         // our label with the best iou_on_pcl_plane, 0 if none overlaps
   double largest_cover = 0;   // largest fraction of the region's pixels one plane of ours holds
   double second_cover = 0;    // the next largest
-  int fragments = 0;          // our planes holding >= kFragmentFraction of the region's pixels
+  int fragments = 0;          // our planes holding >= kSplitFraction of the region's pixels
 };
-
-// Pixel counts of one frame's two label images.
-struct LabelOverlap {
-  std::map<int, int64_t> pcl_count, our_count, our_unlabelled_by_pcl;
-  std::map<std::pair<int, int>, int64_t> both;  // (PCL label, our label) -> pixels
-};
-
-LabelOverlap CountOverlap(const Image<uint16_t>& pcl, const Image<uint16_t>& ours) {
-  LabelOverlap o;
-  for (size_t i = 0; i < pcl.data.size(); ++i) {
-    const int p = pcl.data[i], q = ours.data[i];
-    if (p != 0) ++o.pcl_count[p];
-    if (q != 0) ++o.our_count[q];
-    if (q != 0 && p == 0) ++o.our_unlabelled_by_pcl[q];
-    if (p != 0 && q != 0) ++o.both[{p, q}];
-  }
-  return o;
-}
 
 RegionScore ScoreRegion(const LabelOverlap& o, const PclRegion& region) {
   RegionScore score;
@@ -155,7 +93,7 @@ RegionScore ScoreRegion(const LabelOverlap& o, const PclRegion& region) {
     const double cover = double(shared) / double(region.pixels);
     score.second_cover = std::max(score.second_cover, std::min(cover, score.largest_cover));
     score.largest_cover = std::max(score.largest_cover, cover);
-    score.fragments += cover >= kFragmentFraction;
+    score.fragments += cover >= kSplitFraction;
   }
   return score;
 }
@@ -215,7 +153,7 @@ TEST_P(PlaneRealFramesTest, PclOmpsRegionsAreFoundWhole) {
           << frame << ", PCL region " << region.label << " (" << region.pixels << " px)";
       EXPECT_EQ(score.fragments, 1)
           << frame << ", PCL region " << region.label << ": " << score.fragments
-          << " of our planes each hold >= " << kFragmentFraction * 100 << "% of it";
+          << " of our planes each hold >= " << kSplitFraction * 100 << "% of it";
     }
   }
   EXPECT_GT(regions_checked, 0) << "the fixtures hold no PCL region of >= " << kMinRegionPixels
@@ -231,13 +169,14 @@ TEST_P(PlaneRealFramesTest, SharedFramesPclRegionsAreCoveredByOnePlane) {
   const std::string shared = SharedDataDir();
   int frames = 0, regions_checked = 0;
   PrintHeader();
-  for (const testing::SharedPlaneFrame& frame : testing::SharedPlaneFrames()) {
+  for (const testing::SharedPlaneFrame& frame : testing::AssertedSharedPlaneFrames()) {
     const std::string path = shared + "/" + frame.sequence + "/" + frame.file;
     if (!std::ifstream(path).good()) continue;
     ++frames;
     const testing::LoadedDepthFrame loaded = testing::LoadSharedPlaneFrame(shared, frame);
     const PclFixture pcl =
-        ReadPclFixture(frame.FixtureStem(), "../shared/data/" + frame.sequence + "/" + frame.file);
+        testing::ReadPclFixture(testing::DataPath("pcl_omps"), frame.FixtureStem(),
+                                "../shared/data/" + frame.sequence + "/" + frame.file);
     ASSERT_EQ(pcl.labels.width, loaded.depth_m.width) << path;
     ASSERT_EQ(pcl.labels.height, loaded.depth_m.height) << path;
     const PlaneSegmentation ours = ExtractPlanes(context(), loaded.depth_m, loaded.intrinsics);
@@ -254,52 +193,20 @@ TEST_P(PlaneRealFramesTest, SharedFramesPclRegionsAreCoveredByOnePlane) {
       ++regions_checked;
       const RegionScore score = ScoreRegion(overlap, region);
       PrintRegion(name, region, score, ours);
-      // Our planes in the region, largest share first, with the other surfaces set apart.
-      std::vector<std::pair<int64_t, int>> shares;  // (pixels in the region, our label)
-      // RMS distance of the region's pixels held by each of our planes to that plane and to PCL's.
-      std::map<int, double> sq_ours, sq_pcl;
-      const PinholeIntrinsics& k = loaded.intrinsics;
-      for (size_t i = 0; i < pcl.labels.data.size(); ++i) {
-        const int q = ours.labels.data[i];
-        if (pcl.labels.data[i] != region.label || q == 0) continue;
-        const int u = int(i % size_t(pcl.labels.width)), v = int(i / size_t(pcl.labels.width));
-        const double z = loaded.depth_m.data[i];
-        const Eigen::Vector3d p((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z);
-        const Plane& plane = ours.planes[size_t(q) - 1];
-        sq_ours[q] += std::pow(plane.normal.dot(p) + plane.offset_m, 2);
-        sq_pcl[q] += std::pow(region.normal.dot(p) + region.offset_m, 2);
-      }
-      int64_t other_surface = 0;
-      for (const auto& [key, shared] : overlap.both) {
-        if (key.first != region.label) continue;
-        const Plane& plane = ours.planes[size_t(key.second) - 1];
-        const double tilt_deg =
-            std::acos(std::min(1.0, std::abs(plane.normal.dot(region.normal)))) * kRadToDeg;
-        const double rms_ours = std::sqrt(sq_ours[key.second] / double(shared));
-        const double rms_pcl = std::sqrt(sq_pcl[key.second] / double(shared));
-        if (tilt_deg > kOtherSurfaceDeg && rms_pcl >= kOtherSurfaceFit * rms_ours) {
-          other_surface += shared;
-        } else {
-          shares.push_back({shared, key.second});
-        }
-      }
-      std::sort(shares.rbegin(), shares.rend());
-      const double judged = double(region.pixels - other_surface);
-      const double cover = shares.empty() ? 0.0 : double(shares[0].first) / judged;
-      const double second = shares.size() < 2 ? 0.0 : double(shares[1].first) / judged;
+      const testing::RegionCover judged =
+          testing::JudgeRegionCover(pcl, region, overlap, ours, loaded.depth_m, loaded.intrinsics);
       std::printf(
           "[cover] %-42s %3d %6lld: judged %6lld px (other surfaces %5.2f), cover %5.3f, "
           "second %5.3f\n",
           name.c_str(), region.label, static_cast<long long>(region.pixels),
-          static_cast<long long>(judged), double(other_surface) / double(region.pixels), cover,
-          second);
-      EXPECT_LE(double(other_surface), kMaxOtherSurface * double(region.pixels))
+          static_cast<long long>(judged.judged), judged.other_surface, judged.cover, judged.second);
+      EXPECT_LE(judged.other_surface, testing::kMaxOtherSurface)
           << name << ", PCL region " << region.label << ": most of it on other planes of ours";
-      EXPECT_GE(cover, kMinCover) << name << ", PCL region " << region.label << " ("
-                                  << region.pixels << " px)";
-      EXPECT_LT(second, kFragmentFraction)
+      EXPECT_GE(judged.cover, testing::kMinCover)
+          << name << ", PCL region " << region.label << " (" << region.pixels << " px)";
+      EXPECT_LT(judged.second, kSplitFraction)
           << name << ", PCL region " << region.label << " is split: a second plane of ours "
-          << "holds " << second * 100 << "% of it";
+          << "holds " << judged.second * 100 << "% of it";
     }
   }
   if (frames == 0) GTEST_SKIP() << shared << " holds none of the shared plane frames";
