@@ -117,6 +117,10 @@ std::string OffsetHistogramRange::Validate() const {
       .problem();
 }
 
+float DepthTolerance::AtDepth(float z_m) const {
+  return shader::DepthToleranceM(z_m, shader::vec4(a, b, c, k_sigma), min_m, step_per_z2);
+}
+
 std::string DepthTolerance::Validate() const {
   return FieldCheck("DepthTolerance")
       .NonNegative("a", a)

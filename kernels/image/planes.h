@@ -101,12 +101,9 @@ struct DepthTolerance {
   float k_sigma = 3.0f;
   float min_m = 0.004f;
   float step_per_z2 = 0.00285f;  // depth step / z^2, 1 / m
-  // The same float operations as shaders/common/planes.glsl, DepthToleranceM.
-  float AtDepth(float z_m) const {
-    const float dz = z_m - c;
-    const float t = k_sigma * (a + b * dz * dz) + 0.5f * step_per_z2 * z_m * z_m;
-    return t > min_m ? t : min_m;
-  }
+  // The tolerance at depth z_m (metres): shaders/common/planes.glsl, DepthToleranceM, the
+  // function the pixel stages call.
+  float AtDepth(float z_m) const;
 
   // Empty when every field is in range, else the first broken rule naming the field.
   std::string Validate() const;
