@@ -18,6 +18,7 @@
 #include "busy.h"
 #include "machine_limits.h"
 #include "plane_cover_bench.h"
+#include "pose_graph_bench.h"
 #include "registration_bench.h"
 #include "vkslam/engine/probe/diagnostics.h"
 #include "vkslam/host/io/atomic_file.h"
@@ -204,6 +205,7 @@ void Bench::WriteJson() const {
   out["registration"] = registration_;
   out["wide_baseline"] = wide_baseline_;
   out["plane_cover"] = plane_cover_;
+  out["pose_graph"] = pose_graph_;
   out["skipped"] = skipped_;
   std::string path = options_.json_path;
   if (path.empty()) {
@@ -285,6 +287,18 @@ int Bench::Run() {
     wide_baseline_ = RunWideBaselineBench(w);
   } else {
     Skip("wide-baseline", "--no-wide-baseline");
+  }
+
+  if (options_.pose_graphs) {
+    PoseGraphBenchOptions g;
+    g.folder = std::filesystem::weakly_canonical(
+                   std::filesystem::path(options_.odometry_folder).parent_path() / "pose_graphs")
+                   .string();
+    g.threads = options_.cpu_threads > 0 ? options_.cpu_threads : 2;
+    g.quick = options_.quick;
+    pose_graph_ = RunPoseGraphBench(g);
+  } else {
+    Skip("pose graphs", "--no-pose-graphs");
   }
 
   std::printf("\n== Results (times in ms; GB/s = bytes_moved / median; %%BW = GB/s / bandwidth "

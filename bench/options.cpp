@@ -54,6 +54,9 @@ Options ParseArgs(int argc, char** argv) {
   app.add_flag(
       "--no-wide-baseline", [&](int64_t) { options.wide_baseline = false; },
       "skip the wide-baseline RGB-D pairs (0.25-3 s apart, against Open3D when built in)");
+  app.add_flag(
+      "--no-pose-graphs", [&](int64_t) { options.pose_graphs = false; },
+      "skip the pose-graph optimisation of the benchmark graphs (../shared/data/pose_graphs)");
   const std::map<std::string, DeviceNearestStructure> structures = {
       {"auto", DeviceNearestStructure::kAuto},
       {"grid", DeviceNearestStructure::kGrid},

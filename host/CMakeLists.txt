@@ -1,4 +1,4 @@
 # The host layer: what chains several kernels, and never a Vulkan type.
-#   io/  geometry/  solvers/  registration/  odometry/  planes/  evaluation/  synthetic/
+#   io/  geometry/  solvers/  registration/  odometry/  planes/  graph/  evaluation/  synthetic/
 vkslam_add_layer(host SEES engine_api kernels
                  LINKS PNG::PNG liblzf::liblzf embree Ceres::ceres OpenMP::OpenMP_CXX)

@@ -136,7 +136,23 @@ if(TARGET vkslam_cli)
             --reference ${meshes}/room_corner_truth.txt --voxel 0.05 0 --max-distance 0.2 0.05
             --out ${cli_out}/register_mesh.txt)
 
+  # `vkslam graph optimize` on the bundled tiny grid (9 poses, 11 edges): the SE-Sync objective
+  # falls from the file's poses (256.3) to a minimum below the chordal start (28.7).
+  set(graphs ${CMAKE_CURRENT_SOURCE_DIR}/data/pose_graphs)
+  vkslam_cli_test(NAME cli.graph_optimize_tiny_grid EXIT 0
+    OUTPUT "nodes 9  edges 11  \\(odometry 8, loop 3\\).*SE-Sync objective +input 2\\.56[0-9]+e\\+02  initial 2\\.86[0-9]+e\\+01  final 1\\.8[0-9]+e\\+01.*termination converged"
+    EXISTS ${cli_out}/graph_tiny.g2o ${cli_out}/graph_tiny.json
+    COMMAND graph optimize ${graphs}/tinyGrid3D.g2o --weighting isotropic --init chordal
+            --out ${cli_out}/graph_tiny.g2o --json ${cli_out}/graph_tiny.json)
+
   # --- bad input: exit status 1, a message naming the input ----------------------------------
+  vkslam_cli_test(NAME cli.graph_edge_to_missing_node EXIT 1
+    OUTPUT "g2o file '[^']*edge_to_missing_node\\.g2o' line 4: edge 1 -> 2 names vertex 2"
+    ABSENT ${cli_out}/graph_bad.g2o
+    COMMAND graph optimize ${fixtures}/edge_to_missing_node.g2o --out ${cli_out}/graph_bad.g2o)
+  vkslam_cli_test(NAME cli.graph_bad_init_word EXIT 105
+    OUTPUT "--init: gauss not in .odometry,chordal."
+    COMMAND graph optimize ${graphs}/tinyGrid3D.g2o --init gauss)
   vkslam_cli_test(NAME cli.register_mesh_without_faces EXIT 1
     OUTPUT "no 'element face' in the header" ABSENT ${cli_out}/x.txt
     COMMAND register ${meshes}/room_corner_scan.xyz ${bunny}/bun000.ply --mesh --out x.txt)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes the file parsers of host/io with libFuzzer + ASan + UBSan: point clouds (ply, pcd,
-# kitti, xyz), PNG, TUM lists, 4x4 matrices and TUM trajectories.
+# kitti, xyz), PNG, TUM lists, 4x4 matrices, TUM trajectories and g2o pose graphs.
 #   tools/fuzz.sh [seconds per target, default 10]
 # Builds tests/fuzz in build/fuzz with clang (installing clang-14 and libclang-rt-14-dev when
 # clang++ or its fuzzer runtime is missing), runs every fuzz_<target> in turn on a fresh copy of
@@ -55,7 +55,7 @@ export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 failed=0
 summary=()
-for target in ply pcd kitti xyz png tum_list matrix trajectory; do
+for target in ply pcd kitti xyz png tum_list matrix trajectory g2o; do
   corpus="$build/corpus/$target"
   artifacts="$build/artifacts/$target/"
   log="$build/fuzz_$target.log"

@@ -1,6 +1,6 @@
 # libFuzzer targets for the file parsers of host/io (point clouds, PNG, TUM lists, 4x4 matrices,
-# TUM trajectories): a standalone project that compiles only the parsers and what they need, with
-# clang and
+# TUM trajectories) and host/graph (g2o pose graphs): a standalone project that compiles only
+# the parsers and what they need, with clang and
 # -fsanitize=fuzzer,address,undefined. Built and run by tools/fuzz.sh:
 #   CC=clang CXX=clang++ cmake -S tests/fuzz -B build/fuzz && cmake --build build/fuzz
 #   build/fuzz/fuzz_ply -max_total_time=10 <corpus copy>
@@ -44,6 +44,7 @@ add_library(vkslam_io_parsers STATIC
   ${io}/point_cloud_io.cpp ${io}/ply_io.cpp ${io}/pcd_io.cpp ${io}/kitti_bin_io.cpp
   ${io}/xyz_io.cpp ${io}/read_file.cpp ${io}/atomic_file.cpp ${io}/image_io.cpp
   ${io}/tum_dataset.cpp ${io}/trajectory.cpp ${io}/matrix_io.cpp
+  ${VKSLAM_SOURCE_DIR}/host/graph/g2o_file.cpp ${VKSLAM_SOURCE_DIR}/host/graph/pose_graph.cpp
   ${VKSLAM_SOURCE_DIR}/kernels/core/point_cloud.cpp
   ${VKSLAM_SOURCE_DIR}/engine/error.cpp ${VKSLAM_SOURCE_DIR}/engine/field_check.cpp
   ${VKSLAM_SOURCE_DIR}/engine/enum_names.cpp)
@@ -55,7 +56,7 @@ target_link_options(vkslam_io_parsers PUBLIC ${sanitizers})
 
 # tools/fuzz.sh runs every target listed here, on tests/fuzz/corpus/<name without fuzz_>.
 foreach(target fuzz_ply fuzz_pcd fuzz_kitti fuzz_xyz fuzz_png fuzz_tum_list fuzz_matrix
-               fuzz_trajectory)
+               fuzz_trajectory fuzz_g2o)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE vkslam_io_parsers)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)

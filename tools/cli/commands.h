@@ -117,5 +117,21 @@ struct RegisterArgs {
 };
 int RunRegisterCommand(const RegisterArgs& args);
 
+// `vkslam graph optimize IN.g2o --out OUT.g2o`: pose-graph optimisation
+// (host/graph/pose_graph_optimizer.h) of a g2o file (host/graph/g2o_file.h); the costs, the
+// SE-Sync objective, iterations and time per stage on stdout, optionally as JSON.
+struct GraphArgs {
+  std::string in_path;
+  std::string out_path;  // empty: nothing written
+  std::string json_path;
+  std::string init = "chordal";
+  std::string weighting = "full";
+  std::string loop_loss = "none";
+  double loop_loss_scale = 3.0;
+  int max_iterations = 100;
+  int threads = 2;
+};
+int RunGraphCommand(const GraphArgs& args);
+
 }  // namespace tools
 }  // namespace vkslam

@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "vkslam/engine/context.h"
 #include "vkslam/engine/error.h"
+#include "vkslam/host/graph/pose_graph_optimizer.h"
 #include "vkslam/host/registration/icp_registration.h"
 #include "vkslam/kernels/icp/icp_terms.h"
 #include "vkslam/kernels/rgbd/rgbd_alignment.h"
@@ -208,6 +209,50 @@ CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
   return c;
 }
 
+// `graph optimize`: the verb is a nested subcommand, so later verbs (e.g. a summary) fit beside it.
+CLI::App* AddGraphCommand(CLI::App* app, GraphArgs* args, CLI::App** optimize) {
+  CLI::App* graph = app->add_subcommand("graph", "Pose graphs (g2o files)");
+  graph->require_subcommand(1);
+  CLI::App* command = graph->add_subcommand(
+      "optimize", "Optimise a g2o pose graph on Ceres and write it back as g2o");
+  command->footer(
+      "Prints nodes, edges, the initial and final Ceres cost, the SE-Sync objective (the one "
+      "the published global optima refer to), iterations and the time of each stage.");
+  command
+      ->add_option("graph", args->in_path,
+                   "g2o file (VERTEX_SE3:QUAT / EDGE_SE3:QUAT or "
+                   "VERTEX_SE2 / EDGE_SE2, FIX)")
+      ->required();
+  command->add_option("--out", args->out_path, "g2o file to write with the optimised poses");
+  command->add_option("--json", args->json_path, "also write the statistics as JSON");
+  command
+      ->add_option("--init", args->init,
+                   "chordal: chordal relaxation of the rotations, then the translations; "
+                   "odometry: the file's poses (chained odometry where it has none)")
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<PoseGraphInit>()));
+  command
+      ->add_option("--weighting", args->weighting,
+                   "full: the g2o information matrices; isotropic: SE-Sync's weights kappa, "
+                   "tau (its objective, that of the published optima)")
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<PoseGraphWeighting>()));
+  command
+      ->add_option("--loop-loss", args->loop_loss,
+                   "robust loss on loop edges: none or cauchy (false loops lose their pull)")
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<PoseGraphLoss>()));
+  command
+      ->add_option("--loop-loss-scale", args->loop_loss_scale,
+                   "cauchy: scale c of the whitened residual")
+      ->capture_default_str();
+  command->add_option("--max-iterations", args->max_iterations, "Levenberg-Marquardt iterations")
+      ->capture_default_str();
+  command->add_option("--threads", args->threads, "Ceres threads")->capture_default_str();
+  *optimize = command;
+  return graph;
+}
+
 }  // namespace
 }  // namespace tools
 }  // namespace vkslam
@@ -228,10 +273,15 @@ int main(int argc, char** argv) {
   CLI::App* odometry = vkslam::tools::AddOdometryCommand(&app, &odometry_args);
   vkslam::tools::RegisterArgs register_args;
   CLI::App* register_command = vkslam::tools::AddRegisterCommand(&app, &register_args);
+  vkslam::tools::GraphArgs graph_args;
+  CLI::App* graph_optimize = nullptr;
+  vkslam::tools::AddGraphCommand(&app, &graph_args, &graph_optimize);
 
   try {
     app.parse(argc, argv);
-    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (devices, normals, planes, eval, odometry, register)");
+    if (app.get_subcommands().empty())
+      throw CLI::RequiredError(
+          "A subcommand (devices, normals, planes, eval, odometry, register, graph)");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -243,6 +293,7 @@ int main(int argc, char** argv) {
     if (eval->parsed()) return vkslam::tools::RunEvalCommand(eval_args);
     if (odometry->parsed()) return vkslam::tools::RunOdometryCommand(odometry_args);
     if (register_command->parsed()) return vkslam::tools::RunRegisterCommand(register_args);
+    if (graph_optimize->parsed()) return vkslam::tools::RunGraphCommand(graph_args);
   } catch (const vkslam::Error& e) {
     std::cerr << "vkslam: error: " << e.what() << "\n";
     return 1;
