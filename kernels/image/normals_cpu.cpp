@@ -224,6 +224,18 @@ inline void PixelRow(const PointRow* rows, int u_begin, int u_end, const Normals
   }
 }
 
+// The first pixel at or after u that is wanted (wanted[u] != 0), or w if none: eight at a time
+// over the unwanted stretches, which are most of a row.
+inline int NextWanted(const uint8_t* wanted, int u, int w) {
+  for (; u + 8 <= w; u += 8) {
+    uint64_t eight;
+    std::memcpy(&eight, wanted + u, sizeof(eight));
+    if (eight != 0) break;
+  }
+  while (u < w && !wanted[u]) ++u;
+  return u;
+}
+
 // Normals of the wanted pixels of row v under a cell mask (wanted[u] != 0), zero elsewhere.
 // Each run of wanted pixels is computed as one span of a whole number of kBlock pixels (a
 // vector of the widest clone: shorter spans fall to the scalar remainder loop, measured 5x
@@ -237,11 +249,7 @@ inline void MaskedPixelRow(const PointRow* rows, const uint8_t* wanted, int w,
   float* c[4] = {results.Component(0), results.Component(1), results.Component(2),
                  results.Component(3)};
   int computed_end = 0;  // pixels before it are computed
-  for (int u = 0; u < w;) {
-    if (!wanted[u]) {
-      ++u;
-      continue;
-    }
+  for (int u = NextWanted(wanted, 0, w); u < w; u = NextWanted(wanted, u, w)) {
     int run_end = u + 1;
     while (run_end < w && wanted[run_end]) ++run_end;
     const int length = (run_end - u + kBlock - 1) / kBlock * kBlock;

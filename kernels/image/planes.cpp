@@ -462,35 +462,37 @@ void RefineNormalCells(const NormalMap& coarse, const Image<uint16_t>& coarse_la
   cells->height = ch;
   cells->data.assign(size_t(cw) * size_t(ch), 0);
   const bool few_labels = p.size() + 1 <= 64;
-#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
-  for (int cv = 0; cv < ch; ++cv) {
-    for (int cu = 0; cu < cw; ++cu) {
-      const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
-      if (!coarse.valid[c]) continue;
-      const Eigen::Vector4f& n = coarse.normals[c];
-      const shader::vec3 normal(n.x(), n.y(), n.z());
-      bool any = false, all_facing = true;
-      auto face = [&](uint16_t label) {
-        any = true;
-        all_facing = all_facing && shader::PlaneFacing(normal, 1.0f, p[size_t(label) - 1], cos_max);
-      };
-      if (few_labels) {  // each distinct label once, from a bit set
-        uint64_t set = 0;
-        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
-          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
-            set |= uint64_t(1) << coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+#pragma omp parallel num_threads(std::max(1, threads))
+  {
+    std::vector<uint64_t> sets(few_labels ? size_t(cw) : 0);
+#pragma omp for schedule(static)
+    for (int cv = 0; cv < ch; ++cv) {
+      if (few_labels) internal::NeighbourLabelSets(coarse_labels, cv, radius, sets.data());
+      for (int cu = 0; cu < cw; ++cu) {
+        const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+        if (!coarse.valid[c]) continue;
+        const Eigen::Vector4f& n = coarse.normals[c];
+        const shader::vec3 normal(n.x(), n.y(), n.z());
+        bool any = false, all_facing = true;
+        auto face = [&](uint16_t label) {
+          any = true;
+          all_facing =
+              all_facing && shader::PlaneFacing(normal, 1.0f, p[size_t(label) - 1], cos_max);
+        };
+        if (few_labels) {  // each distinct label once, from a bit set
+          for (uint64_t set = sets[size_t(cu)]; set != 0; set &= set - 1) {
+            face(uint16_t(__builtin_ctzll(set)));
+          }
+        } else {
+          for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
+            for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
+              const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
+              if (label != 0) face(label);
+            }
           }
         }
-        for (set &= ~uint64_t(1); set != 0; set &= set - 1) face(uint16_t(__builtin_ctzll(set)));
-      } else {
-        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
-          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
-            const uint16_t label = coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
-            if (label != 0) face(label);
-          }
-        }
+        cells->data[c] = any && (!all_facing || n.w() >= edge_min_curvature);
       }
-      cells->data[c] = any && (!all_facing || n.w() >= edge_min_curvature);
     }
   }
 }

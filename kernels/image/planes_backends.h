@@ -28,6 +28,10 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
 void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels,
                          const std::vector<shader::vec4>& planes,
                          const shader::ReassignPush& push, int threads, Image<uint16_t>* out);
+// The labels (1 .. 63: labels.data below 64) of the (2 radius + 1)^2 pixels around each pixel
+// of row v, clipped to the image, as bit sets (bit l for label l, label 0 left out), into
+// sets[0 .. width - 1].
+void NeighbourLabelSets(const Image<uint16_t>& labels, int v, int radius, uint64_t* sets);
 // moments (may be null): per-thread sums of the labels written (RowMoments), one vector of
 // planes.size() + 1 per thread, thread order = row order.
 void RefinePlaneLabelsCpu(const NormalMap& full, const NormalMap& coarse,

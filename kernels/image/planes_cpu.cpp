@@ -53,6 +53,41 @@ inline void KeepBest(float score, int label, float* best, int* best_label) {
   }
 }
 
+// KeepBest over the candidates' PlaneScore for one pixel of the reassignment, dividing (in
+// DistanceScore) only where two or more candidates accept it: those that do not never win, and
+// a single one that does wins whatever its score. Candidates may come in any order.
+class ReassignChoice {
+ public:
+  ReassignChoice(vec3 normal, float has_normal, vec3 point, float tolerance, float cos_max)
+      : normal_(normal),
+        point_(point),
+        has_normal_(has_normal),
+        tolerance_(tolerance),
+        cos_max_(cos_max) {}
+  void Offer(int label, const vec4& plane) {
+    if (!shader::PlaneAccepts(normal_, has_normal_, point_, plane, tolerance_, cos_max_)) return;
+    if (++accepted_ == 1) {
+      first_label_ = label, first_plane_ = plane;
+      return;
+    }
+    if (accepted_ == 2) Score(first_label_, first_plane_);
+    Score(label, plane);
+  }
+  // The label chosen, 0 for none.
+  int Label() const { return accepted_ == 1 ? first_label_ : best_ >= 0.0f ? best_label_ : 0; }
+
+ private:
+  void Score(int label, const vec4& plane) {
+    KeepBest(shader::PlaneScore(normal_, has_normal_, point_, plane, tolerance_, cos_max_), label,
+             &best_, &best_label_);
+  }
+  vec3 normal_, point_;
+  float has_normal_, tolerance_, cos_max_;
+  int accepted_ = 0, first_label_ = 0, best_label_ = 0;
+  vec4 first_plane_{};
+  float best_ = -1.0f;
+};
+
 // Sums per-thread histograms (each `size` counts, thread-major) into out.
 void SumHistograms(const std::vector<uint32_t>& per_thread, size_t size, int threads,
                    std::vector<uint32_t>* out) {
@@ -64,6 +99,36 @@ void SumHistograms(const std::vector<uint32_t>& per_thread, size_t size, int thr
 }
 
 }  // namespace
+
+namespace {
+
+// NeighbourLabelSets on raw rows (restrict: the compiler may vectorize the loops along the row).
+// columns: w + 2 radius words of scratch.
+VKSLAM_CPU_CLONES void NeighbourLabelRow(const uint16_t* __restrict labels, int w, int h, int v,
+                                         int radius, uint64_t* __restrict columns,
+                                         uint64_t* __restrict sets) {
+  const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+  // Each column's labels over the window's rows (zero columns at both ends), then each window's,
+  // the OR of its columns'.
+  columns += radius;
+  for (int x = -radius; x < w + radius; ++x) columns[x] = 0;
+  for (int y = y0; y <= y1; ++y) {
+    const uint16_t* row = labels + size_t(y) * size_t(w);
+    for (int x = 0; x < w; ++x) columns[x] |= uint64_t(1) << (row[x] & 63);
+  }
+  for (int u = 0; u < w; ++u) sets[u] = ~uint64_t(1) & columns[u - radius];  // 0 is no plane
+  for (int dx = 1 - radius; dx <= radius; ++dx) {
+    for (int u = 0; u < w; ++u) sets[u] |= ~uint64_t(1) & columns[u + dx];
+  }
+}
+
+}  // namespace
+
+void NeighbourLabelSets(const Image<uint16_t>& labels, int v, int radius, uint64_t* sets) {
+  std::vector<uint64_t>& columns = Scratch<uint64_t, 13>(size_t(labels.width) + 2 * size_t(radius));
+  NeighbourLabelRow(labels.data.data(), labels.width, labels.height, v, radius, columns.data(),
+                    sets);
+}
 
 namespace {
 
@@ -233,10 +298,20 @@ void AssignOffsetClassesCpu(const NormalMap& normals, const Image<uint8_t>& mode
     const vec3 point = Xyz(normals.points[i]);
     const float d = shader::PlaneOffset(Xyz(modes[m - 1]), point);
     const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
+    // The best DistanceScore, the first of equal ones; peaks beyond the tolerance never win and
+    // a single one within it wins whatever its score, so the scores (a division each) are
+    // computed only where a second one is within it.
     float best = -1.0f;
-    int best_j = -1;
+    int best_j = -1, within = 0;
     for (const int j : mode_peaks[size_t(m)]) {
-      const float s = shader::DistanceScore(d - peaks[j].y, tolerance);
+      const float distance = d - peaks[j].y;
+      if (!(std::abs(distance) <= tolerance)) continue;
+      if (++within == 1) {
+        best_j = j;
+        continue;
+      }
+      if (within == 2) best = shader::DistanceScore(d - peaks[best_j].y, tolerance);
+      const float s = shader::DistanceScore(distance, tolerance);
       if (s > best) best = s, best_j = j;
     }
     if (best_j >= 0) classes->data[i] = uint16_t(best_j + 1);
@@ -291,34 +366,44 @@ void ReassignSliding(const NormalMap& normals, const Image<uint16_t>& labels,
         const size_t i = size_t(v) * size_t(w) + size_t(u);
         if (normals.points[i].w() == 0.f || present.empty()) continue;
         const vec3 point = Xyz(normals.points[i]);
-        const vec3 normal = Xyz(normals.normals[i]);
-        const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
         const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
-        if (present.size() == 1) {
-          // One candidate (interior pixels, and pixels beside unlabelled ones): acceptance
-          // alone decides, as the full loop would.
-          const uint16_t only = present[0];
-          const bool ok = shader::PlaneAccepts(normal, has_normal, point, planes[only - 1u],
-                                               tolerance, cos_max);
-          out->data[i] = ok ? only : uint16_t(0);
-          continue;
-        }
-        float best = -1.0f;
-        int best_label = 0;
-        for (const uint16_t label : present) {
-          const float s = shader::PlaneScore(normal, has_normal, point, planes[label - 1u],
-                                             tolerance, cos_max);
-          KeepBest(s, label, &best, &best_label);
-        }
-        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+        ReassignChoice choice(Xyz(normals.normals[i]), normals.valid[i] ? 1.0f : 0.0f, point,
+                              tolerance, cos_max);
+        for (const uint16_t label : present) choice.Offer(label, planes[label - 1u]);
+        out->data[i] = uint16_t(choice.Label());
       }
       for (int x = std::max(0, w - radius - 1); x < w; ++x) column(x, y0, y1, -1);
     }
   }
 }
 
-// Up to 64 kWords - 1 labels: the window's labels as a bit set, the OR of its columns' sets,
-// each the OR of its rows' bits (no branches for the common windows of one label).
+// Row v's window label sets for ReassignBitSets: word k of pixel u's set at windows[k w + u],
+// from label_bits (word k of each pixel's label as a bit set, k w h + i). Separable: each
+// column's set is the OR of its rows' bits, a window's the OR of its columns', both as loops
+// along the row that vectorize. columns: kWords (w + 2 radius) words of scratch.
+VKSLAM_CPU_CLONES void WindowLabelSets(const uint64_t* __restrict label_bits, int w, int h, int v,
+                                       int radius, int words, uint64_t* __restrict columns,
+                                       uint64_t* __restrict windows) {
+  const size_t padded = size_t(w) + 2 * size_t(radius);
+  const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
+  for (int k = 0; k < words; ++k) {
+    uint64_t* column = columns + size_t(k) * padded;  // zeros at both ends
+    std::fill(column, column + padded, uint64_t(0));
+    column += radius;
+    for (int y = y0; y <= y1; ++y) {
+      const uint64_t* row = label_bits + (size_t(k) * size_t(h) + size_t(y)) * size_t(w);
+      for (int x = 0; x < w; ++x) column[x] |= row[x];
+    }
+    uint64_t* window = windows + size_t(k) * size_t(w);
+    std::fill(window, window + w, uint64_t(0));
+    for (int dx = -radius; dx <= radius; ++dx) {
+      for (int u = 0; u < w; ++u) window[u] |= column[u + dx];
+    }
+  }
+}
+
+// Up to 64 kWords - 1 labels: the window's labels as a bit set (WindowLabelSets; no branches for
+// the common windows of one label).
 template <int kWords>
 void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
                      const std::vector<vec4>& planes, const shader::ReassignPush& p, int threads,
@@ -328,62 +413,45 @@ void ReassignBitSets(const NormalMap& normals, const Image<uint16_t>& labels,
   const vec4 model = p.tolerance;
   const float min_m = p.limits.x, cos_max = p.limits.y, step_per_z2 = p.limits.z;
   *out = Image<uint16_t>(w, h, 0);
+  const int64_t n = int64_t(w) * int64_t(h);
+  uint64_t* label_bits = Scratch<uint64_t, 12>(kWords * size_t(n)).data();
 #pragma omp parallel num_threads(threads)
   {
-    std::vector<Set> columns(static_cast<size_t>(w));
+    // Each pixel's label as a bit of word label / 64 (label 0, no plane, as none).
+#pragma omp for schedule(static)
+    for (int64_t i = 0; i < n; ++i) {
+      const int label = labels.data[size_t(i)];
+      for (int k = 0; k < kWords; ++k) {
+        const bool in_word = label != 0 && label >> 6 == k;
+        label_bits[size_t(k) * size_t(n) + size_t(i)] = in_word ? uint64_t(1) << (label & 63) : 0u;
+      }
+    }
+    std::vector<uint64_t> columns(kWords * (size_t(w) + 2 * size_t(radius)));
+    std::vector<uint64_t> windows(kWords * size_t(w));
 #pragma omp for schedule(static)
     for (int v = 0; v < h; ++v) {
-      const int y0 = std::max(0, v - radius), y1 = std::min(h - 1, v + radius);
-      for (int x = 0; x < w; ++x) {
-        Set set{};
-        for (int y = y0; y <= y1; ++y) {
-          const uint16_t label = labels.data[size_t(y) * size_t(w) + size_t(x)];
-          const uint64_t bit = uint64_t(1) << (label & 63);
-          for (int k = 0; k < kWords; ++k) set[size_t(k)] |= (label >> 6) == k ? bit : 0u;
-        }
-        set[0] &= ~uint64_t(1);  // label 0 is no plane
-        columns[size_t(x)] = set;
-      }
+      WindowLabelSets(label_bits, w, h, v, radius, kWords, columns.data(), windows.data());
       for (int u = 0; u < w; ++u) {
         const size_t i = size_t(v) * size_t(w) + size_t(u);
         if (normals.points[i].w() == 0.f) continue;
-        Set set{};
-        for (int x = std::max(0, u - radius); x <= std::min(w - 1, u + radius); ++x) {
-          for (int k = 0; k < kWords; ++k) set[size_t(k)] |= columns[size_t(x)][size_t(k)];
-        }
-        // How many labels: none, one (a single non-zero word with a single bit) or more.
-        int words = 0, members = 0;
+        Set set;
+        uint64_t any = 0;
         for (int k = 0; k < kWords; ++k) {
-          const uint64_t bits = set[size_t(k)];
-          words += bits != 0;
-          members += bits == 0 ? 0 : (bits & (bits - 1)) == 0 ? 1 : 2;
+          set[size_t(k)] = windows[size_t(k) * size_t(w) + size_t(u)];
+          any |= set[size_t(k)];
         }
-        if (words == 0) continue;
-        if (words > 1) members = 2;
+        if (any == 0) continue;
         const vec3 point = Xyz(normals.points[i]);
-        const vec3 normal = Xyz(normals.normals[i]);
-        const float has_normal = normals.valid[i] ? 1.0f : 0.0f;
         const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
-        float best = -1.0f;
-        int best_label = 0;
+        ReassignChoice choice(Xyz(normals.normals[i]), normals.valid[i] ? 1.0f : 0.0f, point,
+                              tolerance, cos_max);
         for (int k = 0; k < kWords; ++k) {
           for (uint64_t bits = set[size_t(k)]; bits != 0; bits &= bits - 1) {
             const int label = 64 * k + __builtin_ctzll(bits);
-            if (members == 1) {
-              // One candidate (interior pixels, and pixels beside unlabelled ones):
-              // acceptance alone decides, as the full loop would.
-              const bool ok = shader::PlaneAccepts(normal, has_normal, point,
-                                                   planes[size_t(label) - 1u], tolerance, cos_max);
-              best_label = ok ? label : 0;
-              best = ok ? 0.0f : -1.0f;
-              continue;
-            }
-            const float s = shader::PlaneScore(normal, has_normal, point,
-                                               planes[size_t(label) - 1u], tolerance, cos_max);
-            KeepBest(s, label, &best, &best_label);
+            choice.Offer(label, planes[size_t(label) - 1u]);
           }
         }
-        out->data[i] = uint16_t(best >= 0.0f ? best_label : 0);
+        out->data[i] = uint16_t(choice.Label());
       }
     }
   }
@@ -408,13 +476,14 @@ void ReassignToPlanesCpu(const NormalMap& normals, const Image<uint16_t>& labels
 // the moments), picked at load time.
 struct RefineRows {
   const NormalMap& full;
-  const NormalMap& coarse;
   const std::vector<vec4>& planes;
   const shader::RefinePush& p;
   const std::vector<uint16_t>& candidates;
   const std::vector<uint8_t>& candidate_count;
-  const std::vector<uint8_t>& facing_all;
   const std::vector<uint8_t>& distance_only;
+  // The coarse normals as five planes of cw x ch floats (x, y, z, curvature, valid as 1 or 0),
+  // for pixel loops that read their cells' normals as vectors.
+  const float* cell_normals;
   size_t stride;
   Image<uint16_t>* out;
 };
@@ -442,119 +511,135 @@ struct ViewRowSource {
   }
 };
 
+// Whether cell b takes the same candidates as cell a through LabelByCandidates: the same list,
+// and not a one-plane distance-only cell (RefineRow's faster run).
+inline bool SharesCandidates(const RefineRows& job, size_t a, size_t b) {
+  const int count = job.candidate_count[a];
+  if (job.candidate_count[b] != count || (count == 1 && job.distance_only[b])) return false;
+  const uint16_t* list_a = job.candidates.data() + a * job.stride;
+  const uint16_t* list_b = job.candidates.data() + b * job.stride;
+  return std::equal(list_a, list_a + count, list_b);
+}
+
+// Labels of pixels first .. first + n - 1 (n <= kCandidateBlock) of a row of cell row cv, whose
+// cells share one list of `count` candidates: the shader's choice per pixel (RefineNormalCheck
+// against the pixel's own cell, then the best PlaneScore, ties to the lower label), candidate by
+// candidate with the pixels in the inner loops, so that they vectorize (the block's arrays are
+// local, so the compiler knows they alias nothing). Pixels without a point get 0.
+// The loops run over a whole number of kCandidateVector pixels (moved left at the row's end), as
+// shorter ones would fall to the scalar remainder loop; the pixels added are not written.
+constexpr int kCandidateBlock = 64;
+constexpr int kCandidateVector = 16;  // floats in the widest clone's vector
+template <typename Source>
+inline void LabelByCandidates(const RefineRows& job, int cv, int first, int n, const Source& full,
+                              const uint16_t* list, int count, uint16_t* labels) {
+  const shader::RefinePush& p = job.p;
+  const int w = p.size.x, level = p.shape.x, cw = p.size.z;
+  const vec4 model = p.tolerance;
+  const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
+  const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x, step_per_z2 = p.edge.y;
+  const int m = std::min(w, (n + kCandidateVector - 1) / kCandidateVector * kCandidateVector);
+  const int begin = std::min(first, w - m);  // pixels begin .. begin + m - 1 are computed
+  float check[4][kCandidateBlock], tolerance[kCandidateBlock], best[kCandidateBlock];
+  int best_label[kCandidateBlock];
+  const size_t cells = size_t(cw) * size_t(p.size.w);
+  const float* cell_row = job.cell_normals + size_t(cv) * size_t(cw);
+  for (int j = 0; j < m; ++j) {
+    const int u = begin + j;
+    // The pixel's cell (the last cell also takes the columns past cw << level).
+    const float* cell = cell_row + std::min(u >> level, cw - 1);
+    const vec4 coarse(cell[0], cell[cells], cell[2 * cells], cell[3 * cells]);
+    const vec4 c = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse, cell[4 * cells],
+                                             cos_agree, cos_max, cos_edge, edge_min_curvature);
+    check[0][j] = c.x, check[1][j] = c.y, check[2][j] = c.z, check[3][j] = c.w;
+    tolerance[j] = shader::DepthToleranceM(full.Point(u).z, model, min_m, step_per_z2);
+    best[j] = -1.0f;
+    best_label[j] = 0;
+  }
+  for (int k = 0; k < count; ++k) {
+    const int label = list[k];
+    const vec4 plane = job.planes[size_t(label) - 1];
+    for (int j = 0; j < m; ++j) {
+      const vec3 normal(check[0][j], check[1][j], check[2][j]);
+      const float s =
+          shader::PlaneScore(normal, 1.0f, full.Point(begin + j), plane, tolerance[j], check[3][j]);
+      // KeepBest as selects.
+      const bool better = s > best[j] || (s == best[j] && s >= 0.0f && label < best_label[j]);
+      best[j] = better ? s : best[j];
+      best_label[j] = better ? label : best_label[j];
+    }
+  }
+  for (int u = first; u < first + n; ++u) {
+    const int j = u - begin;
+    labels[u] = full.HasPoint(u) && best[j] >= 0.0f ? uint16_t(best_label[j]) : uint16_t(0);
+  }
+}
+
 template <typename Source>
 inline void RefineRow(const RefineRows& job, int v, const Source& full,
                       std::vector<SegmentMoments>* mine) {
-  const NormalMap& coarse = job.coarse;
   const std::vector<vec4>& planes = job.planes;
   const shader::RefinePush& p = job.p;
   const std::vector<uint16_t>& candidates = job.candidates;
   const std::vector<uint8_t>& candidate_count = job.candidate_count;
-  const std::vector<uint8_t>& facing_all = job.facing_all;
   const std::vector<uint8_t>& distance_only = job.distance_only;
   const size_t stride = job.stride;
-  Image<uint16_t>* out = job.out;
   const int w = p.size.x, cw = p.size.z, ch = p.size.w;
   const int level = p.shape.x;
   const vec4 model = p.tolerance;
-  const float min_m = p.limits.x, cos_max = p.limits.y, cos_agree = p.limits.z;
-  const float step_per_z2 = p.edge.y;
-  const float cos_edge = p.limits.w, edge_min_curvature = p.edge.x;
-  {
-    const int cv = std::min(v >> level, ch - 1);
-    // The moments of the pixels labelled, in raster order (as AccumulateSegmentMoments).
-    std::optional<RowMoments> sums;
-    if (mine != nullptr) sums.emplace(mine, v);
-    auto label_pixel = [&](int u, size_t i, uint16_t label) {
-      out->data[i] = label;
-      if (label != 0 && sums) sums->Add(u, label, full.Point4(u));
-    };
-    for (int cu = 0; cu < cw; ++cu) {
-      size_t c = size_t(cv) * size_t(cw) + size_t(cu);
-      const int count = candidate_count[c];
-      // The last cell also takes the columns past cw << level (a rounded-down coarse width).
-      const int u_begin = cu << level;
-      int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
-      if (count == 0) {  // every pixel of the row is written: *out is not cleared first
-        std::fill(out->data.begin() + std::ptrdiff_t(size_t(v) * size_t(w) + size_t(u_begin)),
-                  out->data.begin() + std::ptrdiff_t(size_t(v) * size_t(w) + size_t(u_end)),
-                  uint16_t(0));
-        continue;
-      }
-      const uint16_t* list = candidates.data() + c * stride;
-      if (count == 1 && distance_only[c]) {
-        // Most pixels: one plane and distance alone, over the run of cells that share both.
-        const uint16_t label = list[0];
-        while (cu + 1 < cw && candidate_count[c + 1] == 1 && distance_only[c + 1] &&
-               candidates[(c + 1) * stride] == label) {
-          ++cu, ++c;
-          u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
-        }
-        const vec4 plane = planes[size_t(label) - 1];
-        // The labels first, in a loop that vectorizes; then the span's moments, pixel by pixel
-        // in the same order as label_pixel would add them.
-        uint16_t* span = out->data.data() + size_t(v) * size_t(w);
-        for (int u = u_begin; u < u_end; ++u) {
-          const vec3 point = full.Point(u);
-          const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
-          const bool ok = full.HasPoint(u) && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
-          span[u] = ok ? label : uint16_t(0);
-        }
-        if (sums) sums->AddSpan(u_begin, u_end, label, span, [&](int u) { return full.Point4(u); });
-        continue;
-      }
-      const vec4 coarse4(coarse.normals[c].x(), coarse.normals[c].y(), coarse.normals[c].z(),
-                         coarse.normals[c].w());
-      const vec3 coarse_normal = Xyz(coarse4);
-      const float coarse_valid = coarse.valid[c] ? 1.0f : 0.0f;
-      const bool all_facing = facing_all[c];
-      if (count == 1) {
-        // One candidate, and acceptance decides (the shader's loop gives the same). Where the
-        // pixel's normal agrees with its cell's, the normal test is the cell's.
-        const int label = list[0];
-        const vec4 plane = planes[size_t(label) - 1];
-        const bool cell_facing = all_facing;
-        for (int u = u_begin; u < u_end; ++u) {
-          const size_t i = size_t(v) * size_t(w) + size_t(u);
-          const vec3 point = full.Point(u);
-          const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
-          if (!full.HasPoint(u) || !(std::abs(shader::PlaneDistance(plane, point)) <= tolerance)) {
-            label_pixel(u, i, 0);
-            continue;
-          }
-          const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
-                                                       coarse_valid, cos_agree, cos_max, cos_edge,
-                                                       edge_min_curvature);
-          const bool cell_check = check.w == cos_max && check.x == coarse_normal.x &&
-                                  check.y == coarse_normal.y && check.z == coarse_normal.z;
-          const bool ok = cell_check ? cell_facing
-                                     : shader::PlaneFacing(Xyz(check), 1.0f, plane, check.w);
-          label_pixel(u, i, ok ? uint16_t(label) : uint16_t(0));
-        }
-        continue;
-      }
-      for (int u = u_begin; u < u_end; ++u) {
-        const size_t i = size_t(v) * size_t(w) + size_t(u);
-        if (!full.HasPoint(u)) {
-          label_pixel(u, i, 0);
-          continue;
-        }
-        const vec3 point = full.Point(u);
-        const vec4 check = shader::RefineNormalCheck(full.Normal(u), full.Valid(u), coarse4,
-                                                     coarse_valid, cos_agree, cos_max, cos_edge,
-                                                     edge_min_curvature);
-        const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
-        float best = -1.0f;
-        int best_label = 0;
-        for (int k = 0; k < count; ++k) {
-          const int label = list[k];
-          const float s = shader::PlaneScore(Xyz(check), 1.0f, point, planes[label - 1],
-                                             tolerance, check.w);
-          KeepBest(s, label, &best, &best_label);
-        }
-        label_pixel(u, i, uint16_t(best >= 0.0f ? best_label : 0));
-      }
+  const float min_m = p.limits.x, step_per_z2 = p.edge.y;
+  const int cv = std::min(v >> level, ch - 1);
+  uint16_t* row = job.out->data.data() + size_t(v) * size_t(w);
+  // The moments of the pixels labelled, in raster order (as AccumulateSegmentMoments).
+  std::optional<RowMoments> sums;
+  if (mine != nullptr) sums.emplace(mine, v);
+  auto add_moments = [&](int u_begin, int u_end) {
+    for (int u = u_begin; u < u_end; ++u) {
+      if (row[u] != 0) sums->Add(u, row[u], full.Point4(u));
     }
+  };
+  for (int cu = 0; cu < cw; ++cu) {
+    size_t c = size_t(cv) * size_t(cw) + size_t(cu);
+    const int count = candidate_count[c];
+    // The last cell also takes the columns past cw << level (a rounded-down coarse width).
+    const int u_begin = cu << level;
+    int u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+    if (count == 0) {  // every pixel of the row is written: *out is not cleared first
+      std::fill(row + u_begin, row + u_end, uint16_t(0));
+      continue;
+    }
+    const uint16_t* list = candidates.data() + c * stride;
+    if (count == 1 && distance_only[c]) {
+      // Most pixels: one plane and distance alone, over the run of cells that share both.
+      const uint16_t label = list[0];
+      while (cu + 1 < cw && candidate_count[c + 1] == 1 && distance_only[c + 1] &&
+             candidates[(c + 1) * stride] == label) {
+        ++cu, ++c;
+        u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+      }
+      const vec4 plane = planes[size_t(label) - 1];
+      // The labels first, in a loop that vectorizes; then the span's moments, pixel by pixel
+      // in the same order as add_moments would add them.
+      for (int u = u_begin; u < u_end; ++u) {
+        const vec3 point = full.Point(u);
+        const float tolerance = shader::DepthToleranceM(point.z, model, min_m, step_per_z2);
+        const bool ok =
+            full.HasPoint(u) && std::abs(shader::PlaneDistance(plane, point)) <= tolerance;
+        row[u] = ok ? label : uint16_t(0);
+      }
+      if (sums) sums->AddSpan(u_begin, u_end, label, row, [&](int u) { return full.Point4(u); });
+      continue;
+    }
+    // Pixels whose normals may matter: the run of cells with this list, at once.
+    while (cu + 1 < cw && SharesCandidates(job, c, c + 1)) {
+      ++cu, ++c;
+      u_end = cu == cw - 1 ? w : std::min(w, (cu + 1) << level);
+    }
+    for (int first = u_begin; first < u_end; first += kCandidateBlock) {
+      LabelByCandidates(job, cv, first, std::min(kCandidateBlock, u_end - first), full, list, count,
+                        row);
+    }
+    if (sums) add_moments(u_begin, u_end);
   }
 }
 
@@ -599,27 +684,26 @@ void RunRefine(const NormalMap& full, const NormalMap& coarse,
   const size_t stride = size_t(span) * size_t(span);
   std::vector<uint16_t>& candidates = Scratch<uint16_t, 2>(size_t(cw) * size_t(ch) * stride);
   std::vector<uint8_t>& candidate_count = Scratch<uint8_t, 3>(size_t(cw) * size_t(ch));
-  // Per cell: whether the cell's normal faces every candidate, and whether distance alone
-  // decides there: the cell's normal is invalid, or the cell is flat and faces every candidate,
-  // so no pixel's own normal can change the outcome (RefineNormalCheck gives either no check or
-  // the cell's normal, which passes) and it is not read (RefineNormalCells names the others).
-  std::vector<uint8_t>& facing_all = Scratch<uint8_t, 8>(size_t(cw) * size_t(ch));
+  // Per cell: whether distance alone decides there: the cell's normal is invalid, or the cell is
+  // flat and faces every candidate, so no pixel's own normal can change the outcome
+  // (RefineNormalCheck gives either no check or the cell's normal, which passes) and it is not
+  // read (RefineNormalCells names the others).
   std::vector<uint8_t>& distance_only = Scratch<uint8_t, 9>(size_t(cw) * size_t(ch));
+  const size_t cells = size_t(cw) * size_t(ch);
+  float* cell_normals = Scratch<float, 10>(5 * cells).data();
   const bool few_labels = planes.size() + 1 <= 64;
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int cv = 0; cv < ch; ++cv) {
+    std::vector<uint64_t>& sets = Scratch<uint64_t, 14>(few_labels ? size_t(cw) : 0);
+    if (few_labels) NeighbourLabelSets(coarse_labels, cv, radius, sets.data());
     for (int cu = 0; cu < cw; ++cu) {
       const size_t c = size_t(cv) * size_t(cw) + size_t(cu);
       uint16_t* list = candidates.data() + c * stride;
       int count = 0;
       if (few_labels) {  // as a bit set, listed in increasing label order
-        uint64_t set = 0;
-        for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
-          for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
-            set |= uint64_t(1) << coarse_labels.data[size_t(y) * size_t(cw) + size_t(x)];
-          }
+        for (uint64_t set = sets[size_t(cu)]; set != 0; set &= set - 1) {
+          list[count++] = uint16_t(__builtin_ctzll(set));
         }
-        for (set &= ~uint64_t(1); set != 0; set &= set - 1) list[count++] = uint16_t(__builtin_ctzll(set));
       } else {
         for (int y = std::max(0, cv - radius); y <= std::min(ch - 1, cv + radius); ++y) {
           for (int x = std::max(0, cu - radius); x <= std::min(cw - 1, cu + radius); ++x) {
@@ -634,14 +718,15 @@ void RunRefine(const NormalMap& full, const NormalMap& coarse,
       for (int k = 0; k < count; ++k) {
         all &= shader::PlaneFacing(vec3(n.x(), n.y(), n.z()), 1.0f, planes[size_t(list[k]) - 1], cos_max);
       }
-      facing_all[c] = all;
       distance_only[c] = !coarse.valid[c] || (all && n.w() < edge_min_curvature);
+      for (int k = 0; k < 4; ++k) cell_normals[size_t(k) * cells + c] = n[k];
+      cell_normals[4 * cells + c] = coarse.valid[c] ? 1.0f : 0.0f;
     }
   }
   out->width = w, out->height = h;
   out->data.resize(size_t(w) * size_t(h));  // RefineRow writes every pixel
-  const RefineRows job{full, coarse, planes, p, candidates, candidate_count, facing_all,
-                       distance_only, stride, out};
+  const RefineRows job{full,          planes,       p,      candidates, candidate_count,
+                       distance_only, cell_normals, stride, out};
   if (moments != nullptr) {
     // Fixed bands (kMomentBands), so the double sums do not depend on the thread count.
     const int bands = std::min(kMomentBands, std::max(1, h));

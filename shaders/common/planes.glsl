@@ -94,12 +94,18 @@ bool PlaneAccepts(vec3 n, float has_normal, vec3 p, vec4 plane, float tolerance_
 //   the pixel's own normal within the looser edge angle: it still tells a box side from its top;
 // - no check (cos -2) elsewhere: a flat cell with a disagreeing pixel normal is noise (far
 //   pixels), and a missing normal gives nothing to check; distance alone decides.
+// Written as per-component selects, without early returns, so the CPU twin's pixel loop
+// vectorizes.
 vec4 RefineNormalCheck(vec3 n_full, float valid_full, vec4 coarse, float valid_coarse,
                        float cos_agree, float cos_max, float cos_edge, float edge_min_curvature) {
   vec3 n_coarse = vec3(coarse.x, coarse.y, coarse.z);
-  if (valid_full == 0.0f || valid_coarse == 0.0f) return vec4(n_coarse.x, n_coarse.y, n_coarse.z, -2.0f);
-  if (dot(n_full, n_coarse) >= cos_agree) return vec4(n_coarse.x, n_coarse.y, n_coarse.z, cos_max);
-  return vec4(n_full.x, n_full.y, n_full.z, coarse.w >= edge_min_curvature ? cos_edge : -2.0f);
+  bool no_normal = valid_full == 0.0f || valid_coarse == 0.0f;
+  bool agree = dot(n_full, n_coarse) >= cos_agree;
+  bool own = !no_normal && !agree;
+  float own_cos = coarse.w >= edge_min_curvature ? cos_edge : -2.0f;
+  float cos_check = no_normal ? -2.0f : (agree ? cos_max : own_cos);
+  return vec4(own ? n_full.x : n_coarse.x, own ? n_full.y : n_coarse.y,
+              own ? n_full.z : n_coarse.z, cos_check);
 }
 
 // Segment moments (AccumulateSegmentMoments) are summed per image row and label in float, about
