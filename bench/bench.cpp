@@ -296,6 +296,7 @@ int Bench::Run() {
                    .string();
     g.threads = options_.cpu_threads > 0 ? options_.cpu_threads : 2;
     g.quick = options_.quick;
+    g.peers = options_.peers;
     pose_graph_ = RunPoseGraphBench(g);
   } else {
     Skip("pose graphs", "--no-pose-graphs");

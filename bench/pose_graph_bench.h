@@ -4,8 +4,9 @@
 // information. Per graph and setting: the median wall time of read + initialise + solve over the
 // runs (and each stage), iterations, termination, and the SE-Sync objective reached beside the
 // published optimum (data/pose_graphs/README.md, SE-Sync paper Table 2) as a ratio. CPU, Ceres.
-// Open3D's GlobalOptimization on the same graphs is not run here yet (it takes minutes per graph
-// on this machine).
+// With the peers, Open3D's GlobalOptimization (peers/peers_pose_graph.h) runs on the same 3D
+// graphs from the file's poses, capped in iterations, and its poses are scored by the same
+// objective.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -19,6 +20,9 @@ struct PoseGraphBenchOptions {
   int runs = 3;        // timed runs per graph and setting (the median is reported)
   int threads = 2;     // Ceres threads
   bool quick = false;  // the small graphs only, one run
+  // Open3D's GlobalOptimization on the 3D graphs (built with VKSLAM_BENCH_PEERS; --no-peers
+  // leaves it out): one run each, capped per graph (pose_graph_bench.cpp, kGraphs).
+  bool peers = true;
 };
 
 // Prints the table to stdout; returns it as JSON (the "pose_graph" key of the bench file), or an

@@ -17,6 +17,7 @@
 #include <string>
 #include <tuple>
 
+#include "peer_matrix.h"
 #include "peers_common.h"
 #include "peers_odometry.h"
 
@@ -26,14 +27,7 @@ namespace {
 
 using peers::Clock;
 using peers::Ms;
-
-PeerMatrix4 ToRowMajor(const Eigen::Matrix4d& m) {
-  PeerMatrix4 out{};
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) out[size_t(4 * r + c)] = m(r, c);
-  }
-  return out;
-}
+using peers::ToRowMajor;
 
 // The copy into Open3D's own images counts as decoding (untimed): a caller of Open3D would
 // have decoded straight into them.

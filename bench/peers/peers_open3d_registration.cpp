@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "peer_matrix.h"
 #include "peers_common.h"
 #include "peers_registration.h"
 
@@ -28,8 +29,10 @@ namespace {
 
 using peers::CheckCloud;
 using peers::Clock;
+using peers::FromRowMajor;
 using peers::Median;
 using peers::Ms;
+using peers::ToRowMajor;
 namespace reg = open3d::pipelines::registration;
 
 // The copy into Open3D's double points is outside every timed part (see the header).
@@ -56,22 +59,6 @@ std::vector<float> ToFloats(const open3d::geometry::PointCloud& c) {
     out.push_back(float(p.x()));
     out.push_back(float(p.y()));
     out.push_back(float(p.z()));
-  }
-  return out;
-}
-
-Eigen::Matrix4d FromRowMajor(const PeerMatrix4& m) {
-  Eigen::Matrix4d out;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) out(r, c) = m[size_t(4 * r + c)];
-  }
-  return out;
-}
-
-PeerMatrix4 ToRowMajor(const Eigen::Matrix4d& m) {
-  PeerMatrix4 out{};
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) out[size_t(4 * r + c)] = m(r, c);
   }
   return out;
 }

@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "peer_matrix.h"
 #include "peers_common.h"
 #include "peers_registration.h"
 
@@ -30,6 +31,7 @@ using peers::CheckCloud;
 using peers::Clock;
 using peers::Median;
 using peers::Ms;
+using peers::ToRowMajor;
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 
 std::string Number(double x) {
@@ -47,22 +49,6 @@ Cloud::Ptr ToPcl(const PeerCloud& c) {
   out->width = static_cast<uint32_t>(c.count);
   out->height = 1;
   out->is_dense = true;
-  return out;
-}
-
-Eigen::Matrix4f FromRowMajor(const PeerMatrix4& m) {
-  Eigen::Matrix4f out;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) out(r, c) = float(m[size_t(4 * r + c)]);
-  }
-  return out;
-}
-
-PeerMatrix4 ToRowMajor(const Eigen::Matrix4f& m) {
-  PeerMatrix4 out{};
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) out[size_t(4 * r + c)] = double(m(r, c));
-  }
   return out;
 }
 
@@ -189,7 +175,7 @@ PeerRegistrationResult RunPclRegistration(const PeerCloud& source, const PeerClo
   result.iterations_source = "nr_iterations_ (protected member, read through a subclass)";
   const Cloud::Ptr src = ToPcl(source);
   const Cloud::Ptr tgt = ToPcl(target);
-  const Eigen::Matrix4f init = FromRowMajor(T_init);
+  const Eigen::Matrix4f init = peers::FromRowMajor<float>(T_init);
 
   if (method == PeerRegistrationMethod::kPclIcp) {
     const auto make = [&options] {
