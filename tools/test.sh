@@ -3,7 +3,7 @@
 #   1. Release build, every test with VKSLAM_BACKEND=cpu (Vulkan tests skip: "no Vulkan here");
 #   2. the same build on lavapipe (VKSLAM_BACKEND=vulkan), validation layer on, any message fails:
 #      the tests that touch a Vulkan context, then again with GPU-assisted validation;
-#   3. the libFuzzer targets of the point-cloud readers, briefly (tools/fuzz.sh), while step 4
+#   3. the libFuzzer targets of the file parsers, briefly (tools/fuzz.sh), while step 4
 #      compiles;
 #   4. a build under AddressSanitizer + UndefinedBehaviorSanitizer: the suite on the CPU backend,
 #      then every test that uses a Vulkan context on lavapipe;
@@ -35,7 +35,7 @@ echo "== Vulkan tests again with GPU-assisted validation (reports out-of-bounds 
 # (The odometry and whole-registration tests run the kernels tested just above, dozens of times
 # each: left out of this slow pass, they ran with the plain validation layer in the pass before.)
 
-echo "== libFuzzer targets of the point-cloud readers, 10 s each (longer by hand: tools/fuzz.sh 600),"
+echo "== libFuzzer targets of the file parsers (clouds, PNG, lists, trajectories, matrices, g2o), 10 s each (longer by hand: tools/fuzz.sh 600),"
 echo "   in the background while the sanitizer build below compiles (its report follows the build)"
 mkdir -p build
 bash tools/fuzz.sh 10 > build/test-fuzz.log 2>&1 &
