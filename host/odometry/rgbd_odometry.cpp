@@ -137,10 +137,15 @@ DenseSolverOptions WideBaselineSolverDefaults() {
 DenseSolveResult AlignRgbdFrames(DenseRgbdAlignment& alignment, const RgbdFrame& reference,
                                  const RgbdFrame& current, const Eigen::Isometry3d& T_initial,
                                  const RgbdAlignmentOptions& alignment_options,
-                                 const DenseSolverOptions& solver_options) {
+                                 const DenseSolverOptions& solver_options,
+                                 RgbdTermEquations* finest_terms) {
   ThrowIfInvalid(alignment_options.Validate());
   RgbdPairProblem problem(alignment, reference, current, alignment_options);
-  return SolveDenseAlignment(problem, T_initial, solver_options);
+  const DenseSolveResult result = SolveDenseAlignment(problem, T_initial, solver_options);
+  if (finest_terms != nullptr && !result.failed) {
+    *finest_terms = problem.FinestAt(result.T_current_reference);
+  }
+  return result;
 }
 
 RgbdOdometry::RgbdOdometry(Context& context, const PinholeIntrinsics& intrinsics,

@@ -117,9 +117,12 @@ class RgbdOdometry {
 // Solves T_current_reference between two frames (one pair, no keyframes): the building block of
 // RgbdOdometry::Track, for callers with their own frame management. For frames far apart, build
 // them with WideBaselineFrameDefaults and solve with WideBaselineSolverDefaults.
+// `finest_terms`, when given and the solve did not fail, receives the finest level's terms at
+// the solution (the photometric sigma and geometric association counts that judge overlap).
 DenseSolveResult AlignRgbdFrames(DenseRgbdAlignment& alignment, const RgbdFrame& reference,
                                  const RgbdFrame& current, const Eigen::Isometry3d& T_initial,
                                  const RgbdAlignmentOptions& alignment_options,
-                                 const DenseSolverOptions& solver_options);
+                                 const DenseSolverOptions& solver_options,
+                                 RgbdTermEquations* finest_terms = nullptr);
 
 }  // namespace vkslam

@@ -89,6 +89,11 @@ std::string DataPath(const std::string& relative) {
   return std::string(VKSLAM_TEST_DATA_DIR) + "/" + relative;
 }
 
+std::string SharedDataFolder(const std::string& name) {
+  const char* env = std::getenv("VKSLAM_SHARED_DATA");
+  return std::string(env != nullptr ? env : VKSLAM_SHARED_DATA_DIR) + "/" + name;
+}
+
 void ExpectError(const std::function<void()>& call, Error::Category category,
                  const std::string& fragment) {
   try {

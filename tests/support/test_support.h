@@ -69,6 +69,9 @@ void ExpectError(const std::function<void()>& call, Error::Category category,
 
 // Path of a file under tests/data.
 std::string DataPath(const std::string& relative);
+// Path of a folder of the shared data (../shared/data, or $VKSLAM_SHARED_DATA when set); tests
+// that need it skip when it is absent.
+std::string SharedDataFolder(const std::string& name);
 
 // Rotation angle (deg) and translation (m) of T_a^-1 T_b (kernels/core/rigid_transform.h).
 using ::vkslam::PoseError;

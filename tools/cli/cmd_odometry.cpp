@@ -15,6 +15,7 @@
 #include "cli_checks.h"
 #include "commands.h"
 #include "json_file.h"
+#include "trajectory_report.h"
 #include "vkslam/engine/error.h"
 #include "vkslam/host/evaluation/trajectory_evaluation.h"
 #include "vkslam/host/io/image_io.h"
@@ -38,29 +39,6 @@ double SecondsSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-bool FileExists(const std::string& path) { return std::ifstream(path).good(); }
-
-// The reason in a library error, without the function name it starts with ("ComputeAte: ").
-std::string Reason(const Error& e) {
-  const std::string what = MessageOf(e);
-  const size_t colon = what.find(": ");
-  const bool prefixed = colon != std::string::npos && what.compare(0, 7, "Compute") == 0;
-  return prefixed ? what.substr(colon + 2) : what;
-}
-
-// Runs `metric`; a metric the data cannot give (too few matched poses: kInvalidArgument from
-// host/evaluation) is printed as "<name> unavailable (<reason>)" and is not an error.
-template <typename Metric>
-void TryMetric(const char* name, Json* summary, const Metric& metric) {
-  try {
-    metric();
-  } catch (const Error& e) {
-    if (e.category() != Error::Category::kInvalidArgument) throw;
-    std::printf("  %s unavailable (%s)", name, Reason(e).c_str());
-    (*summary)["unavailable"][name] = Reason(e);
-  }
-}
-
 }  // namespace
 
 int RunOdometryCommand(const OdometryArgs& args) {
@@ -77,30 +55,11 @@ int RunOdometryCommand(const OdometryArgs& args) {
   const size_t count = args.max_frames > 0 ? std::min(frames.size(), size_t(args.max_frames))
                                            : frames.size();
   const std::string gt_path = args.folder + "/groundtruth.txt";
-  std::vector<std::string> inputs = {args.folder + "/rgb.txt", args.folder + "/depth.txt",
-                                     args.associations_path, gt_path};
-  for (const TumFrame& f : frames) {
-    inputs.push_back(f.rgb_path);
-    inputs.push_back(f.depth_path);
-  }
-  OutputFiles outputs(inputs);
+  OutputFiles outputs(TumFolderInputs(args.folder, args.associations_path, frames));
   outputs.Add(args.out_path, "--out");
   outputs.Add(args.json_path, "--json");
   // The optional ground truth is read before the run: a bad one is a warning, not a failure.
-  Trajectory gt;
-  if (FileExists(gt_path)) {
-    try {
-      gt = ReadTumTrajectory(gt_path);
-      if (gt.empty()) {
-        std::fprintf(stderr, "vkslam odometry: warning: '%s' is empty (no poses)",
-                     gt_path.c_str());
-      }
-    } catch (const Error& e) {
-      gt.clear();
-      std::fprintf(stderr, "vkslam odometry: warning: %s", MessageOf(e).c_str());
-    }
-    if (gt.empty()) std::fprintf(stderr, "; no evaluation against ground truth\n");
-  }
+  const Trajectory gt = ReadOptionalGroundTruth(gt_path, "vkslam odometry");
   Context context(ParseEnum<Backend>(args.backend));
   RgbdOdometryOptions options;
   options.alignment.terms = ParseEnum<AlignmentTerms>(args.mode);
@@ -175,45 +134,8 @@ int RunOdometryCommand(const OdometryArgs& args) {
                {"median_ms", {{"decode", Median(decode_ms)}, {"frame", Median(frame_ms)},
                               {"solve", Median(solve_ms)}, {"total", Median(total_ms)}}}};
   if (!gt.empty() && count > 1) {
-    TrajectoryEvaluationOptions eval;
-    eval.match = GroundTruthMatch::kInterpolated;
-    const Trajectory& est = odometry.trajectory();
     std::printf("against %s (interpolated at the colour timestamps):", gt_path.c_str());
-    TryMetric("ATE", &summary, [&] {
-      const AbsoluteTrajectoryError ate = ComputeAte(gt, est, eval);
-      std::printf(" ATE rmse %.4f m", ate.translation_m.rmse);
-      summary["ate_rmse_m"] = ate.translation_m.rmse;
-    });
-    TryMetric("RPE over 1 s", &summary, [&] {
-      const RelativePoseError rpe = ComputeRpe(gt, est, 1.0, DeltaUnit::kSeconds, eval);
-      std::printf("  RPE rmse %.4f m/s  %.3f deg/s", rpe.translation_m.rmse,
-                  rpe.rotation_deg.rmse);
-      summary["rpe_translation_m_per_s"] = rpe.translation_m.rmse;
-      summary["rpe_rotation_deg_per_s"] = rpe.rotation_deg.rmse;
-    });
-    if (count >= 3) {
-      TryMetric("RPE per frame", &summary, [&] {
-        const RelativePoseError per_frame_rpe =
-            ComputeRpe(gt, est, 1.0, DeltaUnit::kFrames, eval);
-        std::printf("  RPE per frame %.4f m  %.3f deg", per_frame_rpe.translation_m.rmse,
-                    per_frame_rpe.rotation_deg.rmse);
-        summary["rpe_per_frame_m"] = per_frame_rpe.translation_m.rmse;
-        summary["rpe_per_frame_deg"] = per_frame_rpe.rotation_deg.rmse;
-      });
-    } else {  // one pair: the error of its relative motion (the TUM RPE leaves the last pose out)
-      Eigen::Isometry3d gt0, gt1;
-      if (InterpolatePose(gt, est[0].timestamp_s, 0.1, &gt0) &&
-          InterpolatePose(gt, est[1].timestamp_s, 0.1, &gt1)) {
-        const PoseError error = ComputePoseError(
-            gt0.inverse() * gt1, est[0].T_world_camera.inverse() * est[1].T_world_camera);
-        std::printf(" relative motion error %.4f m  %.3f deg", error.translation_m,
-                    error.rotation_deg);
-        summary["pair_error_m"] = error.translation_m;
-        summary["pair_error_deg"] = error.rotation_deg;
-      } else {
-        std::printf(" no ground truth around the frames");
-      }
-    }
+    PrintTrajectoryErrors(gt, odometry.trajectory(), &summary);
     std::printf("\n");
   }
   if (!args.json_path.empty()) {

@@ -85,6 +85,26 @@ struct OdometryArgs {
 };
 int RunOdometryCommand(const OdometryArgs& args);
 
+// `vkslam slam <tum-folder> --out traj.txt`: RGB-D SLAM (host/slam/rgbd_slam.h): odometry,
+// keyframe graph, loop closure; progress (frames, Hz, loops tried / accepted) on stderr, a summary
+// with ATE / RPE before and after loop closure against the folder's groundtruth.txt.
+struct SlamArgs {
+  std::string folder;
+  std::string out_path;
+  std::string graph_path;     // g2o keyframe graph; empty: not written
+  std::string odometry_path;  // the odometry-only trajectory; empty: not written
+  std::string json_path;
+  std::string mode = "hybrid";
+  std::string backend = "auto";
+  std::string associations_path;
+  std::string intrinsics;
+  float depth_scale = 5000.f;
+  int max_frames = 0;
+  bool no_loop_closure = false;
+  bool foreground = false;
+};
+int RunSlamCommand(const SlamArgs& args);
+
 // `vkslam register SOURCE TARGET --method p2p|p2l|gicp|affine --out T.txt`: ICP registration
 // (host/registration/icp_registration.h) of two point-cloud files (PLY, PCD, KITTI .bin, XYZ). T.txt and
 // --init hold the 4x4 row-major T_target_source (maps source points into the target frame).

@@ -155,6 +155,46 @@ CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
   return command;
 }
 
+CLI::App* AddSlamCommand(CLI::App* app, SlamArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "slam", "RGB-D SLAM over a TUM RGB-D folder: odometry, loop closure, pose graph");
+  command->footer(
+      "Loops are looked for among keyframes at least 3 s older, near in pose under the drift "
+      "the path allows and alike in appearance, verified by dense alignment both ways, and "
+      "added to the keyframe graph, which is re-optimised (Ceres) on a worker thread. With a "
+      "groundtruth.txt in the folder, ATE and RPE are printed for the odometry alone and with "
+      "loop closure, and every accepted loop is checked against it.");
+  command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
+  command
+      ->add_option("--out", args->out_path,
+                   "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera), "
+                   "every frame, after loop closure")
+      ->required();
+  command->add_option("--graph", args->graph_path, "write the keyframe pose graph (g2o)");
+  command->add_option("--odometry-out", args->odometry_path,
+                      "also write the odometry-only trajectory (TUM)");
+  command->add_option("--json", args->json_path, "summary and every verified loop as JSON");
+  command->add_option("--mode", args->mode, Alternatives<AlignmentTerms>())
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<AlignmentTerms>()));
+  command->add_option("--backend", args->backend, Alternatives<Backend>())
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<Backend>()));
+  command->add_option(
+      "--associations", args->associations_path,
+      "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
+  command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
+  command->add_option("--depth-scale", args->depth_scale, "depth units per metre")
+      ->capture_default_str();
+  command
+      ->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all; >= 0)")
+      ->capture_default_str();
+  command->add_flag("--no-loop-closure", args->no_loop_closure, "odometry and keyframe graph only");
+  command->add_flag("--foreground", args->foreground,
+                    "loop closure on the tracking thread (same result, no worker thread)");
+  return command;
+}
+
 CLI::App* AddRegisterCommand(CLI::App* app, RegisterArgs* a) {
   CLI::App* c = app->add_subcommand(
       "register", "Align SOURCE to TARGET by ICP (point clouds: .ply .pcd .bin (KITTI) .xyz)");
@@ -271,6 +311,8 @@ int main(int argc, char** argv) {
   CLI::App* eval = vkslam::tools::AddEvalCommand(&app, &eval_args);
   vkslam::tools::OdometryArgs odometry_args;
   CLI::App* odometry = vkslam::tools::AddOdometryCommand(&app, &odometry_args);
+  vkslam::tools::SlamArgs slam_args;
+  CLI::App* slam = vkslam::tools::AddSlamCommand(&app, &slam_args);
   vkslam::tools::RegisterArgs register_args;
   CLI::App* register_command = vkslam::tools::AddRegisterCommand(&app, &register_args);
   vkslam::tools::GraphArgs graph_args;
@@ -281,7 +323,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
     if (app.get_subcommands().empty())
       throw CLI::RequiredError(
-          "A subcommand (devices, normals, planes, eval, odometry, register, graph)");
+          "A subcommand (devices, normals, planes, eval, odometry, slam, register, graph)");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -292,6 +334,7 @@ int main(int argc, char** argv) {
     if (planes->parsed()) return vkslam::tools::RunPlanesCommand(planes_args);
     if (eval->parsed()) return vkslam::tools::RunEvalCommand(eval_args);
     if (odometry->parsed()) return vkslam::tools::RunOdometryCommand(odometry_args);
+    if (slam->parsed()) return vkslam::tools::RunSlamCommand(slam_args);
     if (register_command->parsed()) return vkslam::tools::RunRegisterCommand(register_args);
     if (graph_optimize->parsed()) return vkslam::tools::RunGraphCommand(graph_args);
   } catch (const vkslam::Error& e) {

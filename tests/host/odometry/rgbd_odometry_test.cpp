@@ -9,6 +9,7 @@
 #include <string>
 #include <utility>
 
+#include "vkslam/tests/support/rgbd_sequence.h"
 #include "vkslam/tests/support/test_support.h"
 
 namespace vkslam::testing {
@@ -18,21 +19,7 @@ double AngleDeg(const Eigen::Isometry3d& T) {
   return Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
 }
 
-struct Sequence {
-  std::vector<RgbImage> rgb;
-  std::vector<DepthImageU16> depth;
-  Trajectory truth;
-  PinholeIntrinsics intrinsics;
-};
-
-RgbImage Grey(const Image<float>& intensity) {
-  RgbImage rgb(intensity.width, intensity.height);
-  for (size_t i = 0; i < intensity.size(); ++i) {
-    const uint8_t g = uint8_t(std::lround(255.0f * std::clamp(intensity.data[i], 0.0f, 1.0f)));
-    rgb.data[i] = {g, g, g};
-  }
-  return rgb;
-}
+using Sequence = RgbdSequence;
 
 // A textured room (3.2 x 2.6 x 2.5 m, boxes on the floor) seen by a camera that moves 1 cm and
 // turns 0.6 deg per frame on average along a smooth path, 30 frames per second, QVGA.
@@ -274,11 +261,6 @@ TEST(WideBaselineDefaultsTest, PyramidReachesFifteenPixelsAndSolverHasNoUpdateLi
                         ReadDepthPng(DataPath("tum_fr1_xyz/depth/1305031102.262886.png")),
                         TumFreiburg1Intrinsics(), WideBaselineFrameDefaults(640, 480));
   EXPECT_EQ(frame.levels(), 6);
-}
-
-std::string SharedDataFolder(const std::string& name) {
-  const char* env = std::getenv("VKSLAM_SHARED_DATA");
-  return std::string(env != nullptr ? env : VKSLAM_SHARED_DATA_DIR) + "/" + name;
 }
 
 // The wide-baseline presets on real pairs, from identity, against ground truth at the colour
