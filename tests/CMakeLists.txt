@@ -145,6 +145,15 @@ if(TARGET vkslam_cli)
     COMMAND graph optimize ${graphs}/tinyGrid3D.g2o --weighting isotropic --init chordal
             --out ${cli_out}/graph_tiny.g2o --json ${cli_out}/graph_tiny.json)
 
+  # `vkslam slam` on the bundled fr1/xyz pair (two frames: no loop, which needs frames 3 s apart):
+  # the trajectory, the keyframe graph, the odometry alone and the summary before and after.
+  vkslam_cli_test(NAME cli.slam_on_the_bundled_pair EXIT 0
+    OUTPUT "frames 2  keyframes [12]  refused 0  loops tried 0  accepted 0.*odometry only .*relative motion error 0\\.00[0-2][0-9] m.*with loop closure .*relative motion error 0\\.00[0-2][0-9] m"
+    EXISTS ${cli_out}/slam.txt ${cli_out}/slam.g2o ${cli_out}/slam_odometry.txt ${cli_out}/slam.json
+    COMMAND slam ${pair}
+            --out ${cli_out}/slam.txt --graph ${cli_out}/slam.g2o
+            --odometry-out ${cli_out}/slam_odometry.txt --json ${cli_out}/slam.json)
+
   # --- bad input: exit status 1, a message naming the input ----------------------------------
   vkslam_cli_test(NAME cli.graph_edge_to_missing_node EXIT 1
     OUTPUT "g2o file '[^']*edge_to_missing_node\\.g2o' line 4: edge 1 -> 2 names vertex 2"
@@ -162,6 +171,12 @@ if(TARGET vkslam_cli)
   vkslam_cli_test(NAME cli.eval_missing_file EXIT 1
     OUTPUT "cannot open TUM trajectory '/nonexistent/gt.txt'"
     COMMAND eval rpe --gt /nonexistent/gt.txt --est ${gt})
+  vkslam_cli_test(NAME cli.slam_missing_folder EXIT 1 OUTPUT "/nonexistent/tum/rgb.txt"
+    ABSENT ${cli_out}/x.txt
+    COMMAND slam /nonexistent/tum --out x.txt)
+  vkslam_cli_test(NAME cli.slam_negative_max_frames EXIT 1 OUTPUT "--max-frames.*must be >= 0"
+    ABSENT ${cli_out}/x.txt
+    COMMAND slam ${pair} --max-frames -2 --out x.txt)
   vkslam_cli_test(NAME cli.odometry_missing_folder EXIT 1 OUTPUT "/nonexistent/tum/rgb.txt"
     ABSENT ${cli_out}/x.txt
     COMMAND odometry /nonexistent/tum --out x.txt)

@@ -65,7 +65,7 @@ struct LoopClosureOptions {
   std::vector<int> max_iterations = {6};    // per level, as DenseSolverOptions::max_iterations
   double min_inlier_ratio = 0.5;            // [0, 1]
   double max_photometric_sigma = 0.06;      // > 0
-  double min_geometric_inlier_ratio = 0.4;  // [0, 1]
+  double min_geometric_inlier_ratio = 0.3;  // [0, 1]
   double min_information_ratio = 1e-4;      // [0, 1)
   double consistency_translation_m = 0.01;  // > 0
   double consistency_rotation_deg = 0.5;    // > 0
