@@ -20,6 +20,7 @@
 #include "plane_cover_bench.h"
 #include "pose_graph_bench.h"
 #include "registration_bench.h"
+#include "slam_bench.h"
 #include "vkslam/engine/probe/diagnostics.h"
 #include "vkslam/host/io/atomic_file.h"
 #include "vkslam/host/io/image_io.h"
@@ -206,6 +207,7 @@ void Bench::WriteJson() const {
   out["wide_baseline"] = wide_baseline_;
   out["plane_cover"] = plane_cover_;
   out["pose_graph"] = pose_graph_;
+  out["slam"] = slam_;
   out["skipped"] = skipped_;
   std::string path = options_.json_path;
   if (path.empty()) {
@@ -300,6 +302,15 @@ int Bench::Run() {
     pose_graph_ = RunPoseGraphBench(g);
   } else {
     Skip("pose graphs", "--no-pose-graphs");
+  }
+  if (options_.slam) {
+    SlamBenchOptions s;
+    const std::filesystem::path odometry = options_.odometry_folder;
+    s.folders = {odometry.string(), (odometry.parent_path() / "tum_fr1_rpy_mid_15hz").string()};
+    s.quick = options_.quick;
+    slam_ = RunSlamBench(s);
+  } else {
+    Skip("SLAM", "--no-slam");
   }
 
   std::printf("\n== Results (times in ms; GB/s = bytes_moved / median; %%BW = GB/s / bandwidth "

@@ -6,6 +6,7 @@
 //   planes_bench.cpp    plane extraction (and the PCL plane fixtures)
 //   plane_cover_bench.cpp  plane coverage of PCL's regions on every shared frame
 //   pose_graph_bench.cpp   pose-graph optimisation on the benchmark graphs
+//   slam_bench.cpp         RGB-D SLAM against the odometry alone
 //   odometry_bench.cpp  RGB-D odometry over a TUM folder
 //   registration_bench.cpp, nearest_bench.cpp, registration_stages_bench.cpp  (free functions,
 //                       registration_bench.h)
@@ -96,6 +97,7 @@ struct Options {
   bool registration = true;
   bool wide_baseline = true;  // wide_baseline_bench.h
   bool pose_graphs = true;    // pose_graph_bench.h
+  bool slam = true;           // slam_bench.h
   // The structure ICP's nearest search walks on the Vulkan backend (ContextOptions).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
   std::string odometry_folder = VKSLAM_BENCH_ODOMETRY_FOLDER;
@@ -244,6 +246,7 @@ class Bench {
   json wide_baseline_ = json::object();
   json plane_cover_ = json::object();
   json pose_graph_ = json::object();
+  json slam_ = json::object();
   std::vector<OdometryRow> odometry_rows_;
   // Plane label images kept for the quality comparison, keyed by "impl/kernel".
   std::map<std::string, PlaneOutput> plane_outputs_;

@@ -57,6 +57,9 @@ Options ParseArgs(int argc, char** argv) {
   app.add_flag(
       "--no-pose-graphs", [&](int64_t) { options.pose_graphs = false; },
       "skip the pose-graph optimisation of the benchmark graphs (../shared/data/pose_graphs)");
+  app.add_flag(
+      "--no-slam", [&](int64_t) { options.slam = false; },
+      "skip RGB-D SLAM against the odometry alone (the odometry folder and the 15 Hz part)");
   const std::map<std::string, DeviceNearestStructure> structures = {
       {"auto", DeviceNearestStructure::kAuto},
       {"grid", DeviceNearestStructure::kGrid},

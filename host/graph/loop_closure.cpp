@@ -158,6 +158,8 @@ LoopVerification VerifyLoop(DenseRgbdAlignment& alignment, const RgbdFrame& cand
     return reject("information ratio " + std::to_string(v.information_ratio) + " < " +
                   std::to_string(options.min_information_ratio) + " (poorly constrained)");
   }
+  // The backward solve starts at the forward result: the two finest levels suffice.
+  solver.max_iterations = {options.max_iterations.front(), options.max_iterations.front(), 0};
   solver.max_translation_m = options.consistency_translation_m * 10.0;
   solver.max_rotation_deg = options.consistency_rotation_deg * 10.0;
   const DenseSolveResult backward =

@@ -58,8 +58,10 @@ struct RgbdSlamOptions {
   double odometry_sigma_deg = 0.23;
   double untracked_sigma_m = 0.1;  // a refused frame's edge: the constant-velocity guess
   double untracked_sigma_deg = 10.0;
-  // Loop work every this many keyframes (1: each); >= 1. Fewer tries, less time.
-  int loop_keyframe_stride = 1;
+  // Loop work every this many keyframes (1: each); >= 1. Consecutive keyframes are a few
+  // degrees apart and find the same loops: on tum_fr1_rpy_mid_15hz every second one gives
+  // 17 loops instead of 35 for half the work, ATE 0.0191 m instead of 0.0190.
+  int loop_keyframe_stride = 2;
   bool background = true;  // the worker thread; false: loop work inside Track()
   // The worker's context (background), on the tracking context's backend.
   ContextOptions loop_context = QuietContext();
