@@ -299,6 +299,8 @@ int Bench::Run() {
     g.threads = options_.cpu_threads > 0 ? options_.cpu_threads : 2;
     g.quick = options_.quick;
     g.peers = options_.peers;
+    g.graphs = options_.pose_graph_names;
+    g.open3d_uncapped = options_.open3d_uncapped;
     pose_graph_ = RunPoseGraphBench(g);
   } else {
     Skip("pose graphs", "--no-pose-graphs");

@@ -97,6 +97,8 @@ struct Options {
   bool registration = true;
   bool wide_baseline = true;  // wide_baseline_bench.h
   bool pose_graphs = true;    // pose_graph_bench.h
+  std::vector<std::string> pose_graph_names;  // --pose-graph: only these
+  std::vector<std::string> open3d_uncapped;   // --open3d-uncapped
   bool slam = true;           // slam_bench.h
   // The structure ICP's nearest search walks on the Vulkan backend (ContextOptions).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;

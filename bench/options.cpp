@@ -57,6 +57,12 @@ Options ParseArgs(int argc, char** argv) {
   app.add_flag(
       "--no-pose-graphs", [&](int64_t) { options.pose_graphs = false; },
       "skip the pose-graph optimisation of the benchmark graphs (../shared/data/pose_graphs)");
+  app.add_option(
+      "--pose-graph", options.pose_graph_names,
+      "pose-graph section: only this graph (file name, e.g. sphere2500.g2o; repeatable)");
+  app.add_option("--open3d-uncapped", options.open3d_uncapped,
+                 "pose-graph section: run Open3D on this graph without the time cap, at its "
+                 "default 100 iterations per pass (sphere2500: minutes; repeatable)");
   app.add_flag(
       "--no-slam", [&](int64_t) { options.slam = false; },
       "skip RGB-D SLAM against the odometry alone (the odometry folder and the 15 Hz part)");

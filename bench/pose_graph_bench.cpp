@@ -191,6 +191,11 @@ json RunPoseGraphBench(const PoseGraphBenchOptions& options) {
 #endif
   for (const BenchGraph& g : kGraphs) {
     if (options.quick && !g.small) continue;
+    const auto named = [&](const std::vector<std::string>& names) {
+      return std::find(names.begin(), names.end(), std::string(g.file)) != names.end();
+    };
+    if (!options.graphs.empty() && !named(options.graphs)) continue;
+    const int open3d_max_iteration = named(options.open3d_uncapped) ? 100 : g.open3d_max_iteration;
     const fs::path path = fs::path(options.folder) / g.file;
     if (!fs::exists(path)) continue;
     struct Setting {
@@ -274,7 +279,7 @@ json RunPoseGraphBench(const PoseGraphBenchOptions& options) {
           continue;
         }
         Open3dPoseGraphOptions o;
-        o.max_iteration = g.open3d_max_iteration;
+        o.max_iteration = open3d_max_iteration;
         const Open3dPoseGraphResult r = RunOpen3dGlobalOptimization(ToPeer(graph), o);
         const double total_s = SecondsSince(start);
         const double objective = SeSyncObjective(WithPoses(graph, r.T_world_node));
@@ -310,7 +315,7 @@ json RunPoseGraphBench(const PoseGraphBenchOptions& options) {
                     {"read_s", read_s},
                     {"iterations", iterations},
                     {"capped", capped},
-                    {"max_iteration_per_pass", g.open3d_max_iteration},
+                    {"max_iteration_per_pass", open3d_max_iteration},
                     {"final_objective", objective},
                     {"published_optimum", g.published_optimum},
                     {"ratio_to_optimum", ratio},

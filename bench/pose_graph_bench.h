@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace vkslam {
 namespace bench {
@@ -23,6 +24,11 @@ struct PoseGraphBenchOptions {
   // Open3D's GlobalOptimization on the 3D graphs (built with VKSLAM_BENCH_PEERS; --no-peers
   // leaves it out): one run each, capped per graph (pose_graph_bench.cpp, kGraphs).
   bool peers = true;
+  // Only these graphs (file names, e.g. "sphere2500.g2o"); empty: all of kGraphs.
+  std::vector<std::string> graphs;
+  // These graphs run Open3D without the cap, at its default 100 iterations per pass (minutes:
+  // sphere2500 took 267-281 s here).
+  std::vector<std::string> open3d_uncapped;
 };
 
 // Prints the table to stdout; returns it as JSON (the "pose_graph" key of the bench file), or an

@@ -161,6 +161,13 @@ TEST_P(LoopVerificationTest, TrueLoopIsVerifiedWithItsRelativePose) {
   EXPECT_GE(r.inlier_ratio, LoopClosureOptions().min_inlier_ratio);
   // The information is the diagonal of the options' deviations.
   EXPECT_TRUE(r.information.isApprox(DiagonalInformation(0.03, 1.0)));
+  // Admitted by appearance alone (the estimates drifted past any gate): from the identity with
+  // no limit on the update, the same loop.
+  c.appearance_only = true;
+  c.gate_m = c.gate_deg = INFINITY;
+  const LoopVerification a = VerifyLoop(alignment, candidate, query, c, LoopClosureOptions());
+  EXPECT_TRUE(a.accepted) << "refused: " << a.reason;
+  EXPECT_LT(Compare(truth, a.T_candidate_query).translation_m, 0.003);
 }
 
 TEST_P(LoopVerificationTest, WrongPlaceIsRefusedWithTheReason) {
