@@ -183,8 +183,10 @@ struct RgbdSlam::Impl {
       edge.information = job.information;
       graph.AddEdge(edge);
     }
-    keyframe.signature = ComputeKeyframeSignature(job.images.rgb, job.images.depth,
-                                                  options.odometry.frame.depth_scale);
+    if (options.loop_closure) {  // without loop closure no images are kept
+      keyframe.signature = ComputeKeyframeSignature(job.images.rgb, job.images.depth,
+                                                    options.odometry.frame.depth_scale);
+    }
     std::vector<SlamLoop> tried;
     if (options.loop_closure && job.id % options.loop_keyframe_stride == 0) {
       const std::vector<LoopCandidate> candidates =
@@ -317,8 +319,10 @@ SlamFrameResult RgbdSlam::Track(const RgbImage& rgb, const DepthImageU16& depth,
     job.id = int(m.keyframe_odometry.size());
     job.timestamp_s = timestamp_s;
     job.angular_velocity_deg_s = m.angular_velocity_deg_s;
-    job.images =
-        HalfResolution(rgb, depth, m.intrinsics, m.options.odometry.frame.max_depth_jump_ratio);
+    if (m.options.loop_closure) {
+      job.images =
+          HalfResolution(rgb, depth, m.intrinsics, m.options.odometry.frame.max_depth_jump_ratio);
+    }
     if (job.id > 0) {
       job.T_previous_this = m.keyframe_odometry.back().inverse() * o.T_world_camera;
       job.information =
