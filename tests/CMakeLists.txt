@@ -154,6 +154,12 @@ if(TARGET vkslam_cli)
             --out ${cli_out}/slam.txt --graph ${cli_out}/slam.g2o
             --odometry-out ${cli_out}/slam_odometry.txt --json ${cli_out}/slam.json)
 
+  # `vkslam fuse` of the bundled pair at its ground-truth poses: a mesh and its picture.
+  vkslam_cli_test(NAME cli.fuse_the_bundled_pair EXIT 0
+    OUTPUT "frames fused 2  without a pose 0  blocks [0-9]+ .*vertices [0-9]+  triangles [0-9]+"
+    EXISTS ${cli_out}/fuse_pair.ply ${cli_out}/fuse_pair.png
+    COMMAND fuse ${pair} --trajectory ${pair}/groundtruth.txt --mesh ${cli_out}/fuse_pair.ply)
+
   # --- bad input: exit status 1, a message naming the input ----------------------------------
   vkslam_cli_test(NAME cli.graph_edge_to_missing_node EXIT 1
     OUTPUT "g2o file '[^']*edge_to_missing_node\\.g2o' line 4: edge 1 -> 2 names vertex 2"
@@ -171,6 +177,10 @@ if(TARGET vkslam_cli)
   vkslam_cli_test(NAME cli.eval_missing_file EXIT 1
     OUTPUT "cannot open TUM trajectory '/nonexistent/gt.txt'"
     COMMAND eval rpe --gt /nonexistent/gt.txt --est ${gt})
+  vkslam_cli_test(NAME cli.fuse_truncation_below_voxel EXIT 1
+    OUTPUT "--trunc.*must be finite and at least --voxel" ABSENT ${cli_out}/x.ply
+    COMMAND fuse ${pair} --trajectory ${pair}/groundtruth.txt --mesh x.ply --voxel 0.02
+            --trunc 0.01)
   vkslam_cli_test(NAME cli.slam_missing_folder EXIT 1 OUTPUT "/nonexistent/tum/rgb.txt"
     ABSENT ${cli_out}/x.txt
     COMMAND slam /nonexistent/tum --out x.txt)

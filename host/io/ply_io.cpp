@@ -713,6 +713,9 @@ std::vector<uint8_t> EncodePlyVertices(const PointCloud& cloud, PlyEncoding enco
     header += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   }
   if (layout.scalar) header += "property float " + layout.scalar_name + "\n";
+  if (layout.faces >= 0) {
+    header += "element face " + Str(layout.faces) + "\nproperty list uchar uint vertex_indices\n";
+  }
   header += "end_header\n";
 
   std::vector<uint8_t> out(header.begin(), header.end());
@@ -773,6 +776,42 @@ std::vector<uint8_t> EncodePly(const PointCloud& cloud, PlyEncoding encoding) {
   layout.scalar_name = "intensity";
   layout.comment = "written by vkslam";
   return EncodePlyVertices(cloud, encoding, layout);
+}
+
+std::vector<uint8_t> EncodePlyMesh(const TriangleMesh& mesh, PlyEncoding encoding) {
+  PointCloudRequirements requirements;
+  requirements.min_points = 0;
+  requirements.max_abs_coordinate = std::numeric_limits<float>::infinity();
+  CheckPointCloud(mesh.vertices, "mesh vertices to encode as PLY", requirements);
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    for (uint32_t v : mesh.triangles[t]) {
+      if (v >= mesh.vertices.size()) {
+        ThrowInvalidArgument("mesh to encode as PLY: triangle " + Str(t) + " names vertex " +
+                             Str(v) + " of " + Str(mesh.vertices.size()));
+      }
+    }
+  }
+  PlyVertexLayout layout;
+  layout.normals = mesh.vertices.has_normals();
+  layout.colours = mesh.vertices.has_colours();
+  layout.comment = "written by vkslam";
+  layout.faces = int64_t(mesh.triangles.size());
+  std::vector<uint8_t> out = EncodePlyVertices(mesh.vertices, encoding, layout);
+  const bool swap = (encoding == PlyEncoding::kBinaryLittleEndian) != kHostLittleEndian;
+  for (const std::array<uint32_t, 3>& t : mesh.triangles) {
+    if (encoding == PlyEncoding::kAscii) {
+      AppendText("3 " + Str(t[0]) + " " + Str(t[1]) + " " + Str(t[2]) + "\n", &out);
+    } else {
+      out.push_back(3);
+      for (uint32_t v : t) Store(v, swap, &out);
+    }
+  }
+  return out;
+}
+
+void WritePlyMesh(const std::string& path, const TriangleMesh& mesh, PlyEncoding encoding) {
+  const std::vector<uint8_t> bytes = EncodePlyMesh(mesh, encoding);
+  WriteFileAtomically(path, bytes.data(), bytes.size());
 }
 
 void WritePly(const std::string& path, const PointCloud& cloud, PlyEncoding encoding) {

@@ -74,4 +74,14 @@ std::vector<uint8_t> EncodePly(const PointCloud& cloud,
 void WritePly(const std::string& path, const PointCloud& cloud,
               PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
 
+// The bytes of `mesh` as a PLY file: its vertices as EncodePly writes a cloud, then
+// "element face" with a uchar-counted uint list "vertex_indices" per triangle (what ReadPlyMesh
+// reads back). Errors as EncodePly (for the vertices, whose points must be finite here), and
+// kInvalidArgument for a triangle naming a vertex that does not exist.
+std::vector<uint8_t> EncodePlyMesh(const TriangleMesh& mesh,
+                                   PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
+// Writes EncodePlyMesh(mesh, encoding) to `path` atomically; errors as WritePly.
+void WritePlyMesh(const std::string& path, const TriangleMesh& mesh,
+                  PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian);
+
 }  // namespace vkslam

@@ -20,6 +20,9 @@ struct PlyVertexLayout {
   bool scalar = false;
   std::string scalar_name;  // "intensity", "curvature"
   std::string comment;      // the header's "comment <comment>" line
+  // Faces after the vertices ("element face <faces>", a uchar-counted uint list
+  // "vertex_indices"); -1: no face element.
+  int64_t faces = -1;
 };
 
 // The PLY bytes of `cloud` with `layout`. The cloud is NOT checked: callers validate it

@@ -105,6 +105,27 @@ struct SlamArgs {
 };
 int RunSlamCommand(const SlamArgs& args);
 
+// `vkslam fuse <tum-folder> --trajectory traj.txt --mesh out.ply`: TSDF fusion
+// (kernels/volume/tsdf_volume.h) at the trajectory's poses; the mesh as binary PLY and a PNG
+// picture of it (--picture, default: the mesh's path with .png).
+struct FuseArgs {
+  std::string folder;
+  std::string trajectory_path;
+  std::string mesh_path;
+  std::string picture_path;
+  std::string backend = "auto";
+  std::string associations_path;
+  std::string intrinsics;
+  float depth_scale = 5000.f;
+  float voxel = 0.01f;
+  float truncation = 0.04f;
+  float max_depth = 3.0f;
+  int64_t max_blocks = 40000;
+  int max_frames = 0;
+  int every = 1;
+};
+int RunFuseCommand(const FuseArgs& args);
+
 // `vkslam register SOURCE TARGET --method p2p|p2l|gicp|affine --out T.txt`: ICP registration
 // (host/registration/icp_registration.h) of two point-cloud files (PLY, PCD, KITTI .bin, XYZ). T.txt and
 // --init hold the 4x4 row-major T_target_source (maps source points into the target frame).

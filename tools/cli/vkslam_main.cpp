@@ -126,6 +126,20 @@ CLI::App* AddEvalCommand(CLI::App* app, EvalArgs* args) {
   return command;
 }
 
+// The options every command over a TUM RGB-D folder takes.
+template <typename Args>
+void AddTumFolderOptions(CLI::App* command, Args* args) {
+  command->add_option("--backend", args->backend, Alternatives<Backend>())
+      ->capture_default_str()
+      ->check(CLI::IsMember(EnumNameList<Backend>()));
+  command->add_option(
+      "--associations", args->associations_path,
+      "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
+  command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
+  command->add_option("--depth-scale", args->depth_scale, "depth units per metre")
+      ->capture_default_str();
+}
+
 CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
   CLI::App* command = app->add_subcommand(
       "odometry", "Dense RGB-D odometry over a TUM RGB-D folder (rgb.txt, depth.txt)");
@@ -135,18 +149,12 @@ CLI::App* AddOdometryCommand(CLI::App* app, OdometryArgs* args) {
       "cannot give (too few matched poses) is printed as unavailable, with the reason; neither "
       "changes the exit status (0).");
   command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
+  AddTumFolderOptions(command, args);
   command->add_option("--out", args->out_path, "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera)")
       ->required();
   command->add_option("--mode", args->mode, Alternatives<AlignmentTerms>())
       ->capture_default_str()
       ->check(CLI::IsMember(EnumNameList<AlignmentTerms>()));
-  command->add_option("--backend", args->backend, Alternatives<Backend>())
-      ->capture_default_str()
-      ->check(CLI::IsMember(EnumNameList<Backend>()));
-  command->add_option("--associations", args->associations_path,
-                      "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
-  command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
-  command->add_option("--depth-scale", args->depth_scale, "depth units per metre")->capture_default_str();
   command->add_option("--levels", args->levels, "pyramid levels")->capture_default_str();
   command->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all; >= 0)")
       ->capture_default_str();
@@ -165,6 +173,7 @@ CLI::App* AddSlamCommand(CLI::App* app, SlamArgs* args) {
       "groundtruth.txt in the folder, ATE and RPE are printed for the odometry alone and with "
       "loop closure, and every accepted loop is checked against it.");
   command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
+  AddTumFolderOptions(command, args);
   command
       ->add_option("--out", args->out_path,
                    "trajectory to write (TUM: timestamp tx ty tz qx qy qz qw, T_world_camera), "
@@ -177,21 +186,45 @@ CLI::App* AddSlamCommand(CLI::App* app, SlamArgs* args) {
   command->add_option("--mode", args->mode, Alternatives<AlignmentTerms>())
       ->capture_default_str()
       ->check(CLI::IsMember(EnumNameList<AlignmentTerms>()));
-  command->add_option("--backend", args->backend, Alternatives<Backend>())
-      ->capture_default_str()
-      ->check(CLI::IsMember(EnumNameList<Backend>()));
-  command->add_option(
-      "--associations", args->associations_path,
-      "associations file (t_rgb rgb t_depth depth); default: pair rgb.txt and depth.txt");
-  command->add_option("--intrinsics", args->intrinsics, "fx,fy,cx,cy (default: TUM freiburg1)");
-  command->add_option("--depth-scale", args->depth_scale, "depth units per metre")
-      ->capture_default_str();
   command
       ->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all; >= 0)")
       ->capture_default_str();
   command->add_flag("--no-loop-closure", args->no_loop_closure, "odometry and keyframe graph only");
   command->add_flag("--foreground", args->foreground,
                     "loop closure on the tracking thread (same result, no worker thread)");
+  return command;
+}
+
+CLI::App* AddFuseCommand(CLI::App* app, FuseArgs* args) {
+  CLI::App* command = app->add_subcommand(
+      "fuse", "TSDF fusion of a TUM RGB-D folder at known poses: a coloured mesh and its picture");
+  command->footer(
+      "Each frame is fused at the trajectory's pose interpolated at its colour timestamp (frames "
+      "without one within 0.02 s are skipped and counted). The mesh (binary PLY: positions, "
+      "normals, colours, triangles) is the zero crossing of the TSDF; the picture ray-casts it "
+      "from 0.5 m behind the first fused pose, shaded by normals. CPU backend only for now.");
+  command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
+  AddTumFolderOptions(command, args);
+  command
+      ->add_option("--trajectory", args->trajectory_path,
+                   "TUM trajectory (T_world_camera), e.g. groundtruth.txt or vkslam slam's --out")
+      ->required();
+  command->add_option("--mesh", args->mesh_path, "mesh to write (binary PLY)")->required();
+  command->add_option("--picture", args->picture_path,
+                      "PNG picture of the mesh (default: the mesh's path with .png)");
+  command->add_option("--voxel", args->voxel, "voxel size, metres")->capture_default_str();
+  command->add_option("--trunc", args->truncation, "truncation distance, metres (>= --voxel)")
+      ->capture_default_str();
+  command->add_option("--max-depth", args->max_depth, "depths beyond this are not fused, metres")
+      ->capture_default_str();
+  command
+      ->add_option("--max-blocks", args->max_blocks,
+                   "memory budget in blocks of 8^3 voxels (10 KiB each)")
+      ->capture_default_str();
+  command
+      ->add_option("--max-frames", args->max_frames, "stop after this many frames (0: all; >= 0)")
+      ->capture_default_str();
+  command->add_option("--every", args->every, "fuse every k-th frame")->capture_default_str();
   return command;
 }
 
@@ -313,6 +346,8 @@ int main(int argc, char** argv) {
   CLI::App* odometry = vkslam::tools::AddOdometryCommand(&app, &odometry_args);
   vkslam::tools::SlamArgs slam_args;
   CLI::App* slam = vkslam::tools::AddSlamCommand(&app, &slam_args);
+  vkslam::tools::FuseArgs fuse_args;
+  CLI::App* fuse = vkslam::tools::AddFuseCommand(&app, &fuse_args);
   vkslam::tools::RegisterArgs register_args;
   CLI::App* register_command = vkslam::tools::AddRegisterCommand(&app, &register_args);
   vkslam::tools::GraphArgs graph_args;
@@ -323,7 +358,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
     if (app.get_subcommands().empty())
       throw CLI::RequiredError(
-          "A subcommand (devices, normals, planes, eval, odometry, slam, register, graph)");
+          "A subcommand (devices, normals, planes, eval, odometry, slam, fuse, register, graph)");
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
@@ -335,6 +370,7 @@ int main(int argc, char** argv) {
     if (eval->parsed()) return vkslam::tools::RunEvalCommand(eval_args);
     if (odometry->parsed()) return vkslam::tools::RunOdometryCommand(odometry_args);
     if (slam->parsed()) return vkslam::tools::RunSlamCommand(slam_args);
+    if (fuse->parsed()) return vkslam::tools::RunFuseCommand(fuse_args);
     if (register_command->parsed()) return vkslam::tools::RunRegisterCommand(register_args);
     if (graph_optimize->parsed()) return vkslam::tools::RunGraphCommand(graph_args);
   } catch (const vkslam::Error& e) {
