@@ -349,6 +349,144 @@ TsdfMesh TsdfVolume::ExtractMesh() const {
   return mesh;
 }
 
+namespace {
+
+// Reads voxels of a volume by global coordinates, remembering the last block it looked up (a ray
+// stays in one block for several samples).
+class VoxelReader {
+ public:
+  explicit VoxelReader(const TsdfVolume::Impl& m) : m_(m) {}
+  // Nearest-voxel value and weight at integer coordinates; false where no block is allocated.
+  bool Get(const Eigen::Vector3i& g, float* value, float* weight, Eigen::Vector3f* rgb = nullptr) {
+    const Eigen::Vector3i b(FloorDiv(g.x(), kSide), FloorDiv(g.y(), kSide), FloorDiv(g.z(), kSide));
+    if (b != block_ || !have_block_) {
+      block_ = b, have_block_ = true;
+      const auto it = m_.index.find(BlockKey(b));
+      base_ = it == m_.index.end() ? -1 : int64_t(it->second) * TsdfVolume::kBlockVoxels;
+    }
+    if (base_ < 0) return false;
+    const Eigen::Vector3i l = g - b * kSide;
+    const size_t i = size_t(base_) + size_t((l.z() * kSide + l.y()) * kSide + l.x());
+    *value = m_.tsdf[i], *weight = m_.weight[i];
+    if (rgb != nullptr) *rgb = m_.colour[i];
+    return true;
+  }
+  // The TSDF interpolated trilinearly between the 8 voxel centres around p (world, metres);
+  // false unless all 8 are observed.
+  bool Trilinear(const Eigen::Vector3f& p, float voxel, float* value) {
+    const Eigen::Vector3f q = p / voxel - Eigen::Vector3f::Constant(0.5f);
+    const Eigen::Vector3f f = q.array().floor();
+    const Eigen::Vector3i base = f.cast<int>();
+    const Eigen::Vector3f a = q - f;
+    float sum = 0.0f;
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3i o(c & 1, c >> 1 & 1, c >> 2 & 1);
+      float v, w;
+      if (!Get(base + o, &v, &w) || !(w > 0.0f)) return false;
+      const float weight =
+          (o.x() ? a.x() : 1 - a.x()) * (o.y() ? a.y() : 1 - a.y()) * (o.z() ? a.z() : 1 - a.z());
+      sum += weight * v;
+    }
+    *value = sum;
+    return true;
+  }
+
+ private:
+  const TsdfVolume::Impl& m_;
+  Eigen::Vector3i block_ = Eigen::Vector3i::Zero();
+  bool have_block_ = false;
+  int64_t base_ = -1;
+};
+
+}  // namespace
+
+TsdfRayCast TsdfVolume::RayCast(const PinholeIntrinsics& k, int width, int height,
+                                const Eigen::Isometry3d& T_world_camera) const {
+  if (width < 1 || height < 1) {
+    ThrowInvalidArgument("TsdfVolume::RayCast: size " + std::to_string(width) + "x" +
+                         std::to_string(height) + " must be at least 1x1");
+  }
+  k.Validate();
+  CheckRigidTransform(T_world_camera.matrix(), "TsdfVolume::RayCast: T_world_camera");
+  const Impl& m = *impl_;
+  TsdfRayCast out;
+  out.width = width, out.height = height;
+  const size_t n = size_t(width) * size_t(height);
+  out.depth_m.assign(n, 0.0f);
+  out.points.assign(n, Eigen::Vector3f::Zero());
+  out.normals.assign(n, Eigen::Vector3f::Zero());
+  out.colours.assign(n, Eigen::Vector3f::Zero());
+  const float voxel = m.options.voxel_size_m, trunc = m.options.truncation_m;
+  const float block_m = voxel * kSide;
+  const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
+  const Eigen::Vector3f centre = T_world_camera.translation().cast<float>();
+  const int threads = std::max(1, m.context->cpu_threads());
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
+  for (int v = 0; v < height; ++v) {
+    VoxelReader reader(m);
+    for (int u = 0; u < width; ++u) {
+      const Eigen::Vector3f ray((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0f);  // z = 1
+      const Eigen::Vector3f step_dir = R * ray;  // world, per metre of camera z
+      auto voxel_of = [&](float z) {
+        return Eigen::Vector3i(((centre + z * step_dir) / voxel).array().floor().cast<int>());
+      };
+      float z = m.options.min_depth_m, z_prev = 0.0f, v_prev = 0.0f;
+      bool have_prev = false;
+      const float dz_per_m = 1.0f / step_dir.norm();  // camera z per metre along the ray
+      while (z <= m.options.max_depth_m) {
+        float value, w;
+        if (!reader.Get(voxel_of(z), &value, &w)) {
+          have_prev = false;
+          z += 0.5f * block_m * dz_per_m;
+          continue;
+        }
+        if (!(w > 0.0f)) {
+          have_prev = false;
+          z += voxel * dz_per_m;
+          continue;
+        }
+        if (value < 0.0f) {
+          if (!have_prev) break;  // started inside or behind a surface
+          // The crossing between z_prev and z, from the trilinear TSDF at both ends.
+          float f0 = v_prev, f1 = value;
+          reader.Trilinear(centre + z_prev * step_dir, voxel, &f0);
+          reader.Trilinear(centre + z * step_dir, voxel, &f1);
+          const float t = f0 > f1 ? std::clamp(f0 / (f0 - f1), 0.0f, 1.0f) : 0.5f;
+          const float z_hit = z_prev + t * (z - z_prev);
+          const Eigen::Vector3f hit = centre + z_hit * step_dir;
+          Eigen::Vector3f gradient;
+          bool ok = true;
+          for (int a = 0; a < 3 && ok; ++a) {
+            Eigen::Vector3f d = Eigen::Vector3f::Zero();
+            d[a] = 2.0f * voxel;  // two voxels each way: one gave 8 deg of noise on Kinect depth
+            float plus, minus;
+            ok =
+                reader.Trilinear(hit + d, voxel, &plus) && reader.Trilinear(hit - d, voxel, &minus);
+            gradient[a] = plus - minus;
+          }
+          const size_t i = size_t(v) * size_t(width) + size_t(u);
+          Eigen::Vector3f rgb;
+          float unused_v, unused_w;
+          reader.Get(Eigen::Vector3i((hit / voxel).array().floor().cast<int>()), &unused_v,
+                     &unused_w, &rgb);
+          out.depth_m[i] = z_hit;
+          out.points[i] = ray * z_hit;
+          out.colours[i] = rgb;
+          if (ok && gradient.norm() > 0.0f) {
+            Eigen::Vector3f normal = (R.transpose() * gradient).normalized();
+            if (normal.dot(out.points[i]) > 0.0f) normal = -normal;
+            out.normals[i] = normal;
+          }
+          break;
+        }
+        have_prev = true, z_prev = z, v_prev = value;
+        z += std::max(voxel, 0.8f * value * trunc) * dz_per_m;
+      }
+    }
+  }
+  return out;
+}
+
 TsdfVolume::TsdfVolume(Context& context, const TsdfOptions& options)
     : impl_(std::make_unique<Impl>()) {
   ThrowIfInvalid(options.Validate());

@@ -60,6 +60,18 @@ struct TsdfOptions {
   std::string Validate() const;
 };
 
+// What a ray cast of the volume sees from a camera: per pixel (i = v * width + u), in the
+// camera frame, the first zero crossing from free space to behind a surface along the pixel's
+// ray between min_depth_m and max_depth_m.
+struct TsdfRayCast {
+  int width = 0;
+  int height = 0;
+  std::vector<float> depth_m;            // z of the hit, 0 where nothing was hit
+  std::vector<Eigen::Vector3f> points;   // the hit (camera frame), zero where none
+  std::vector<Eigen::Vector3f> normals;  // unit, facing the camera, zero where none
+  std::vector<Eigen::Vector3f> colours;  // [0, 1], zero where none
+};
+
 struct TsdfMesh {
   std::vector<Eigen::Vector3f> vertices;  // world frame, metres
   std::vector<Eigen::Vector3f> normals;   // unit, per vertex
@@ -89,14 +101,26 @@ class TsdfVolume {
 
   TsdfMesh ExtractMesh() const;
 
+  // Casts a ray through every pixel of a width x height camera with `intrinsics` at
+  // T_world_camera: steps through free space (by 0.8 truncations times the TSDF, at least one
+  // voxel; half a block where no block is allocated), and where the nearest voxel turns from
+  // positive to negative, interpolates the crossing between the two samples from the TSDF
+  // interpolated trilinearly; the normal is the trilinear TSDF's gradient (central differences,
+  // two voxels each way), the colour the nearest voxel's. Starting inside or behind a surface (a
+  // negative first sample) gives no hit. Error (kInvalidArgument) for a size < 1, bad
+  // intrinsics or a pose that is not rigid.
+  TsdfRayCast RayCast(const PinholeIntrinsics& intrinsics, int width, int height,
+                      const Eigen::Isometry3d& T_world_camera) const;
+
   // The voxel at integer coordinates (i, j, k): false when its block is not allocated.
   bool Voxel(const Eigen::Vector3i& ijk, float* tsdf, float* weight) const;
   int64_t blocks() const;
   int64_t memory_bytes() const;
   const TsdfOptions& options() const;
 
+  struct Impl;  // internal (tsdf_volume.cpp)
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

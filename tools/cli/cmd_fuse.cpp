@@ -1,8 +1,8 @@
 // `vkslam fuse <tum-folder> --trajectory traj.txt --mesh out.ply`: TSDF fusion
 // (kernels/volume/tsdf_volume.h) of a TUM RGB-D folder at the poses of a TUM trajectory (the
 // ground truth, or what `vkslam odometry` / `vkslam slam` wrote), the mesh written as binary
-// PLY with colours and normals, and a PNG picture of it beside the mesh (ray cast from the first
-// fused pose, 0.5 m behind it, shaded by the surface normals).
+// PLY with colours and normals, and a PNG picture beside the mesh (the volume ray cast from the
+// first fused pose, 0.5 m behind it, shaded by the surface normals).
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,7 +20,6 @@
 #include "vkslam/host/io/image_io.h"
 #include "vkslam/host/io/ply_io.h"
 #include "vkslam/host/io/tum_dataset.h"
-#include "vkslam/host/synthetic/synthetic_scene.h"
 #include "vkslam/kernels/volume/tsdf_volume.h"
 
 namespace vkslam {
@@ -31,31 +30,15 @@ double MsSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
-// The mesh ray cast (Embree, through the synthetic renderer) from `T_world_camera`, each pixel
-// coloured by its surface normal (camera frame, x -> red, y -> green, z -> blue), black where
-// nothing is hit.
-RgbImage NormalPicture(const TsdfMesh& mesh, const Eigen::Isometry3d& T_world_camera,
+// The volume ray cast from `T_world_camera`, each pixel coloured by its surface normal (camera
+// frame, x -> red, y -> green, z -> blue, facing the camera), black where nothing is hit.
+RgbImage NormalPicture(const TsdfVolume& volume, const Eigen::Isometry3d& T_world_camera,
                        const PinholeIntrinsics& k, int width, int height) {
-  SyntheticScene scene;
-  std::vector<Eigen::Vector3d> vertices;
-  vertices.reserve(mesh.vertices.size());
-  for (const Eigen::Vector3f& v : mesh.vertices) vertices.push_back(v.cast<double>());
-  std::vector<Eigen::Vector3i> triangles;
-  triangles.reserve(mesh.triangles.size());
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = vertices[t[0]], b = vertices[t[1]], c = vertices[t[2]];
-    if ((b - a).cross(c - a).norm() > 1e-12) triangles.push_back(Eigen::Vector3i(t[0], t[1], t[2]));
-  }
+  const TsdfRayCast cast = volume.RayCast(k, width, height, T_world_camera);
   RgbImage picture(width, height);
-  if (triangles.empty()) return picture;
-  scene.AddMesh(vertices, triangles);
-  RenderOptions o;
-  o.width = width;
-  o.height = height;
-  const RenderedFrame frame = Render(scene, T_world_camera, k, o);
   for (size_t i = 0; i < picture.data.size(); ++i) {
-    const Eigen::Vector4f& n = frame.normals_true.data[i];
-    if (frame.depth_m_true.data[i] <= 0.f) continue;
+    const Eigen::Vector3f& n = cast.normals[i];
+    if (cast.depth_m[i] <= 0.f || n.isZero()) continue;
     auto channel = [](float x) { return uint8_t(std::lround(255.f * (0.5f - 0.5f * x))); };
     picture.data[i] = {channel(n.x()), channel(n.y()), channel(n.z())};
   }
@@ -151,7 +134,7 @@ int RunFuseCommand(const FuseArgs& args) {
   out.triangles = mesh.triangles;
   WritePlyMesh(args.mesh_path, out);
   const Eigen::Isometry3d behind = first_pose * Eigen::Translation3d(0.0, 0.0, -0.5);
-  WriteRgbPng(picture_path, NormalPicture(mesh, behind, k, width, height));
+  WriteRgbPng(picture_path, NormalPicture(volume, behind, k, width, height));
   std::sort(integrate_ms.begin(), integrate_ms.end());
   std::printf(
       "frames fused %d  without a pose %d  blocks %lld (%.1f MiB)  vertices %zu  "

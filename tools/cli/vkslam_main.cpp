@@ -201,8 +201,9 @@ CLI::App* AddFuseCommand(CLI::App* app, FuseArgs* args) {
   command->footer(
       "Each frame is fused at the trajectory's pose interpolated at its colour timestamp (frames "
       "without one within 0.02 s are skipped and counted). The mesh (binary PLY: positions, "
-      "normals, colours, triangles) is the zero crossing of the TSDF; the picture ray-casts it "
-      "from 0.5 m behind the first fused pose, shaded by normals. CPU backend only for now.");
+      "normals, colours, triangles) is the zero crossing of the TSDF; the picture ray-casts the "
+      "volume from 0.5 m behind the first fused pose, shaded by normals. CPU backend only for "
+      "now.");
   command->add_option("folder", args->folder, "TUM RGB-D folder")->required();
   AddTumFolderOptions(command, args);
   command

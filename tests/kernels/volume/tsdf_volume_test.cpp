@@ -114,6 +114,48 @@ TEST(TsdfVolumeTest, SyntheticRoomWithinMillimetresAndComplete) {
   EXPECT_GT(double(facing) / double(mesh.vertices.size()), 0.95);
 }
 
+// A ray cast from one of the fused poses sees the true depth and normals (measured: 99.8 % of
+// the pixels hit, depth median 1.2 mm off, normals median 5.4 deg off: the gradient of a TSDF
+// averaged from Kinect-noise depth over 4 cm).
+TEST(TsdfVolumeTest, RayCastSeesTheTrueSurface) {
+  const RoomViews& room = Room();
+  TsdfVolume volume(SharedContext(Backend::kCpu), RoomOptions());
+  for (size_t i = 0; i < room.frames.size(); ++i) {
+    const RenderedFrame& f = room.frames[i];
+    volume.Integrate(room.rgb[i], f.depth, f.intrinsics, f.T_world_camera);
+  }
+  const RenderedFrame& f = room.frames[1];
+  const TsdfRayCast cast =
+      volume.RayCast(f.intrinsics, f.depth.width, f.depth.height, f.T_world_camera);
+  ASSERT_EQ(cast.depth_m.size(), f.depth_m_true.data.size());
+  std::vector<double> depth_errors, angles;
+  int seen = 0, hit = 0;
+  for (size_t i = 0; i < cast.depth_m.size(); ++i) {
+    const float truth = f.depth_m_true.data[i];
+    if (!(truth > 0.3f && truth < RoomOptions().max_depth_m - 0.1f)) continue;
+    ++seen;
+    if (cast.depth_m[i] <= 0.0f) continue;
+    ++hit;
+    depth_errors.push_back(std::abs(cast.depth_m[i] - truth));
+    const Eigen::Vector3f n_true = f.normals_true.data[i].head<3>();
+    angles.push_back(std::acos(std::clamp(double(cast.normals[i].dot(n_true)), -1.0, 1.0)) * 180.0 /
+                     M_PI);
+  }
+  std::sort(depth_errors.begin(), depth_errors.end());
+  std::sort(angles.begin(), angles.end());
+  const double coverage = double(hit) / double(seen);
+  std::printf(
+      "ray cast: %d of %d pixels hit (%.4f); depth error median %.2f mm, 95th %.2f mm; "
+      "normal median %.2f deg\n",
+      hit, seen, coverage, 1e3 * depth_errors[depth_errors.size() / 2],
+      1e3 * depth_errors[depth_errors.size() * 95 / 100], angles[angles.size() / 2]);
+  EXPECT_GE(coverage, 0.95);
+  EXPECT_LT(depth_errors[depth_errors.size() / 2], 0.003);
+  EXPECT_LT(angles[angles.size() / 2], 7.0);
+  ExpectError([&] { volume.RayCast(f.intrinsics, 0, 10, f.T_world_camera); },
+              Error::Category::kInvalidArgument, "at least 1x1");
+}
+
 TEST(TsdfVolumeTest, TakingAFrameOutEqualsNeverFusingIt) {
   const RoomViews& room = Room();
   Context& context = SharedContext(Backend::kCpu);
