@@ -81,7 +81,8 @@ if(VKSLAM_BENCH_PEERS)
   target_link_libraries(vkslam_bench_pcl PRIVATE ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 
   add_library(vkslam_bench_open3d STATIC peers/peers_open3d.cpp peers/peers_open3d_odometry.cpp
-              peers/peers_open3d_registration.cpp peers/peers_open3d_pose_graph.cpp)
+              peers/peers_open3d_registration.cpp peers/peers_open3d_pose_graph.cpp
+              peers/peers_open3d_tsdf.cpp)
   target_compile_features(vkslam_bench_open3d PRIVATE cxx_std_17)
   target_link_libraries(vkslam_bench_open3d PRIVATE Open3D::Open3D OpenMP::OpenMP_CXX)
 

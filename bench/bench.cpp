@@ -21,6 +21,7 @@
 #include "pose_graph_bench.h"
 #include "registration_bench.h"
 #include "slam_bench.h"
+#include "tsdf_bench.h"
 #include "vkslam/engine/probe/diagnostics.h"
 #include "vkslam/host/io/atomic_file.h"
 #include "vkslam/host/io/image_io.h"
@@ -208,6 +209,7 @@ void Bench::WriteJson() const {
   out["plane_cover"] = plane_cover_;
   out["pose_graph"] = pose_graph_;
   out["slam"] = slam_;
+  out["tsdf"] = tsdf_;
   out["skipped"] = skipped_;
   std::string path = options_.json_path;
   if (path.empty()) {
@@ -313,6 +315,15 @@ int Bench::Run() {
     slam_ = RunSlamBench(s);
   } else {
     Skip("SLAM", "--no-slam");
+  }
+  if (options_.tsdf) {
+    TsdfBenchOptions t;
+    t.folder = options_.odometry_folder;
+    t.peers = options_.peers;
+    t.quick = options_.quick;
+    tsdf_ = RunTsdfBench(t);
+  } else {
+    Skip("TSDF", "--no-tsdf");
   }
 
   std::printf("\n== Results (times in ms; GB/s = bytes_moved / median; %%BW = GB/s / bandwidth "

@@ -7,6 +7,7 @@
 //   plane_cover_bench.cpp  plane coverage of PCL's regions on every shared frame
 //   pose_graph_bench.cpp   pose-graph optimisation on the benchmark graphs
 //   slam_bench.cpp         RGB-D SLAM against the odometry alone
+//   tsdf_bench.cpp         TSDF fusion against Open3D's ScalableTSDFVolume
 //   odometry_bench.cpp  RGB-D odometry over a TUM folder
 //   registration_bench.cpp, nearest_bench.cpp, registration_stages_bench.cpp  (free functions,
 //                       registration_bench.h)
@@ -100,6 +101,7 @@ struct Options {
   std::vector<std::string> pose_graph_names;  // --pose-graph: only these
   std::vector<std::string> open3d_uncapped;   // --open3d-uncapped
   bool slam = true;           // slam_bench.h
+  bool tsdf = true;           // tsdf_bench.h
   // The structure ICP's nearest search walks on the Vulkan backend (ContextOptions).
   DeviceNearestStructure device_nearest = DeviceNearestStructure::kAuto;
   std::string odometry_folder = VKSLAM_BENCH_ODOMETRY_FOLDER;
@@ -249,6 +251,7 @@ class Bench {
   json plane_cover_ = json::object();
   json pose_graph_ = json::object();
   json slam_ = json::object();
+  json tsdf_ = json::object();
   std::vector<OdometryRow> odometry_rows_;
   // Plane label images kept for the quality comparison, keyed by "impl/kernel".
   std::map<std::string, PlaneOutput> plane_outputs_;

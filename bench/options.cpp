@@ -64,6 +64,9 @@ Options ParseArgs(int argc, char** argv) {
                  "pose-graph section: run Open3D on this graph without the time cap, at its "
                  "default 100 iterations per pass (sphere2500: minutes; repeatable)");
   app.add_flag(
+      "--no-tsdf", [&](int64_t) { options.tsdf = false; },
+      "skip TSDF fusion against Open3D's ScalableTSDFVolume (the odometry folder, true poses)");
+  app.add_flag(
       "--no-slam", [&](int64_t) { options.slam = false; },
       "skip RGB-D SLAM against the odometry alone (the odometry folder and the 15 Hz part)");
   const std::map<std::string, DeviceNearestStructure> structures = {
