@@ -74,7 +74,10 @@ int RunFuseCommand(const FuseArgs& args) {
   outputs.Add(args.mesh_path, "--mesh");
   outputs.Add(picture_path, "--picture");
 
-  Context context(ParseEnum<Backend>(args.backend));
+  // TSDF fusion has only its CPU backend so far: auto (and VKSLAM_BACKEND) take the CPU;
+  // --backend vulkan is refused by TsdfVolume, saying so.
+  const Backend requested = ParseEnum<Backend>(args.backend);
+  Context context(requested == Backend::kAuto ? Backend::kCpu : requested);
   TsdfOptions options;
   options.voxel_size_m = args.voxel;
   options.truncation_m = args.truncation;
