@@ -77,12 +77,13 @@ struct TsdfVolume::Impl {
 #pragma omp parallel num_threads(threads)
     {
       std::vector<uint64_t>& mine = found[size_t(omp_get_thread_num())];
+      std::vector<int> slabs;  // reused from tile to tile
 #pragma omp for schedule(dynamic, 4)
       for (int t = 0; t < tiles_x * tiles_y; ++t) {
         const int u0 = (t % tiles_x) * kTile, v0 = (t / tiles_x) * kTile;
         const int u1 = std::min(u0 + kTile, depth.width), v1 = std::min(v0 + kTile, depth.height);
         // Depth slabs one block deep that the tile's band [d - trunc, d + trunc] reaches.
-        std::vector<int> slabs;
+        slabs.clear();
         for (int v = v0; v < v1; ++v) {
           for (int u = u0; u < u1; ++u) {
             const float d = float(depth.at(u, v)) * inv_scale;
