@@ -460,13 +460,13 @@ TsdfRayCast TsdfVolume::RayCast(const PinholeIntrinsics& k, int width, int heigh
           for (int a = 0; a < 3 && ok; ++a) {
             Eigen::Vector3f d = Eigen::Vector3f::Zero();
             d[a] = 2.0f * voxel;  // two voxels each way: one gave 8 deg of noise on Kinect depth
-            float plus, minus;
+            float plus = 0.0f, minus = 0.0f;
             ok =
                 reader.Trilinear(hit + d, voxel, &plus) && reader.Trilinear(hit - d, voxel, &minus);
             gradient[a] = plus - minus;
           }
           const size_t i = size_t(v) * size_t(width) + size_t(u);
-          Eigen::Vector3f rgb;
+          Eigen::Vector3f rgb = Eigen::Vector3f::Zero();  // stays black off the allocated blocks
           float unused_v, unused_w;
           reader.Get(Eigen::Vector3i((hit / voxel).array().floor().cast<int>()), &unused_v,
                      &unused_w, &rgb);
